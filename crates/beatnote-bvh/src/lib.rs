@@ -1,0 +1,368 @@
+//! Acceleration structure: a BVH2 built on the CPU by obvhs, in the exact layout the
+//! WGSL traversal reads (`shaders/shared/geometry.wgsl`), plus the CPU twin of that
+//! traversal and of the watertight ray–triangle test (the oracle for GPU tests and
+//! the engine of the plain-Rust reference tracer).
+//!
+//! Why BVH2 and not CWBVH: with obvhs's `small_bvh2_node` feature a node is exactly
+//! the 32-byte `{min, prim_count, max, first_index}` the shader reads, so nothing is
+//! re-encoded and the traversal is short enough to check line by line against the CPU
+//! twin. CWBVH is the known next step for speed once the transport benchmark asks.
+
+use std::time::Duration;
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Vec3, Vec3A};
+use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, triangle::Triangle};
+
+/// A BVH node as uploaded. Keep in sync with `BvhNode` in shaders/shared/geometry.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct BvhNode {
+    pub min: [f32; 3],
+    /// 0 for an inner node; otherwise the number of triangles of this leaf.
+    pub prim_count: u32,
+    pub max: [f32; 3],
+    /// Inner node: index of the first of two adjacent children. Leaf: first triangle.
+    pub first_index: u32,
+}
+
+/// A triangle as uploaded: full f32 vertices (never f16-compressed: micrometre path
+/// lengths need every bit), `material` in the spare lane of `v0`.
+/// Keep in sync with `Triangle` in shaders/shared/geometry.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTriangle {
+    pub v0: [f32; 3],
+    pub material: u32,
+    pub v1: [f32; 3],
+    /// Index of this triangle in the scene's input order (for tests and debugging).
+    pub source_index: u32,
+    pub v2: [f32; 3],
+    pub _pad: u32,
+}
+
+impl GpuTriangle {
+    pub fn vertices(&self) -> [Vec3; 3] {
+        [self.v0.into(), self.v1.into(), self.v2.into()]
+    }
+}
+
+/// The scene's BVH, triangles reordered so leaves index them directly.
+#[derive(Clone, Debug, Default)]
+pub struct SceneBvh {
+    pub nodes: Vec<BvhNode>,
+    pub triangles: Vec<GpuTriangle>,
+    /// Depth of the deepest leaf: the traversal stack must hold this many entries.
+    pub max_depth: usize,
+}
+
+/// Deepest tree the GPU traversal stack holds. Keep in sync with
+/// `BVH_STACK_SIZE` in shaders/shared/geometry.wgsl.
+pub const GPU_STACK_SIZE: usize = 64;
+
+/// Errors from building the BVH.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BvhError {
+    /// The tree is deeper than the GPU stack; the scene is pathological (or huge).
+    TooDeep { depth: usize, limit: usize },
+}
+
+impl std::fmt::Display for BvhError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BvhError::TooDeep { depth, limit } => write!(
+                f,
+                "BVH depth {depth} exceeds the GPU traversal stack ({limit}); \
+                 the geometry has extreme overlap or size disparity"
+            ),
+        }
+    }
+}
+impl std::error::Error for BvhError {}
+
+impl SceneBvh {
+    /// Builds the BVH of `triangles` (world space) with material `material_index[i]`.
+    /// An empty scene gives an empty BVH (every ray misses).
+    pub fn build(triangles: &[[Vec3; 3]], material_index: &[u32]) -> Result<Self, BvhError> {
+        assert_eq!(triangles.len(), material_index.len());
+        if triangles.is_empty() {
+            return Ok(Self::default());
+        }
+        let tris: Vec<Triangle> = triangles
+            .iter()
+            .map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() })
+            .collect();
+        let bvh = {
+            let mut build_time = Duration::default();
+            build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut build_time)
+        };
+        let nodes: Vec<BvhNode> = bvh
+            .nodes
+            .iter()
+            .map(|n| BvhNode {
+                min: n.min.into(),
+                prim_count: n.prim_count,
+                max: n.max.into(),
+                first_index: n.first_index,
+            })
+            .collect();
+        let triangles: Vec<GpuTriangle> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&src| {
+                let t = &triangles[src as usize];
+                GpuTriangle {
+                    v0: t[0].into(),
+                    material: material_index[src as usize],
+                    v1: t[1].into(),
+                    source_index: src,
+                    v2: t[2].into(),
+                    _pad: 0,
+                }
+            })
+            .collect();
+        let max_depth = tree_depth(&nodes);
+        if max_depth > GPU_STACK_SIZE {
+            return Err(BvhError::TooDeep { depth: max_depth, limit: GPU_STACK_SIZE });
+        }
+        Ok(Self { nodes, triangles, max_depth })
+    }
+
+    /// Closest hit along `origin + t·dir`, t in (t_min, t_max). CPU twin of
+    /// `trace_closest` in shaders/shared/geometry.wgsl (same visiting order).
+    pub fn closest_hit(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_far = t_max;
+        self.traverse(origin, dir, t_min, &mut t_far, |tri_index, hit| {
+            best = Some(Hit { triangle: tri_index as u32, ..hit });
+            false
+        });
+        best
+    }
+
+    /// True when something blocks the segment (t_min, t_max). Twin of `occluded` in WGSL.
+    pub fn occluded(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+        let mut blocked = false;
+        let mut t_far = t_max;
+        self.traverse(origin, dir, t_min, &mut t_far, |_, _| {
+            blocked = true;
+            true
+        });
+        blocked
+    }
+
+    /// Stack traversal; `on_hit` returns true to stop.
+    fn traverse(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: f32,
+        t_far: &mut f32,
+        mut on_hit: impl FnMut(usize, Hit) -> bool,
+    ) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let inv_dir = safe_inverse(dir);
+        let mut stack = [0u32; GPU_STACK_SIZE];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            if !ray_box(origin, inv_dir, t_min, *t_far, node.min.into(), node.max.into()) {
+                continue;
+            }
+            if node.prim_count > 0 {
+                for i in node.first_index..node.first_index + node.prim_count {
+                    if let Some(hit) =
+                        intersect_watertight(origin, dir, t_min, *t_far, &self.triangles[i as usize])
+                    {
+                        *t_far = hit.t;
+                        if on_hit(i as usize, hit) {
+                            return;
+                        }
+                    }
+                }
+            } else {
+                stack[sp] = node.first_index + 1;
+                stack[sp + 1] = node.first_index;
+                sp += 2;
+            }
+        }
+    }
+}
+
+/// A ray–triangle hit: distance and barycentrics of v1 (`u`) and v2 (`v`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub u: f32,
+    pub v: f32,
+    /// Index into `SceneBvh::triangles` (the reordered list).
+    pub triangle: u32,
+}
+
+fn tree_depth(nodes: &[BvhNode]) -> usize {
+    let mut depth = 0;
+    let mut stack = vec![(0u32, 1usize)];
+    while let Some((i, d)) = stack.pop() {
+        depth = depth.max(d);
+        let n = &nodes[i as usize];
+        if n.prim_count == 0 {
+            stack.push((n.first_index, d + 1));
+            stack.push((n.first_index + 1, d + 1));
+        }
+    }
+    depth
+}
+
+/// 1/x per component, finite for zero components (so 0·inv is never NaN).
+pub fn safe_inverse(d: Vec3) -> Vec3 {
+    let f = |x: f32| {
+        if x.abs() < 1e-30 { 1e30f32.copysign(x) } else { 1.0 / x }
+    };
+    Vec3::new(f(d.x), f(d.y), f(d.z))
+}
+
+/// Slab test. The far distance is widened by 2γ₃ (Ize 2013) so a box that a
+/// watertight triangle test would hit is never culled by rounding.
+pub fn ray_box(origin: Vec3, inv_dir: Vec3, t_min: f32, t_max: f32, bmin: Vec3, bmax: Vec3) -> bool {
+    let t0 = (bmin - origin) * inv_dir;
+    let t1 = (bmax - origin) * inv_dir;
+    let near = t0.min(t1).max_element().max(t_min);
+    let far = t0.max(t1).min_element() * (1.0 + 4.0 * f32::EPSILON);
+    near <= far.min(t_max)
+}
+
+/// Watertight ray–triangle intersection (Woop, Benthin, Wald, JCGT 2013): no ray
+/// passes between two triangles that share an edge, whatever the scale. Twin of
+/// `intersect_triangle` in shaders/shared/geometry.wgsl.
+pub fn intersect_watertight(origin: Vec3, dir: Vec3, t_min: f32, t_max: f32, tri: &GpuTriangle) -> Option<Hit> {
+    let abs = dir.abs();
+    let kz = if abs.x > abs.y { if abs.x > abs.z { 0 } else { 2 } } else if abs.y > abs.z { 1 } else { 2 };
+    let mut kx = (kz + 1) % 3;
+    let mut ky = (kx + 1) % 3;
+    if dir[kz] < 0.0 {
+        std::mem::swap(&mut kx, &mut ky);
+    }
+    let sz = 1.0 / dir[kz];
+    let sx = dir[kx] * sz;
+    let sy = dir[ky] * sz;
+    let [v0, v1, v2] = tri.vertices();
+    let a = v0 - origin;
+    let b = v1 - origin;
+    let c = v2 - origin;
+    let ax = a[kx] - sx * a[kz];
+    let ay = a[ky] - sy * a[kz];
+    let bx = b[kx] - sx * b[kz];
+    let by = b[ky] - sy * b[kz];
+    let cx = c[kx] - sx * c[kz];
+    let cy = c[ky] - sy * c[kz];
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let az = sz * a[kz];
+    let bz = sz * b[kz];
+    let cz = sz * c[kz];
+    let t_scaled = u * az + v * bz + w * cz;
+    let inv_det = 1.0 / det;
+    let t = t_scaled * inv_det;
+    if !(t > t_min && t < t_max) {
+        return None;
+    }
+    // Barycentrics: u weighs v0, v weighs v1, w weighs v2 in this formulation.
+    Some(Hit { t, u: v * inv_det, v: w * inv_det, triangle: u32::MAX })
+}
+
+/// Converts to obvhs's vector type (tests use obvhs as an independent oracle).
+pub fn to_vec3a(v: Vec3) -> Vec3A {
+    v.into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use obvhs::ray::{Ray, RayHit};
+
+    fn grid(n: usize) -> Vec<[Vec3; 3]> {
+        // A bumpy height field of 2·n² triangles.
+        let h = |i: usize, j: usize| ((i * 7 + j * 13) % 5) as f32 * 0.05;
+        let p = |i: usize, j: usize| Vec3::new(i as f32 / n as f32, h(i, j), j as f32 / n as f32);
+        let mut tris = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                tris.push([p(i, j), p(i + 1, j), p(i + 1, j + 1)]);
+                tris.push([p(i, j), p(i + 1, j + 1), p(i, j + 1)]);
+            }
+        }
+        tris
+    }
+
+    #[test]
+    fn node_and_triangle_layout_match_wgsl() {
+        assert_eq!(std::mem::size_of::<BvhNode>(), 32);
+        assert_eq!(std::mem::offset_of!(BvhNode, prim_count), 12);
+        assert_eq!(std::mem::offset_of!(BvhNode, max), 16);
+        assert_eq!(std::mem::offset_of!(BvhNode, first_index), 28);
+        assert_eq!(std::mem::size_of::<GpuTriangle>(), 48);
+        assert_eq!(std::mem::offset_of!(GpuTriangle, material), 12);
+        assert_eq!(std::mem::offset_of!(GpuTriangle, v1), 16);
+        assert_eq!(std::mem::offset_of!(GpuTriangle, source_index), 28);
+        assert_eq!(std::mem::offset_of!(GpuTriangle, v2), 32);
+    }
+
+    #[test]
+    fn empty_scene_misses() {
+        let bvh = SceneBvh::build(&[], &[]).unwrap();
+        assert!(bvh.closest_hit(Vec3::ZERO, Vec3::Z, 0.0, f32::INFINITY).is_none());
+        assert!(!bvh.occluded(Vec3::ZERO, Vec3::Z, 0.0, f32::INFINITY));
+    }
+
+    #[test]
+    fn cpu_traversal_matches_obvhs() {
+        let tris = grid(24);
+        let mats = vec![0; tris.len()];
+        let bvh = SceneBvh::build(&tris, &mats).unwrap();
+        let otris: Vec<Triangle> =
+            tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
+        let obvh = build_bvh2_from_tris(&otris, BvhBuildParams::fastest_build(), &mut Duration::default().clone());
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut rnd = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut hits = 0;
+        for _ in 0..4000 {
+            let o = Vec3::new(rnd() * 1.4 - 0.2, 1.0 + rnd(), rnd() * 1.4 - 0.2);
+            let target = Vec3::new(rnd(), rnd() * 0.2, rnd());
+            let d = (target - o).normalize();
+            let ours = bvh.closest_hit(o, d, 0.0, f32::INFINITY);
+            let mut oh = RayHit::none();
+            let ray = Ray::new_inf(o.into(), d.into());
+            let theirs = obvh
+                .ray_traverse(ray, &mut oh, |r, id| otris[obvh.primitive_indices[id] as usize].intersect(r))
+                .then(|| (obvh.primitive_indices[oh.primitive_id as usize], oh.t));
+            match (ours, theirs) {
+                (Some(h), Some((src, t))) => {
+                    hits += 1;
+                    assert!((h.t - t).abs() <= 1e-5 * t, "t {} vs {}", h.t, t);
+                    let ours_src = bvh.triangles[h.triangle as usize].source_index;
+                    // A ray through a shared edge may pick either neighbour, at the same t.
+                    if ours_src != src {
+                        assert!((h.t - t).abs() <= 1e-6 * t);
+                    }
+                }
+                (None, None) => {}
+                (a, b) => panic!("disagree: ours {a:?} obvhs {b:?} for o={o} d={d}"),
+            }
+        }
+        assert!(hits > 1000, "test rays must mostly hit ({hits})");
+    }
+}

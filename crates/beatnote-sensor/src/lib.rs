@@ -1,0 +1,17 @@
+//! Sensor model of beatnote: modulation elements, their line spectra, the frames a
+//! pixel records and their decode to path length, as plain f64 Rust. This is the
+//! reference the GPU modulation/decode stage is tested against (SPEC §3–§6).
+//!
+//! - [`phase`]: exact range-reduced phase of a histogram position (shared with WGSL).
+//! - [`element`]: modulating elements as Fourier series; chains multiply.
+//! - [`frames`]: a measurement → the frame table the GPU evaluates.
+//! - [`decode`]: reference histogram → phasor → frames → decoded path length.
+
+pub mod config;
+pub mod decode;
+pub mod element;
+pub mod frames;
+pub mod phase;
+
+pub use config::{SensorConfig, SensorConfigError, SensorKind, Waveform};
+pub use num_complex::Complex64;
