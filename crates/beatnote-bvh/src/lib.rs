@@ -90,7 +90,11 @@ impl SceneBvh {
         }
         let tris: Vec<Triangle> = triangles
             .iter()
-            .map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() })
+            .map(|t| Triangle {
+                v0: t[0].into(),
+                v1: t[1].into(),
+                v2: t[2].into(),
+            })
             .collect();
         let bvh = {
             let mut build_time = Duration::default();
@@ -123,9 +127,16 @@ impl SceneBvh {
             .collect();
         let max_depth = tree_depth(&nodes);
         if max_depth > GPU_STACK_SIZE {
-            return Err(BvhError::TooDeep { depth: max_depth, limit: GPU_STACK_SIZE });
+            return Err(BvhError::TooDeep {
+                depth: max_depth,
+                limit: GPU_STACK_SIZE,
+            });
         }
-        Ok(Self { nodes, triangles, max_depth })
+        Ok(Self {
+            nodes,
+            triangles,
+            max_depth,
+        })
     }
 
     /// Closest hit along `origin + t·dir`, t in (t_min, t_max). CPU twin of
@@ -134,7 +145,10 @@ impl SceneBvh {
         let mut best: Option<Hit> = None;
         let mut t_far = t_max;
         self.traverse(origin, dir, t_min, &mut t_far, |tri_index, hit| {
-            best = Some(Hit { triangle: tri_index as u32, ..hit });
+            best = Some(Hit {
+                triangle: tri_index as u32,
+                ..hit
+            });
             false
         });
         best
@@ -169,14 +183,25 @@ impl SceneBvh {
         while sp > 0 {
             sp -= 1;
             let node = &self.nodes[stack[sp] as usize];
-            if !ray_box(origin, inv_dir, t_min, *t_far, node.min.into(), node.max.into()) {
+            if !ray_box(
+                origin,
+                inv_dir,
+                t_min,
+                *t_far,
+                node.min.into(),
+                node.max.into(),
+            ) {
                 continue;
             }
             if node.prim_count > 0 {
                 for i in node.first_index..node.first_index + node.prim_count {
-                    if let Some(hit) =
-                        intersect_watertight(origin, dir, t_min, *t_far, &self.triangles[i as usize])
-                    {
+                    if let Some(hit) = intersect_watertight(
+                        origin,
+                        dir,
+                        t_min,
+                        *t_far,
+                        &self.triangles[i as usize],
+                    ) {
                         *t_far = hit.t;
                         if on_hit(i as usize, hit) {
                             return;
@@ -219,14 +244,25 @@ fn tree_depth(nodes: &[BvhNode]) -> usize {
 /// 1/x per component, finite for zero components (so 0·inv is never NaN).
 pub fn safe_inverse(d: Vec3) -> Vec3 {
     let f = |x: f32| {
-        if x.abs() < 1e-30 { 1e30f32.copysign(x) } else { 1.0 / x }
+        if x.abs() < 1e-30 {
+            1e30f32.copysign(x)
+        } else {
+            1.0 / x
+        }
     };
     Vec3::new(f(d.x), f(d.y), f(d.z))
 }
 
 /// Slab test. The far distance is widened by 2γ₃ (Ize 2013) so a box that a
 /// watertight triangle test would hit is never culled by rounding.
-pub fn ray_box(origin: Vec3, inv_dir: Vec3, t_min: f32, t_max: f32, bmin: Vec3, bmax: Vec3) -> bool {
+pub fn ray_box(
+    origin: Vec3,
+    inv_dir: Vec3,
+    t_min: f32,
+    t_max: f32,
+    bmin: Vec3,
+    bmax: Vec3,
+) -> bool {
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
     let near = t0.min(t1).max_element().max(t_min);
@@ -237,9 +273,21 @@ pub fn ray_box(origin: Vec3, inv_dir: Vec3, t_min: f32, t_max: f32, bmin: Vec3, 
 /// Watertight ray–triangle intersection (Woop, Benthin, Wald, JCGT 2013): no ray
 /// passes between two triangles that share an edge, whatever the scale. Twin of
 /// `intersect_triangle` in shaders/shared/geometry.wgsl.
-pub fn intersect_watertight(origin: Vec3, dir: Vec3, t_min: f32, t_max: f32, tri: &GpuTriangle) -> Option<Hit> {
+pub fn intersect_watertight(
+    origin: Vec3,
+    dir: Vec3,
+    t_min: f32,
+    t_max: f32,
+    tri: &GpuTriangle,
+) -> Option<Hit> {
     let abs = dir.abs();
-    let kz = if abs.x > abs.y { if abs.x > abs.z { 0 } else { 2 } } else if abs.y > abs.z { 1 } else { 2 };
+    let kz = if abs.x > abs.y {
+        if abs.x > abs.z { 0 } else { 2 }
+    } else if abs.y > abs.z {
+        1
+    } else {
+        2
+    };
     let mut kx = (kz + 1) % 3;
     let mut ky = (kx + 1) % 3;
     if dir[kz] < 0.0 {
@@ -268,17 +316,21 @@ pub fn intersect_watertight(origin: Vec3, dir: Vec3, t_min: f32, t_max: f32, tri
     if det == 0.0 || !det.is_finite() {
         return None;
     }
-    let az = sz * a[kz];
-    let bz = sz * b[kz];
-    let cz = sz * c[kz];
-    let t_scaled = u * az + v * bz + w * cz;
     let inv_det = 1.0 / det;
-    let t = t_scaled * inv_det;
+    // The edge tests decide hit or miss (watertight); the distance comes from the
+    // plane equation, whose rounding does not grow with the shear (grazing rays).
+    let n = (v1 - v0).cross(v2 - v0);
+    let t = n.dot(a) / n.dot(dir);
     if !(t > t_min && t < t_max) {
         return None;
     }
     // Barycentrics: u weighs v0, v weighs v1, w weighs v2 in this formulation.
-    Some(Hit { t, u: v * inv_det, v: w * inv_det, triangle: u32::MAX })
+    Some(Hit {
+        t,
+        u: v * inv_det,
+        v: w * inv_det,
+        triangle: u32::MAX,
+    })
 }
 
 /// Converts to obvhs's vector type (tests use obvhs as an independent oracle).
@@ -321,7 +373,10 @@ mod tests {
     #[test]
     fn empty_scene_misses() {
         let bvh = SceneBvh::build(&[], &[]).unwrap();
-        assert!(bvh.closest_hit(Vec3::ZERO, Vec3::Z, 0.0, f32::INFINITY).is_none());
+        assert!(
+            bvh.closest_hit(Vec3::ZERO, Vec3::Z, 0.0, f32::INFINITY)
+                .is_none()
+        );
         assert!(!bvh.occluded(Vec3::ZERO, Vec3::Z, 0.0, f32::INFINITY));
     }
 
@@ -330,12 +385,24 @@ mod tests {
         let tris = grid(24);
         let mats = vec![0; tris.len()];
         let bvh = SceneBvh::build(&tris, &mats).unwrap();
-        let otris: Vec<Triangle> =
-            tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
-        let obvh = build_bvh2_from_tris(&otris, BvhBuildParams::fastest_build(), &mut Duration::default().clone());
+        let otris: Vec<Triangle> = tris
+            .iter()
+            .map(|t| Triangle {
+                v0: t[0].into(),
+                v1: t[1].into(),
+                v2: t[2].into(),
+            })
+            .collect();
+        let obvh = build_bvh2_from_tris(
+            &otris,
+            BvhBuildParams::fastest_build(),
+            &mut Duration::default().clone(),
+        );
         let mut state = 0x9e3779b97f4a7c15u64;
         let mut rnd = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 40) as f32 / (1u64 << 24) as f32
         };
         let mut hits = 0;
@@ -347,7 +414,9 @@ mod tests {
             let mut oh = RayHit::none();
             let ray = Ray::new_inf(o.into(), d.into());
             let theirs = obvh
-                .ray_traverse(ray, &mut oh, |r, id| otris[obvh.primitive_indices[id] as usize].intersect(r))
+                .ray_traverse(ray, &mut oh, |r, id| {
+                    otris[obvh.primitive_indices[id] as usize].intersect(r)
+                })
                 .then(|| (obvh.primitive_indices[oh.primitive_id as usize], oh.t));
             match (ours, theirs) {
                 (Some(h), Some((src, t))) => {

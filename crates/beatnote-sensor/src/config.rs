@@ -75,7 +75,10 @@ pub struct SensorConfigError {
 }
 
 fn err(field: &'static str, message: impl Into<String>) -> SensorConfigError {
-    SensorConfigError { field, message: message.into() }
+    SensorConfigError {
+        field,
+        message: message.into(),
+    }
 }
 
 impl SensorConfig {
@@ -96,7 +99,10 @@ impl SensorConfig {
     /// Checks every field; the error names the field and what would fix it.
     pub fn validate(&self) -> Result<(), SensorConfigError> {
         if self.frequencies_hz.is_empty() {
-            return Err(err("frequencies_hz", "needs at least one frequency, e.g. [30e6]"));
+            return Err(err(
+                "frequencies_hz",
+                "needs at least one frequency, e.g. [30e6]",
+            ));
         }
         for &f in &self.frequencies_hz {
             if !(f.is_finite() && f > 0.0) {
@@ -125,10 +131,16 @@ impl SensorConfig {
             return Err(err("phase_steps_deg", "phase steps must be finite degrees"));
         }
         if !(self.exposure_s.is_finite() && self.exposure_s > 0.0) {
-            return Err(err("exposure_s", format!("{} s must be positive", self.exposure_s)));
+            return Err(err(
+                "exposure_s",
+                format!("{} s must be positive", self.exposure_s),
+            ));
         }
         if !(self.range_min_m.is_finite() && self.range_min_m >= 0.0) {
-            return Err(err("range_min_m", format!("{} m must be ≥ 0", self.range_min_m)));
+            return Err(err(
+                "range_min_m",
+                format!("{} m must be ≥ 0", self.range_min_m),
+            ));
         }
         if !(self.amplitude_floor.is_finite() && (0.0..1.0).contains(&self.amplitude_floor)) {
             return Err(err(
@@ -137,7 +149,10 @@ impl SensorConfig {
             ));
         }
         if self.harmonics == 0 || self.harmonics > 63 {
-            return Err(err("harmonics", format!("{} must be in 1..=63", self.harmonics)));
+            return Err(err(
+                "harmonics",
+                format!("{} must be in 1..=63", self.harmonics),
+            ));
         }
         Ok(())
     }

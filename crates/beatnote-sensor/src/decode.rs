@@ -37,8 +37,9 @@ impl PixelHistogram<'_> {
 pub fn phasor(frequency_hz: f64, h: &PixelHistogram) -> Complex64 {
     (0..h.bins.len())
         .filter_map(|b| {
-            h.bin_mean_path_m(b)
-                .map(|l| h.bins[b][0] as f64 * Complex64::from_polar(1.0, -TAU * cycles_f64(frequency_hz, l)))
+            h.bin_mean_path_m(b).map(|l| {
+                h.bins[b][0] as f64 * Complex64::from_polar(1.0, -TAU * cycles_f64(frequency_hz, l))
+            })
         })
         .sum()
 }
@@ -51,7 +52,11 @@ pub fn frames(table: &FrameTable, h: &PixelHistogram) -> Vec<f64> {
 
 pub fn frames_from_phasors(table: &FrameTable, phasors: &[Complex64]) -> Vec<f64> {
     (0..table.frames)
-        .map(|k| (0..table.lines()).map(|j| (table.coeff(k, j) * phasors[j]).re).sum())
+        .map(|k| {
+            (0..table.lines())
+                .map(|j| (table.coeff(k, j) * phasors[j]).re)
+                .sum()
+        })
         .collect()
 }
 
@@ -73,7 +78,11 @@ pub struct Decoded {
 /// N-bucket lock-in decode: Z = Σ_k w_k I_k, φ = arg(Z / response), then the path
 /// in [window_start, window_start + λ) (SPEC §6).
 pub fn decode(table: &FrameTable, frames: &[f64]) -> Decoded {
-    let z: Complex64 = frames.iter().zip(&table.decode_weight).map(|(i, w)| w * i).sum();
+    let z: Complex64 = frames
+        .iter()
+        .zip(&table.decode_weight)
+        .map(|(i, w)| w * i)
+        .sum();
     let ratio = z / table.response;
     let amplitude = ratio.norm();
     let mut cycles = ratio.arg() / TAU;
@@ -86,7 +95,13 @@ pub fn decode(table: &FrameTable, frames: &[f64]) -> Decoded {
     let lambda = table.wavelength_m();
     let wraps = (table.window_start_m / lambda - cycles).ceil() as i64;
     let has_return = amplitude > 0.0 && amplitude.is_finite();
-    Decoded { phase_cycles: cycles, wraps, path_m: (wraps as f64 + cycles) * lambda, amplitude, has_return }
+    Decoded {
+        phase_cycles: cycles,
+        wraps,
+        path_m: (wraps as f64 + cycles) * lambda,
+        amplitude,
+        has_return,
+    }
 }
 
 /// Radial distance from the camera of a surface seen along unit direction d̂, given
@@ -110,7 +125,11 @@ mod tests {
         let b = (rel / width as f64) as usize;
         bins.resize(33, [0.0; 2]);
         bins[b] = [0.7, (0.7 * (rel - b as f64 * width as f64)) as f32];
-        PixelHistogram { origin_quanta, bin_width_m: width, bins }
+        PixelHistogram {
+            origin_quanta,
+            bin_width_m: width,
+            bins,
+        }
     }
 
     #[test]
@@ -124,8 +143,16 @@ mod tests {
                 let mut bins = Vec::new();
                 let h = single_path(path, &mut bins);
                 let d = decode(&table, &frames(&table, &h));
-                assert!((d.path_m - path).abs() < 1e-9 * path.max(1.0), "{waveform:?} {path}: {}", d.path_m);
-                assert!((d.amplitude - 0.7).abs() < 1e-6, "amplitude {}", d.amplitude);
+                assert!(
+                    (d.path_m - path).abs() < 1e-9 * path.max(1.0),
+                    "{waveform:?} {path}: {}",
+                    d.path_m
+                );
+                assert!(
+                    (d.amplitude - 0.7).abs() < 1e-6,
+                    "amplitude {}",
+                    d.amplitude
+                );
                 assert!(table.image.norm() < 1e-12 * table.response.norm());
             }
         }
@@ -150,7 +177,8 @@ mod tests {
     fn two_path_mixed_pixel_decodes_arg_of_sum() {
         // SPEC §10.3.
         let f = 30e6;
-        let table = Measurement::homodyne(&SensorConfig::homodyne(Waveform::Sine, f))[0].frame_table();
+        let table =
+            Measurement::homodyne(&SensorConfig::homodyne(Waveform::Sine, f))[0].frame_table();
         let (l1, a1, l2, a2) = (2.0, 1.0, 2.6, 0.4);
         let mut bins = vec![[0.0f32; 2]; 1001];
         let origin_quanta = (1.9 / PATH_QUANTUM_M) as u32;
@@ -159,12 +187,21 @@ mod tests {
             let b = (rel / 1e-3) as usize;
             bins[b] = [a as f32, (a * (rel - b as f64 * 1e-3f32 as f64)) as f32];
         }
-        let h = PixelHistogram { origin_quanta, bin_width_m: 1e-3, bins: &bins };
+        let h = PixelHistogram {
+            origin_quanta,
+            bin_width_m: 1e-3,
+            bins: &bins,
+        };
         let d = decode(&table, &frames(&table, &h));
         let w = TAU * f / C_M_PER_S;
-        let sum = a1 * Complex64::from_polar(1.0, -w * l1) + a2 * Complex64::from_polar(1.0, -w * l2);
+        let sum =
+            a1 * Complex64::from_polar(1.0, -w * l1) + a2 * Complex64::from_polar(1.0, -w * l2);
         let want = (-sum.arg()).rem_euclid(TAU) / TAU;
-        assert!((d.phase_cycles - want).abs() < 1e-7, "{} vs {want}", d.phase_cycles);
+        assert!(
+            (d.phase_cycles - want).abs() < 1e-7,
+            "{} vs {want}",
+            d.phase_cycles
+        );
     }
 
     #[test]
@@ -173,7 +210,9 @@ mod tests {
         for light in [[0.0, 0.0, 0.0], [0.1, -0.05, 0.02]] {
             let r = 1.7;
             let p = [d[0] * r, d[1] * r, d[2] * r];
-            let back = ((p[0] - light[0]).powi(2) + (p[1] - light[1]).powi(2) + (p[2] - light[2]).powi(2)).sqrt();
+            let back =
+                ((p[0] - light[0]).powi(2) + (p[1] - light[1]).powi(2) + (p[2] - light[2]).powi(2))
+                    .sqrt();
             let path = r + back;
             let dl = d[0] * light[0] + d[1] * light[1] + d[2] * light[2];
             let l2 = light[0] * light[0] + light[1] * light[1] + light[2] * light[2];

@@ -70,13 +70,19 @@ pub const LINE_MERGE_HZ: f64 = 1e-4;
 /// Spectrum of a chain of elements in series (their product), equal lines merged,
 /// sorted by frequency.
 pub fn chain_lines(chain: &[Element], max_harmonic: u32) -> Vec<Line> {
-    let mut lines = vec![Line { frequency_hz: 0.0, coeff: 1.0.into() }];
+    let mut lines = vec![Line {
+        frequency_hz: 0.0,
+        coeff: 1.0.into(),
+    }];
     for element in chain {
         let own = element.lines(max_harmonic);
         let mut next = Vec::with_capacity(lines.len() * own.len());
         for a in &lines {
             for b in &own {
-                next.push(Line { frequency_hz: a.frequency_hz + b.frequency_hz, coeff: a.coeff * b.coeff });
+                next.push(Line {
+                    frequency_hz: a.frequency_hz + b.frequency_hz,
+                    coeff: a.coeff * b.coeff,
+                });
             }
         }
         lines = merge_lines(next);
@@ -113,7 +119,11 @@ mod tests {
 
     #[test]
     fn sine_series_is_exact() {
-        let e = Element { shape: Shape::Sine { depth: 0.8 }, frequency_hz: 3.0, phase_rad: 0.4 };
+        let e = Element {
+            shape: Shape::Sine { depth: 0.8 },
+            frequency_hz: 3.0,
+            phase_rad: 0.4,
+        };
         let lines = e.lines(5);
         assert_eq!(lines.len(), 3);
         for t in [0.0, 0.1, 0.37] {
@@ -130,7 +140,11 @@ mod tests {
         assert!(s.coefficient(2).norm() < 1e-15);
         assert!((s.coefficient(3).re + 1.0 / (3.0 * PI)).abs() < 1e-15);
         // The series converges to the square wave away from its edges.
-        let e = Element { shape: s, frequency_hz: 1.0, phase_rad: 0.0 };
+        let e = Element {
+            shape: s,
+            frequency_hz: 1.0,
+            phase_rad: 0.0,
+        };
         let lines = e.lines(601);
         assert!((eval(&lines, 0.1) - 1.0).abs() < 3e-3);
         assert!(eval(&lines, 0.4).abs() < 3e-3);
@@ -138,8 +152,16 @@ mod tests {
 
     #[test]
     fn chain_of_two_multiplies() {
-        let a = Element { shape: Shape::Sine { depth: 1.0 }, frequency_hz: 5.0, phase_rad: 0.0 };
-        let b = Element { shape: Shape::Sine { depth: 0.5 }, frequency_hz: 7.0, phase_rad: 1.0 };
+        let a = Element {
+            shape: Shape::Sine { depth: 1.0 },
+            frequency_hz: 5.0,
+            phase_rad: 0.0,
+        };
+        let b = Element {
+            shape: Shape::Sine { depth: 0.5 },
+            frequency_hz: 7.0,
+            phase_rad: 1.0,
+        };
         let lines = chain_lines(&[a, b], 3);
         assert_eq!(lines.len(), 9); // 0, ±2, ±5, ±7, ±12
         let ea = a.lines(3);

@@ -55,7 +55,11 @@ pub struct FrameTable {
 }
 
 fn sinc(x: f64) -> f64 {
-    if x.abs() < 1e-8 { 1.0 - x * x / 6.0 } else { x.sin() / x }
+    if x.abs() < 1e-8 {
+        1.0 - x * x / 6.0
+    } else {
+        x.sin() / x
+    }
 }
 
 impl Measurement {
@@ -69,13 +73,21 @@ impl Measurement {
             .frequencies_hz
             .iter()
             .map(|&f| Measurement {
-                emit: vec![Element { shape, frequency_hz: f, phase_rad: 0.0 }],
+                emit: vec![Element {
+                    shape,
+                    frequency_hz: f,
+                    phase_rad: 0.0,
+                }],
                 frames: config
                     .phase_steps_deg
                     .iter()
                     .enumerate()
                     .map(|(k, psi)| FrameSpec {
-                        demod: vec![Element { shape, frequency_hz: f, phase_rad: psi.to_radians() }],
+                        demod: vec![Element {
+                            shape,
+                            frequency_hz: f,
+                            phase_rad: psi.to_radians(),
+                        }],
                         start_s: k as f64 * config.exposure_s,
                         exposure_s: config.exposure_s,
                     })
@@ -114,7 +126,10 @@ impl Measurement {
                         c = c.conj();
                     }
                     let f = nu.frequency_hz.abs();
-                    let j = match line_hz.iter().position(|&x| (x - f).abs() <= crate::element::LINE_MERGE_HZ) {
+                    let j = match line_hz
+                        .iter()
+                        .position(|&x| (x - f).abs() <= crate::element::LINE_MERGE_HZ)
+                    {
                         Some(j) => j,
                         None => {
                             line_hz.push(f);
@@ -141,7 +156,11 @@ impl Measurement {
         let decode_weight: Vec<Complex64> = (0..frames)
             .map(|k| {
                 let c = coeff[k * nl + target];
-                if c.norm() > 0.0 { c / c.norm() } else { 0.0.into() }
+                if c.norm() > 0.0 {
+                    c / c.norm()
+                } else {
+                    0.0.into()
+                }
             })
             .collect();
         // Z(L) for the target line alone: Σ_k w_k (c e^{−iφ} + c̄ e^{iφ})/2.
@@ -152,7 +171,16 @@ impl Measurement {
             response += decode_weight[k] * c.conj() * 0.5;
             image += decode_weight[k] * c * 0.5;
         }
-        FrameTable { line_hz, coeff, frames, decode_weight, target, response, image, window_start_m: self.window_start_m }
+        FrameTable {
+            line_hz,
+            coeff,
+            frames,
+            decode_weight,
+            target,
+            response,
+            image,
+            window_start_m: self.window_start_m,
+        }
     }
 }
 

@@ -55,8 +55,8 @@ impl PhaseKey {
         let fixed = (origin_quanta as u64)
             .wrapping_mul(self.per_quantum)
             .wrapping_add((bin as u64).wrapping_mul(self.per_bin));
-        // Top 24 bits are all an f32 in [0,1) can hold.
-        let coarse = (fixed >> 40) as f32 * (1.0 / 16777216.0);
+        // The high word alone: an f32 near c then holds c to half an ulp of itself.
+        let coarse = (fixed >> 32) as u32 as f32 * (1.0 / 4294967296.0);
         let c = coarse + self.per_metre * residual_m;
         c - c.floor()
     }
@@ -89,7 +89,10 @@ mod tests {
             let ours = key.cycles(n0, b, r) as f64;
             let exact = cycles_f64(f, path);
             // 0.5 µm at 100 GHz is 1.7e-4 cycles; we are ~1e-7.
-            assert!(wrapped_diff(ours, exact).abs() < 3e-7, "b={b} r={r}: {ours} vs {exact}");
+            assert!(
+                wrapped_diff(ours, exact).abs() < 3e-7,
+                "b={b} r={r}: {ours} vs {exact}"
+            );
         }
     }
 

@@ -1,0 +1,119 @@
+//! Device setup: Vulkan only (wgpu's GL fallback lacks what we need), the adapter's
+//! full limits (lavapipe allows 128 MiB storage bindings; wgpu's defaults are far
+//! lower), and a message that names the fix when there is no adapter.
+
+use crate::GpuError;
+
+/// A device and queue, plus what the adapter is.
+pub struct GpuContext {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter_info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    /// GPU timestamps available (per-stage timing).
+    pub timestamps: bool,
+}
+
+/// The fix to print when no Vulkan adapter exists.
+pub const NO_ADAPTER_FIX: &str = "no Vulkan adapter found. On Debian/Ubuntu install the software \
+Vulkan driver with `sudo apt-get install mesa-vulkan-drivers` (lavapipe), or install your GPU's \
+Vulkan driver; `vulkaninfo --summary` (package vulkan-tools) lists what Vulkan sees";
+
+impl GpuContext {
+    /// Opens the first Vulkan adapter matching `selector` (an index into
+    /// [`list_adapters`] or a case-insensitive substring of the adapter name), or the
+    /// default high-performance adapter.
+    pub fn new(selector: Option<&str>) -> Result<Self, GpuError> {
+        pollster::block_on(Self::new_async(selector))
+    }
+
+    async fn new_async(selector: Option<&str>) -> Result<Self, GpuError> {
+        let instance = instance();
+        let adapter = match selector {
+            None => instance
+                .request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::HighPerformance,
+                    ..Default::default()
+                })
+                .await
+                .map_err(|e| GpuError::NoAdapter(format!("{NO_ADAPTER_FIX} ({e})")))?,
+            Some(sel) => {
+                let adapters = instance.enumerate_adapters(wgpu::Backends::VULKAN).await;
+                if adapters.is_empty() {
+                    return Err(GpuError::NoAdapter(NO_ADAPTER_FIX.into()));
+                }
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                let pick = match sel.parse::<usize>() {
+                    Ok(i) => adapters.into_iter().nth(i),
+                    Err(_) => {
+                        let s = sel.to_lowercase();
+                        adapters
+                            .into_iter()
+                            .find(|a| a.get_info().name.to_lowercase().contains(&s))
+                    }
+                };
+                pick.ok_or_else(|| {
+                    GpuError::NoAdapter(format!(
+                        "no adapter matches `{sel}`; available: {}",
+                        names.join(", ")
+                    ))
+                })?
+            }
+        };
+        let adapter_info = adapter.get_info();
+        let limits = adapter.limits();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let required_features = if timestamps {
+            wgpu::Features::TIMESTAMP_QUERY
+        } else {
+            wgpu::Features::empty()
+        };
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("beatnote"),
+                required_features,
+                required_limits: limits.clone(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|e| GpuError::Device(format!("{}: {e}", adapter_info.name)))?;
+        Ok(Self {
+            device,
+            queue,
+            adapter_info,
+            limits,
+            timestamps,
+        })
+    }
+
+    /// "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({:?}, {:?})",
+            self.adapter_info.name, self.adapter_info.backend, self.adapter_info.device_type
+        )
+    }
+
+    /// Largest storage buffer binding this device accepts, bytes.
+    pub fn max_binding_bytes(&self) -> u64 {
+        self.limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size)
+    }
+}
+
+fn instance() -> wgpu::Instance {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.backends = wgpu::Backends::VULKAN;
+    wgpu::Instance::new(desc)
+}
+
+/// Names of every Vulkan adapter, in the order `--adapter INDEX` counts them.
+pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
+    pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN))
+        .iter()
+        .map(|a| a.get_info())
+        .collect()
+}

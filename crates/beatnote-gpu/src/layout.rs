@@ -1,0 +1,200 @@
+//! Every struct shared with WGSL, `#[repr(C)]` + `Pod`. Keep each in sync with the
+//! WGSL struct of the same name; `tests::layouts_match_naga` checks size and every
+//! field offset against naga's layout of the shaders.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Keep in sync with `TraceParams` in shaders/trace.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct TraceParams {
+    pub cam_pos: [f32; 3],
+    pub width: u32,
+    pub cam_fwd: [f32; 3],
+    pub height: u32,
+    pub cam_right: [f32; 3],
+    pub spp: u32,
+    pub cam_up: [f32; 3],
+    pub sampling: u32,
+    pub tile_start: u32,
+    pub tile_pixels: u32,
+    pub bins: u32,
+    pub bin_width_m: f32,
+    pub origin_mode: u32,
+    pub fixed_origin_quanta: u32,
+    pub light_count: u32,
+    pub node_count: u32,
+    pub seed: [u32; 2],
+    pub sample_begin: u32,
+    pub sample_end: u32,
+}
+
+/// Keep in sync with `PointLight` in shaders/trace.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuLight {
+    pub position: [f32; 3],
+    pub intensity_w_sr: f32,
+}
+
+/// Keep in sync with `Line` in shaders/shared/phase.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuLine {
+    /// frac(f·q/c), 64-bit fixed point as (lo, hi).
+    pub per_quantum: [u32; 2],
+    /// frac(f·Δ/c), 64-bit fixed point as (lo, hi).
+    pub per_bin: [u32; 2],
+    pub per_metre: f32,
+    pub _pad: [u32; 3],
+}
+
+impl From<beatnote_sensor::phase::PhaseKey> for GpuLine {
+    fn from(k: beatnote_sensor::phase::PhaseKey) -> Self {
+        let split = |x: u64| [x as u32, (x >> 32) as u32];
+        Self {
+            per_quantum: split(k.per_quantum),
+            per_bin: split(k.per_bin),
+            per_metre: k.per_metre,
+            _pad: [0; 3],
+        }
+    }
+}
+
+/// Keep in sync with `ModulateParams` in shaders/modulate.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct ModulateParams {
+    pub tile_pixels: u32,
+    pub bins: u32,
+    pub lines: u32,
+    pub frames: u32,
+    pub frame_offset: u32,
+    pub frames_per_pixel: u32,
+    pub _pad: [u32; 2],
+}
+
+/// Keep in sync with `DecodeParams` in shaders/decode.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct DecodeParams {
+    pub cam_fwd: [f32; 3],
+    pub width: u32,
+    pub cam_right: [f32; 3],
+    pub height: u32,
+    pub cam_up: [f32; 3],
+    pub tile_start: u32,
+    pub light_offset: [f32; 3],
+    pub tile_pixels: u32,
+    pub inv_response: [f32; 2],
+    pub wavelength_m: f32,
+    pub frames: u32,
+    pub window_whole: i32,
+    pub window_frac: f32,
+    pub frame_offset: u32,
+    pub frames_per_pixel: u32,
+}
+
+/// One decoded pixel. Keep in sync with `DecodedPixel` in shaders/decode.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct DecodedPixel {
+    /// Planar depth (along the camera axis), metres; 0 where invalid.
+    pub depth_m: f32,
+    /// Unwrapped optical path length, metres.
+    pub path_m: f32,
+    /// Target-line phase with the system phase removed, cycles in [0, 1).
+    pub phase_cycles: f32,
+    /// Whole wavelengths added by unwrapping: path = (wraps + phase_cycles)·λ.
+    pub wraps: i32,
+    /// Weight of the return (histogram weight units, W·m⁻²·sr⁻¹).
+    pub amplitude: f32,
+    /// Planar depth of the pixel-centre ray's first hit, metres; −1 on a miss.
+    pub truth_depth_m: f32,
+    /// Bit 0: a return was decoded.
+    pub flags: u32,
+    pub overflow_samples: u32,
+}
+
+pub const FLAG_RETURN: u32 = 1;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shaders;
+    use std::mem::{offset_of, size_of};
+
+    fn wgsl_layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
+        for (_, ty) in module.types.iter() {
+            if ty.name.as_deref() == Some(name)
+                && let naga::TypeInner::Struct { members, span } = &ty.inner
+            {
+                return (
+                    *span,
+                    members
+                        .iter()
+                        .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+                        .collect(),
+                );
+            }
+        }
+        panic!("struct {name} not found in WGSL");
+    }
+
+    macro_rules! check {
+        ($module:expr, $wgsl:literal, $ty:ty, [$($field:ident => $wfield:literal),* $(,)?]) => {{
+            let (span, members) = wgsl_layout($module, $wgsl);
+            assert_eq!(span as usize, size_of::<$ty>(), "size of {}", $wgsl);
+            $(
+                let off = members.iter().find(|(n, _)| n == $wfield).unwrap_or_else(|| panic!("{}.{}", $wgsl, $wfield)).1;
+                assert_eq!(off as usize, offset_of!($ty, $field), "{}.{}", $wgsl, $wfield);
+            )*
+        }};
+    }
+
+    #[test]
+    fn layouts_match_naga() {
+        let trace = shaders::TRACE.validate().unwrap();
+        check!(&trace, "TraceParams", TraceParams, [cam_pos => "cam_pos", width => "width", cam_fwd => "cam_fwd",
+            height => "height", cam_right => "cam_right", spp => "spp", cam_up => "cam_up", sampling => "sampling",
+            tile_start => "tile_start", tile_pixels => "tile_pixels", bins => "bins", bin_width_m => "bin_width_m",
+            origin_mode => "origin_mode", fixed_origin_quanta => "fixed_origin_quanta", light_count => "light_count",
+            node_count => "node_count", seed => "seed", sample_begin => "sample_begin", sample_end => "sample_end"]);
+        check!(&trace, "PointLight", GpuLight, [position => "position", intensity_w_sr => "intensity_w_sr"]);
+        check!(&trace, "BvhNode", beatnote_bvh::BvhNode, [min => "min", prim_count => "prim_count", max => "max",
+            first_index => "first_index"]);
+        check!(&trace, "Triangle", beatnote_bvh::GpuTriangle, [v0 => "v0", material => "material", v1 => "v1",
+            source_index => "source_index", v2 => "v2"]);
+        use beatnote_transport::PixelHeader;
+        for stage in [
+            &trace,
+            &shaders::MODULATE.validate().unwrap(),
+            &shaders::DECODE.validate().unwrap(),
+        ] {
+            check!(stage, "PixelHeader", PixelHeader, [origin_quanta => "origin_quanta",
+                truth_depth_m => "truth_depth_m", overflow_samples => "overflow_samples", lit_samples => "lit_samples"]);
+        }
+        let modulate = shaders::MODULATE.validate().unwrap();
+        check!(&modulate, "Line", GpuLine, [per_quantum => "per_quantum", per_bin => "per_bin", per_metre => "per_metre"]);
+        check!(&modulate, "ModulateParams", ModulateParams, [tile_pixels => "tile_pixels", bins => "bins",
+            lines => "lines", frames => "frames", frame_offset => "frame_offset", frames_per_pixel => "frames_per_pixel"]);
+        let decode = shaders::DECODE.validate().unwrap();
+        check!(&decode, "DecodeParams", DecodeParams, [cam_fwd => "cam_fwd", width => "width", cam_right => "cam_right",
+            height => "height", cam_up => "cam_up", tile_start => "tile_start", light_offset => "light_offset",
+            tile_pixels => "tile_pixels", inv_response => "inv_response", wavelength_m => "wavelength_m",
+            frames => "frames", window_whole => "window_whole", window_frac => "window_frac",
+            frame_offset => "frame_offset", frames_per_pixel => "frames_per_pixel"]);
+        check!(&decode, "DecodedPixel", DecodedPixel, [depth_m => "depth_m", path_m => "path_m",
+            phase_cycles => "phase_cycles", wraps => "wraps", amplitude => "amplitude",
+            truth_depth_m => "truth_depth_m", flags => "flags", overflow_samples => "overflow_samples"]);
+    }
+
+    #[test]
+    fn every_shader_validates() {
+        for stage in shaders::ALL {
+            if let Err(e) = stage.validate() {
+                panic!("{e}");
+            }
+        }
+    }
+}

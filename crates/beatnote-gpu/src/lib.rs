@@ -1,0 +1,32 @@
+//! The only crate that talks to wgpu: device setup, the WGSL stages (trace →
+//! modulate → decode), buffers, tiling and readback. Every stage has a plain-Rust
+//! twin elsewhere (`beatnote_transport::reference`, `beatnote_sensor::decode`) that
+//! the tests compare against.
+
+pub mod context;
+pub mod layout;
+pub mod render;
+pub mod shaders;
+pub mod traverse;
+
+pub use context::{GpuContext, list_adapters};
+pub use render::{
+    RenderOptions, RenderResult, RenderStats, StageStats, modulate_and_decode, render,
+};
+
+/// Everything that can go wrong on the device side, with what to do about it.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("GPU: {0}")]
+    NoAdapter(String),
+    #[error("GPU device: {0}")]
+    Device(String),
+    #[error("shader {0}")]
+    Shader(String),
+    #[error("GPU validation error (a bug in beatnote, please report it): {0}")]
+    Validation(String),
+    #[error("render too large: {0}")]
+    TooLarge(String),
+    #[error("reading results back from the GPU: {0}")]
+    Readback(String),
+}

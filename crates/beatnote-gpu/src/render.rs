@@ -1,0 +1,656 @@
+//! One render: upload the scene, then per tile trace → modulate → decode, and read
+//! the decoded image back. Tiles bound the histogram memory whatever the resolution ×
+//! bins; each tile's histograms are consumed before the next tile is traced.
+
+use std::time::Instant;
+
+use beatnote_bvh::SceneBvh;
+use beatnote_sensor::frames::FrameTable;
+use beatnote_sensor::phase::PhaseKey;
+use beatnote_transport::reference::Transient;
+use beatnote_transport::{PixelHeader, TransportSetup};
+use bytemuck::Pod;
+use wgpu::util::DeviceExt;
+
+use crate::layout::*;
+use crate::{GpuContext, GpuError, shaders};
+
+const WORKGROUP: u32 = 64;
+/// Histogram memory per tile is kept under this (and under the binding limit).
+const TILE_BUDGET_BYTES: u64 = 96 << 20;
+/// Paths per trace dispatch: keeps each submission short (watchdogs, progress).
+const PATHS_PER_DISPATCH: u64 = 1 << 22;
+
+#[derive(Debug, Clone, Default)]
+pub struct RenderOptions {
+    /// Pixels per tile; None chooses the largest that fits the memory budget.
+    pub tile_pixels: Option<u32>,
+    /// Samples per trace dispatch; None chooses from `PATHS_PER_DISPATCH`.
+    pub samples_per_pass: Option<u32>,
+    /// Return every pixel's histogram (tests, `--save-transient`).
+    pub keep_transient: bool,
+    /// Return every pixel's frames.
+    pub keep_frames: bool,
+}
+
+/// Time spent in one pipeline stage over the whole render.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageStats {
+    pub name: &'static str,
+    pub seconds: f64,
+    pub dispatches: u32,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct RenderStats {
+    pub stages: Vec<StageStats>,
+    pub tiles: u32,
+    pub tile_pixels: u32,
+    /// Camera paths traced (pixels × spp).
+    pub paths: u64,
+    /// Rays cast: primary rays plus one shadow ray per light per hit.
+    pub rays_upper_bound: u64,
+    /// Bytes of histogram storage on the device.
+    pub histogram_bytes: u64,
+    /// Sample–light pairs that fell past the last bin.
+    pub overflow_samples: u64,
+    pub seconds: f64,
+}
+
+impl RenderStats {
+    fn add(&mut self, name: &'static str, seconds: f64) {
+        match self.stages.iter_mut().find(|s| s.name == name) {
+            Some(s) => {
+                s.seconds += seconds;
+                s.dispatches += 1;
+            }
+            None => self.stages.push(StageStats {
+                name,
+                seconds,
+                dispatches: 1,
+            }),
+        }
+    }
+}
+
+/// What a render returns.
+#[derive(Debug, Clone)]
+pub struct RenderResult {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major, top row first.
+    pub pixels: Vec<DecodedPixel>,
+    pub transient: Option<Transient>,
+    /// [pixel][frame] when `keep_frames`.
+    pub frames: Option<Vec<f32>>,
+    pub frames_per_pixel: usize,
+    pub stats: RenderStats,
+}
+
+fn storage<T: Pod>(ctx: &GpuContext, label: &str, data: &[T], min_items: usize) -> wgpu::Buffer {
+    // Zero-sized bindings are invalid: pad empty inputs with zeroed items.
+    let mut bytes = bytemuck::cast_slice::<T, u8>(data).to_vec();
+    let min = min_items.max(1) * std::mem::size_of::<T>();
+    if bytes.len() < min {
+        bytes.resize(min, 0);
+    }
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: &bytes,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+        })
+}
+
+fn scratch(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16),
+        usage: wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+fn uniform<T: Pod>(ctx: &GpuContext, label: &str, value: &T) -> wgpu::Buffer {
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytemuck::bytes_of(value),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        })
+}
+
+/// Copies `bytes` of `buffer` (from `offset`) back to the host.
+pub(crate) fn read_back<T: Pod>(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    offset: u64,
+    bytes: u64,
+) -> Result<Vec<T>, GpuError> {
+    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: bytes.max(4),
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(buffer, offset, &staging, 0, bytes);
+    ctx.queue.submit([enc.finish()]);
+    let slice = staging.slice(..bytes);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    wait(ctx)?;
+    rx.recv()
+        .map_err(|_| GpuError::Readback("map callback never ran".into()))?
+        .map_err(|e| GpuError::Readback(e.to_string()))?;
+    let view = slice
+        .get_mapped_range()
+        .map_err(|e| GpuError::Readback(e.to_string()))?;
+    // cast_slice needs alignment the mapping does not promise: copy bytewise.
+    let data = bytemuck::pod_collect_to_vec::<u8, T>(&view);
+    drop(view);
+    staging.unmap();
+    Ok(data)
+}
+
+pub(crate) fn wait(ctx: &GpuContext) -> Result<(), GpuError> {
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| GpuError::Device(e.to_string()))?;
+    Ok(())
+}
+
+pub(crate) struct Pipelines {
+    pub trace: wgpu::ComputePipeline,
+    pub modulate: wgpu::ComputePipeline,
+    pub decode: wgpu::ComputePipeline,
+}
+
+pub(crate) fn pipeline(
+    ctx: &GpuContext,
+    stage: &shaders::StageSource,
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    // naga first: its errors point at the shader source; wgpu's only say "invalid".
+    stage.validate().map_err(GpuError::Shader)?;
+    let module = ctx
+        .device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(stage.name),
+            source: wgpu::ShaderSource::Wgsl(stage.source().into()),
+        });
+    Ok(ctx
+        .device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(stage.name),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        }))
+}
+
+impl Pipelines {
+    pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
+        Ok(Self {
+            trace: pipeline(ctx, &shaders::TRACE)?,
+            modulate: pipeline(ctx, &shaders::MODULATE)?,
+            decode: pipeline(ctx, &shaders::DECODE)?,
+        })
+    }
+}
+
+fn bind(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &entries,
+    })
+}
+
+pub(crate) fn dispatch(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    group: &wgpu::BindGroup,
+    invocations: u32,
+) {
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, group, &[]);
+        pass.dispatch_workgroups(invocations.div_ceil(WORKGROUP), 1, 1);
+    }
+    ctx.queue.submit([enc.finish()]);
+}
+
+/// Per-measurement GPU tables (lines, coefficients, decode weights).
+struct MeasurementBuffers {
+    lines: wgpu::Buffer,
+    coeff: wgpu::Buffer,
+    weights: wgpu::Buffer,
+    line_count: u32,
+    frames: u32,
+    frame_offset: u32,
+}
+
+fn measurement_buffers(
+    ctx: &GpuContext,
+    tables: &[FrameTable],
+    bin_width_m: f32,
+) -> Vec<MeasurementBuffers> {
+    let mut offset = 0;
+    tables
+        .iter()
+        .map(|t| {
+            let lines: Vec<GpuLine> = t
+                .line_hz
+                .iter()
+                .map(|&f| PhaseKey::new(f, bin_width_m).into())
+                .collect();
+            let coeff: Vec<[f32; 2]> = t.coeff.iter().map(|c| [c.re as f32, c.im as f32]).collect();
+            let weights: Vec<[f32; 2]> = t
+                .decode_weight
+                .iter()
+                .map(|c| [c.re as f32, c.im as f32])
+                .collect();
+            let m = MeasurementBuffers {
+                lines: storage(ctx, "lines", &lines, 1),
+                coeff: storage(ctx, "coeff", &coeff, 1),
+                weights: storage(ctx, "weights", &weights, 1),
+                line_count: lines.len() as u32,
+                frames: t.frames as u32,
+                frame_offset: offset,
+            };
+            offset += t.frames as u32;
+            m
+        })
+        .collect()
+}
+
+fn decode_params(
+    setup: &TransportSetup,
+    table: &FrameTable,
+    m: &MeasurementBuffers,
+    frames_per_pixel: u32,
+) -> DecodeParams {
+    let inv = table.response.inv();
+    let lambda = table.wavelength_m();
+    let window = table.window_start_m / lambda;
+    let cam = &setup.camera;
+    DecodeParams {
+        cam_fwd: cam.forward.into(),
+        width: cam.width,
+        cam_right: cam.right.into(),
+        height: cam.height,
+        cam_up: cam.up.into(),
+        tile_start: 0,
+        light_offset: setup.decode_light_offset().into(),
+        tile_pixels: 0,
+        inv_response: [inv.re as f32, inv.im as f32],
+        wavelength_m: lambda as f32,
+        frames: m.frames,
+        window_whole: window.floor() as i32,
+        window_frac: (window - window.floor()) as f32,
+        frame_offset: m.frame_offset,
+        frames_per_pixel,
+    }
+}
+
+/// Pixels per tile: the largest multiple of the workgroup that fits the budget.
+pub fn choose_tile_pixels(
+    ctx: &GpuContext,
+    total_pixels: u32,
+    bins: u32,
+    frames_per_pixel: u32,
+) -> Result<u32, GpuError> {
+    let hist_per_pixel = (bins as u64 + 1) * 8;
+    let per_pixel = hist_per_pixel + 16 + frames_per_pixel as u64 * 4;
+    let by_binding = ctx.max_binding_bytes() / hist_per_pixel;
+    let by_budget = TILE_BUDGET_BYTES / per_pixel;
+    let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64;
+    let fit = by_binding.min(by_budget).min(by_dispatch);
+    if fit < WORKGROUP as u64 {
+        return Err(GpuError::TooLarge(format!(
+            "{bins} temporal bins need {hist_per_pixel} bytes of histogram per pixel; not even {WORKGROUP} pixels fit \
+             the {} MiB storage binding. Reduce film.temporal_bins (or widen film.bin_width_opl_m)",
+            ctx.max_binding_bytes() >> 20
+        )));
+    }
+    let fit = (fit / WORKGROUP as u64 * WORKGROUP as u64) as u32;
+    Ok(fit.min(total_pixels.div_ceil(WORKGROUP) * WORKGROUP))
+}
+
+/// Renders `setup` over `bvh` and decodes every measurement table; the decoded
+/// image carries the first table's measurement.
+pub fn render(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    bvh: &SceneBvh,
+    tables: &[FrameTable],
+    options: &RenderOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RenderResult, GpuError> {
+    let start = Instant::now();
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let pipelines = Pipelines::new(ctx)?;
+    let width = setup.camera.width;
+    let height = setup.camera.height;
+    let total = width * height;
+    let frames_per_pixel: u32 = tables.iter().map(|t| t.frames as u32).sum();
+    let tile = match options.tile_pixels {
+        Some(t) => t.max(1),
+        None => choose_tile_pixels(ctx, total, setup.bins, frames_per_pixel)?,
+    };
+    let stride = setup.bins as u64 + 1;
+    let mut stats = RenderStats {
+        tile_pixels: tile,
+        histogram_bytes: tile as u64 * stride * 8,
+        ..Default::default()
+    };
+
+    let upload = Instant::now();
+    let nodes = storage(ctx, "bvh_nodes", &bvh.nodes, 1);
+    let triangles = storage(ctx, "triangles", &bvh.triangles, 1);
+    let albedo = storage(ctx, "albedo", &setup.albedo, 1);
+    let lights: Vec<GpuLight> = setup
+        .lights
+        .iter()
+        .map(|l| GpuLight {
+            position: l.position.into(),
+            intensity_w_sr: l.intensity_w_sr,
+        })
+        .collect();
+    let lights_buf = storage(ctx, "lights", &lights, 1);
+    let histogram = scratch(ctx, "histogram", tile as u64 * stride * 8);
+    let headers = scratch(ctx, "headers", tile as u64 * 16);
+    let frames = scratch(
+        ctx,
+        "frames",
+        tile as u64 * frames_per_pixel.max(1) as u64 * 4,
+    );
+    let decoded = scratch(
+        ctx,
+        "decoded",
+        total as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+    );
+    let measurements = measurement_buffers(ctx, tables, setup.bin_width_m);
+    let cam = &setup.camera;
+    let mut trace_params = TraceParams {
+        cam_pos: cam.position.into(),
+        width,
+        cam_fwd: cam.forward.into(),
+        height,
+        cam_right: cam.right.into(),
+        spp: setup.spp,
+        cam_up: cam.up.into(),
+        sampling: if setup.center_sampling { 0 } else { 1 },
+        tile_start: 0,
+        tile_pixels: 0,
+        bins: setup.bins,
+        bin_width_m: setup.bin_width_m,
+        origin_mode: setup.fixed_origin_quanta.is_some() as u32,
+        fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
+        light_count: setup.lights.len() as u32,
+        node_count: bvh.nodes.len() as u32,
+        seed: setup.seed,
+        sample_begin: 0,
+        sample_end: 0,
+    };
+    let trace_uniform = uniform(ctx, "trace_params", &trace_params);
+    let trace_group = bind(
+        ctx,
+        &pipelines.trace,
+        &[
+            &trace_uniform,
+            &nodes,
+            &triangles,
+            &albedo,
+            &lights_buf,
+            &histogram,
+            &headers,
+        ],
+    );
+    let mod_uniforms: Vec<(wgpu::Buffer, wgpu::BindGroup)> = measurements
+        .iter()
+        .map(|m| {
+            let u = uniform(ctx, "modulate_params", &ModulateParams::default());
+            let g = bind(
+                ctx,
+                &pipelines.modulate,
+                &[&u, &m.lines, &m.coeff, &histogram, &headers, &frames],
+            );
+            (u, g)
+        })
+        .collect();
+    let dec_params: Vec<DecodeParams> = tables
+        .iter()
+        .zip(&measurements)
+        .map(|(t, m)| decode_params(setup, t, m, frames_per_pixel))
+        .collect();
+    let dec_uniform = uniform(
+        ctx,
+        "decode_params",
+        &dec_params.first().copied().unwrap_or_default(),
+    );
+    let decode_group = measurements.first().map(|m| {
+        bind(
+            ctx,
+            &pipelines.decode,
+            &[&dec_uniform, &m.weights, &frames, &headers, &decoded],
+        )
+    });
+    stats.add("upload", upload.elapsed().as_secs_f64());
+
+    let samples_per_pass = options
+        .samples_per_pass
+        .unwrap_or_else(|| (PATHS_PER_DISPATCH / tile as u64).clamp(1, u32::MAX as u64) as u32)
+        .max(1);
+    let mut transient = options.keep_transient.then(|| Transient {
+        first_pixel: 0,
+        headers: Vec::with_capacity(total as usize),
+        histogram: Vec::with_capacity(total as usize * stride as usize),
+        bins: setup.bins,
+        bin_width_m: setup.bin_width_m,
+    });
+    let mut all_frames = options
+        .keep_frames
+        .then(|| Vec::with_capacity(total as usize * frames_per_pixel as usize));
+    let work_total = total as f64 * setup.spp as f64;
+    let mut tile_start = 0;
+    while tile_start < total {
+        let count = tile.min(total - tile_start);
+        trace_params.tile_start = tile_start;
+        trace_params.tile_pixels = count;
+        let mut s = 0;
+        while s < setup.spp || s == 0 {
+            let t = Instant::now();
+            trace_params.sample_begin = s;
+            trace_params.sample_end = (s + samples_per_pass).min(setup.spp);
+            ctx.queue
+                .write_buffer(&trace_uniform, 0, bytemuck::bytes_of(&trace_params));
+            dispatch(ctx, &pipelines.trace, &trace_group, count);
+            wait(ctx)?;
+            stats.add("trace", t.elapsed().as_secs_f64());
+            progress(
+                (tile_start as f64 * setup.spp as f64
+                    + count as f64 * trace_params.sample_end as f64)
+                    / work_total,
+            );
+            s = trace_params.sample_end.max(1);
+        }
+        let t = Instant::now();
+        for (m, (u, g)) in measurements.iter().zip(&mod_uniforms) {
+            let p = ModulateParams {
+                tile_pixels: count,
+                bins: setup.bins,
+                lines: m.line_count,
+                frames: m.frames,
+                frame_offset: m.frame_offset,
+                frames_per_pixel,
+                _pad: [0; 2],
+            };
+            ctx.queue.write_buffer(u, 0, bytemuck::bytes_of(&p));
+            dispatch(ctx, &pipelines.modulate, g, count);
+        }
+        wait(ctx)?;
+        stats.add("modulate", t.elapsed().as_secs_f64());
+        if let Some(group) = &decode_group {
+            let t = Instant::now();
+            let mut p = dec_params[0];
+            p.tile_start = tile_start;
+            p.tile_pixels = count;
+            ctx.queue
+                .write_buffer(&dec_uniform, 0, bytemuck::bytes_of(&p));
+            dispatch(ctx, &pipelines.decode, group, count);
+            wait(ctx)?;
+            stats.add("decode", t.elapsed().as_secs_f64());
+        }
+        if let Some(tr) = transient.as_mut() {
+            tr.headers.extend(read_back::<PixelHeader>(
+                ctx,
+                &headers,
+                0,
+                count as u64 * 16,
+            )?);
+            tr.histogram.extend(read_back::<[f32; 2]>(
+                ctx,
+                &histogram,
+                0,
+                count as u64 * stride * 8,
+            )?);
+        }
+        if let Some(f) = all_frames.as_mut() {
+            f.extend(read_back::<f32>(
+                ctx,
+                &frames,
+                0,
+                count as u64 * frames_per_pixel as u64 * 4,
+            )?);
+        }
+        stats.tiles += 1;
+        tile_start += count;
+    }
+    let t = Instant::now();
+    let pixels: Vec<DecodedPixel> = read_back(
+        ctx,
+        &decoded,
+        0,
+        total as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+    )?;
+    stats.add("readback", t.elapsed().as_secs_f64());
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Validation(e.to_string()));
+    }
+    stats.paths = total as u64 * setup.spp as u64;
+    stats.rays_upper_bound = stats.paths * (1 + setup.lights.len() as u64);
+    stats.overflow_samples = pixels.iter().map(|p| p.overflow_samples as u64).sum();
+    stats.seconds = start.elapsed().as_secs_f64();
+    Ok(RenderResult {
+        width,
+        height,
+        pixels,
+        transient,
+        frames: all_frames,
+        frames_per_pixel: frames_per_pixel as usize,
+        stats,
+    })
+}
+
+/// Runs only the modulation and decode stages over given histograms (tests: exact
+/// phases at 100 GHz, mixed pixels, the GPU against the f64 reference).
+pub fn modulate_and_decode(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    transient: &Transient,
+    tables: &[FrameTable],
+) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let pipelines = Pipelines::new(ctx)?;
+    let count = transient.headers.len() as u32;
+    let frames_per_pixel: u32 = tables.iter().map(|t| t.frames as u32).sum();
+    let histogram = storage(ctx, "histogram", &transient.histogram, 1);
+    let headers = storage(ctx, "headers", &transient.headers, 1);
+    let frames = scratch(ctx, "frames", count as u64 * frames_per_pixel as u64 * 4);
+    let decoded = scratch(
+        ctx,
+        "decoded",
+        count as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+    );
+    let measurements = measurement_buffers(ctx, tables, transient.bin_width_m);
+    for m in &measurements {
+        let p = ModulateParams {
+            tile_pixels: count,
+            bins: transient.bins,
+            lines: m.line_count,
+            frames: m.frames,
+            frame_offset: m.frame_offset,
+            frames_per_pixel,
+            _pad: [0; 2],
+        };
+        let u = uniform(ctx, "modulate_params", &p);
+        let g = bind(
+            ctx,
+            &pipelines.modulate,
+            &[&u, &m.lines, &m.coeff, &histogram, &headers, &frames],
+        );
+        dispatch(ctx, &pipelines.modulate, &g, count);
+    }
+    let mut p = decode_params(setup, &tables[0], &measurements[0], frames_per_pixel);
+    p.tile_start = transient.first_pixel;
+    p.tile_pixels = count;
+    let u = uniform(ctx, "decode_params", &p);
+    // The decoded buffer is indexed by absolute pixel: size it to cover first_pixel.
+    let decoded_all = if transient.first_pixel == 0 {
+        decoded
+    } else {
+        scratch(
+            ctx,
+            "decoded",
+            (transient.first_pixel + count) as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+        )
+    };
+    let g = bind(
+        ctx,
+        &pipelines.decode,
+        &[
+            &u,
+            &measurements[0].weights,
+            &frames,
+            &headers,
+            &decoded_all,
+        ],
+    );
+    dispatch(ctx, &pipelines.decode, &g, count);
+    wait(ctx)?;
+    let px = std::mem::size_of::<DecodedPixel>() as u64;
+    let out = read_back(
+        ctx,
+        &decoded_all,
+        transient.first_pixel as u64 * px,
+        count as u64 * px,
+    )?;
+    let f = read_back(ctx, &frames, 0, count as u64 * frames_per_pixel as u64 * 4)?;
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Validation(e.to_string()));
+    }
+    Ok((out, f))
+}

@@ -1,0 +1,69 @@
+//! Test entry point: the WGSL BVH traversal on arbitrary rays.
+
+use beatnote_bvh::SceneBvh;
+use glam::Vec3;
+
+use crate::render::{dispatch, pipeline, read_back, wait};
+use crate::{GpuContext, GpuError, shaders};
+use wgpu::util::DeviceExt;
+
+/// Closest hit of each ray: (t, source triangle index), None on a miss.
+pub fn closest_hits(
+    ctx: &GpuContext,
+    bvh: &SceneBvh,
+    rays: &[(Vec3, Vec3)],
+) -> Result<Vec<Option<(f32, u32)>>, GpuError> {
+    let p = pipeline(ctx, &shaders::TRAVERSE_TEST)?;
+    let init = |label, bytes: &[u8], usage| {
+        ctx.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytes,
+                usage,
+            })
+    };
+    let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
+    let pad = |mut v: Vec<u8>| {
+        if v.is_empty() {
+            v.resize(48, 0)
+        }
+        v
+    };
+    let nodes = init("nodes", &pad(bytemuck::cast_slice(&bvh.nodes).to_vec()), st);
+    let tris = init(
+        "tris",
+        &pad(bytemuck::cast_slice(&bvh.triangles).to_vec()),
+        st,
+    );
+    let ray_data: Vec<[f32; 8]> = rays
+        .iter()
+        .map(|(o, d)| [o.x, o.y, o.z, f32::INFINITY, d.x, d.y, d.z, 0.0])
+        .collect();
+    let ray_buf = init("rays", bytemuck::cast_slice(&ray_data), st);
+    let hits = init("hits", &vec![0u8; rays.len() * 8], st);
+    let count = init(
+        "node_count",
+        bytemuck::cast_slice(&[bvh.nodes.len() as u32, 0, 0, 0]),
+        wgpu::BufferUsages::UNIFORM,
+    );
+    let entries: Vec<wgpu::BindGroupEntry> = [&nodes, &tris, &ray_buf, &hits, &count]
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &p.get_bind_group_layout(0),
+        entries: &entries,
+    });
+    dispatch(ctx, &p, &group, rays.len() as u32);
+    wait(ctx)?;
+    let out: Vec<[u32; 2]> = read_back(ctx, &hits, 0, rays.len() as u64 * 8)?;
+    Ok(out
+        .iter()
+        .map(|h| (h[1] != u32::MAX).then(|| (f32::from_bits(h[0]), h[1])))
+        .collect())
+}

@@ -1,0 +1,774 @@
+//! The TOML scene file (schema version 1): strict parsing, validation with
+//! `file:line:col: field: message` errors, and resolution into a [`Scene`].
+//!
+//! Parsing goes in three passes over the text, each cheap: a syntax pass that keeps the
+//! spanned document (used to name the field at an error's position), a version probe
+//! (so a future schema reports "unsupported version" rather than a pile of unknown keys),
+//! and the strict serde pass. Validated values are `Spanned` so range errors point at them.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use beatnote_sensor::SensorConfig;
+use glam::{DMat3, DMat4, DVec3};
+use serde::de::{self, IgnoredAny};
+use serde::{Deserialize, Deserializer};
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+use crate::error::{Location, SceneError};
+use crate::mesh::load_mesh;
+use crate::types::*;
+
+/// Scene file schema versions this crate reads.
+pub const SUPPORTED_VERSIONS: &[i64] = &[1];
+
+/// Reads and resolves a scene file; mesh and output paths are relative to its directory.
+/// Messages name the file as `path` is written.
+pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|error| SceneError::Read {
+        path: path.to_owned(),
+        error,
+    })?;
+    let scene_dir = path.parent().unwrap_or(Path::new(""));
+    let mut scene = parse_scene_str(&text, scene_dir, &path.display().to_string())?;
+    scene.source = Some(path.to_owned());
+    Ok(scene)
+}
+
+/// Parses scene-file text. Meshes are loaded and the output directory resolved relative to
+/// `scene_dir`; `display_name` is the file name used in messages and, through its stem,
+/// the default output name. `Scene::source` is left `None`.
+pub fn parse_scene_str(
+    text: &str,
+    scene_dir: &Path,
+    display_name: &str,
+) -> Result<Scene, SceneError> {
+    let cx = Context {
+        text,
+        file: display_name,
+        doc: parse_syntax(text, display_name)?,
+    };
+    cx.check_version()?;
+    let raw: RawScene = toml::from_str(text).map_err(|e| cx.de_error(&e))?;
+    cx.resolve(raw, scene_dir)
+}
+
+fn parse_syntax<'i>(text: &'i str, file: &str) -> Result<DeTable<'i>, SceneError> {
+    DeTable::parse(text)
+        .map(Spanned::into_inner)
+        .map_err(|e| SceneError::Syntax {
+            location: Location::at(file, text, e.span().map_or(0, |s| s.start)),
+            message: e.message().to_owned(),
+        })
+}
+
+// ---------------------------------------------------------------------------------------
+// The file as written. Everything is `deny_unknown_fields`; `Spanned` where validated.
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScene {
+    /// Checked by the version probe before this pass.
+    #[serde(rename = "version")]
+    _version: IgnoredAny,
+    #[serde(default)]
+    seed: u64,
+    camera: RawCamera,
+    #[serde(default)]
+    light: Vec<RawLight>,
+    #[serde(default)]
+    mesh: Vec<RawMesh>,
+    film: RawFilm,
+    sensor: Spanned<SensorConfig>,
+    #[serde(default)]
+    output: RawOutput,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCamera {
+    position_m: Spanned<[f64; 3]>,
+    look_at_m: Spanned<[f64; 3]>,
+    up: Option<Spanned<[f64; 3]>>,
+    fov_deg: Spanned<f64>,
+    resolution: Spanned<[u32; 2]>,
+    spp: Option<Spanned<u32>>,
+    sampling: Option<Spanned<RawSampling>>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "snake_case")]
+enum RawSampling {
+    Center,
+    Jittered,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLight {
+    #[serde(rename = "type")]
+    kind: LightKind,
+    power_w: Spanned<f64>,
+    position_m: Option<Spanned<[f64; 3]>>,
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum LightKind {
+    Point,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMesh {
+    file: Spanned<String>,
+    albedo: Option<Spanned<f64>>,
+    translation_m: Option<Spanned<[f64; 3]>>,
+    rotation_deg: Option<Spanned<[f64; 3]>>,
+    scale: Option<Spanned<Scale>>,
+}
+
+/// `scale = 2.0` or `scale = [sx, sy, sz]`. Hand-written (not `untagged`) so a wrong value
+/// gets a message saying what is expected and keeps its span.
+struct Scale([f64; 3]);
+
+impl<'de> Deserialize<'de> for Scale {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct ScaleVisitor;
+        impl<'de> de::Visitor<'de> for ScaleVisitor {
+            type Value = Scale;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array [sx, sy, sz]")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Scale, E> {
+                Ok(Scale([v; 3]))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Scale, E> {
+                Ok(Scale([v as f64; 3]))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Scale, E> {
+                Ok(Scale([v as f64; 3]))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, seq: A) -> Result<Scale, A::Error> {
+                Deserialize::deserialize(de::value::SeqAccessDeserializer::new(seq)).map(Scale)
+            }
+        }
+        deserializer.deserialize_any(ScaleVisitor)
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFilm {
+    bin_width_opl_m: Spanned<f64>,
+    temporal_bins: Spanned<u32>,
+    origin: Option<Spanned<RawOrigin>>,
+    start_opl_m: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "snake_case")]
+enum RawOrigin {
+    FirstHit,
+    Fixed,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawOutput {
+    directory: Option<Spanned<String>>,
+    name: Option<Spanned<String>>,
+}
+
+/// Only `version`, read leniently (other keys ignored) before the strict pass.
+#[derive(Deserialize)]
+struct VersionProbe {
+    version: Option<Spanned<toml::Value>>,
+}
+
+// ---------------------------------------------------------------------------------------
+
+struct Context<'a> {
+    text: &'a str,
+    file: &'a str,
+    doc: DeTable<'a>,
+}
+
+impl Context<'_> {
+    fn invalid(
+        &self,
+        span: Range<usize>,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> SceneError {
+        SceneError::Invalid {
+            location: Location::at(self.file, self.text, span.start),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    fn check_version(&self) -> Result<(), SceneError> {
+        let probe: VersionProbe = toml::from_str(self.text).map_err(|e| self.de_error(&e))?;
+        let supported = SUPPORTED_VERSIONS
+            .iter()
+            .map(i64::to_string)
+            .collect::<Vec<_>>()
+            .join(", ");
+        let Some(version) = probe.version else {
+            return Err(self.invalid(
+                0..0,
+                "version",
+                format!("missing; start the file with `version = 1` (supported: {supported})"),
+            ));
+        };
+        match version.get_ref() {
+            toml::Value::Integer(v) if SUPPORTED_VERSIONS.contains(v) => Ok(()),
+            toml::Value::Integer(v) => Err(self.invalid(
+                version.span(),
+                "version",
+                format!("scene file version {v} is not supported; supported versions: {supported}"),
+            )),
+            other => Err(self.invalid(
+                version.span(),
+                "version",
+                format!(
+                    "must be an integer (supported versions: {supported}), not a {}",
+                    other.type_str()
+                ),
+            )),
+        }
+    }
+
+    /// A serde error: locate it, name the field from the spanned document, add a
+    /// "did you mean" for unknown keys and variants.
+    fn de_error(&self, error: &toml::de::Error) -> SceneError {
+        let span = error.span().unwrap_or(0..0);
+        let mut field = field_at(&self.doc, &span);
+        let mut message = error.message().to_owned();
+        // Missing-field errors point at the table; name the field that is missing.
+        if let Some(missing) = message
+            .strip_prefix("missing field `")
+            .and_then(|rest| rest.split('`').next())
+        {
+            field = join(&field, missing);
+        }
+        if let Some(suggestion) = suggestion(&message) {
+            message.push_str(&format!("; did you mean `{suggestion}`?"));
+        }
+        if field.is_empty() {
+            field.push_str("(file)");
+        }
+        self.invalid(span, field, message)
+    }
+
+    fn finite3(&self, v: &Spanned<[f64; 3]>, field: &str) -> Result<DVec3, SceneError> {
+        let a = *v.get_ref();
+        if a.iter().all(|x| x.is_finite()) {
+            Ok(DVec3::from_array(a))
+        } else {
+            Err(self.invalid(v.span(), field, format!("{a:?} must be finite")))
+        }
+    }
+
+    fn resolve(&self, raw: RawScene, scene_dir: &Path) -> Result<Scene, SceneError> {
+        let camera = self.camera(&raw.camera)?;
+        if raw.light.is_empty() {
+            return Err(self.invalid(
+                0..0,
+                "light",
+                "the scene has no light; add a [[light]] table with type = \"point\" and power_w",
+            ));
+        }
+        let lights = raw
+            .light
+            .iter()
+            .enumerate()
+            .map(|(i, light)| self.light(light, i, camera.position_m))
+            .collect::<Result<Vec<_>, _>>()?;
+        let film = self.film(&raw.film)?;
+        let sensor = self.sensor(raw.sensor)?;
+        let output = self.output(&raw.output, scene_dir)?;
+        // Entry fields first, so a typo is reported before a slow mesh load.
+        let transforms = raw
+            .mesh
+            .iter()
+            .enumerate()
+            .map(|(i, mesh)| self.mesh_entry(mesh, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut geometry = Geometry::default();
+        let mut materials = Vec::with_capacity(raw.mesh.len());
+        for (i, (entry, (transform, albedo))) in raw.mesh.iter().zip(transforms).enumerate() {
+            let path = scene_dir.join(entry.file.get_ref());
+            let mesh = load_mesh(&path).map_err(|error| SceneError::Mesh {
+                location: Location::at(self.file, self.text, entry.file.span().start),
+                field: format!("mesh[{i}].file"),
+                path: path.clone(),
+                error: Box::new(error),
+            })?;
+            // One material per [[mesh]] entry: its albedo, else the file's first material's,
+            // else 0.5. Per-face materials inside a file are not distinguished.
+            let albedo = albedo.or(mesh.albedo).unwrap_or(0.5);
+            materials.push(Material { albedo });
+            append_triangles(&mut geometry, &mesh.triangles, &transform, i as u32);
+        }
+        Ok(Scene {
+            source: None,
+            seed: raw.seed,
+            camera,
+            lights,
+            geometry,
+            materials,
+            film,
+            sensor,
+            output,
+        })
+    }
+
+    fn camera(&self, raw: &RawCamera) -> Result<Camera, SceneError> {
+        let position_m = self.finite3(&raw.position_m, "camera.position_m")?;
+        let look_at_m = self.finite3(&raw.look_at_m, "camera.look_at_m")?;
+        let direction = look_at_m - position_m;
+        if direction.length_squared() == 0.0 {
+            return Err(self.invalid(
+                raw.look_at_m.span(),
+                "camera.look_at_m",
+                "equals camera.position_m, so the camera has no view direction",
+            ));
+        }
+        let up = match &raw.up {
+            Some(up) => self.finite3(up, "camera.up")?,
+            None => DVec3::Y,
+        };
+        let sine = direction.cross(up).length() / (direction.length() * up.length());
+        if sine.is_nan() || sine <= 1e-9 {
+            let (span, what) = match &raw.up {
+                Some(s) => (s.span(), format!("{:?}", s.get_ref())),
+                None => (raw.look_at_m.span(), "the default [0, 1, 0]".to_owned()),
+            };
+            return Err(self.invalid(
+                span,
+                "camera.up",
+                format!(
+                    "{what} is zero or parallel to the view direction (look_at_m - position_m); \
+                     set camera.up to a vector across it"
+                ),
+            ));
+        }
+        let fov_deg = *raw.fov_deg.get_ref();
+        if !(fov_deg > 0.0 && fov_deg < 180.0) {
+            return Err(self.invalid(
+                raw.fov_deg.span(),
+                "camera.fov_deg",
+                format!("{fov_deg} must be in (0, 180) degrees"),
+            ));
+        }
+        let [width_px, height_px] = *raw.resolution.get_ref();
+        if width_px == 0 || height_px == 0 {
+            return Err(self.invalid(
+                raw.resolution.span(),
+                "camera.resolution",
+                format!(
+                    "[{width_px}, {height_px}]: width and height must each be at least 1 pixel"
+                ),
+            ));
+        }
+        let spp = raw.spp.as_ref().map_or(1, |s| *s.get_ref());
+        if spp == 0 {
+            let span = raw.spp.as_ref().map_or(0..0, Spanned::span);
+            return Err(self.invalid(span, "camera.spp", "0 samples per pixel; use at least 1"));
+        }
+        let sampling = match raw.sampling.as_ref() {
+            Some(s) if *s.get_ref() == RawSampling::Center => {
+                if spp > 1 {
+                    return Err(self.invalid(
+                        s.span(),
+                        "camera.sampling",
+                        format!(
+                            "\"center\" with spp = {spp} would trace the same ray {spp} times; \
+                             use sampling = \"jittered\" or spp = 1"
+                        ),
+                    ));
+                }
+                PixelSampling::Center
+            }
+            _ => PixelSampling::Jittered,
+        };
+        Ok(Camera {
+            position_m,
+            look_at_m,
+            up,
+            fov_deg,
+            width_px,
+            height_px,
+            spp,
+            sampling,
+        })
+    }
+
+    fn light(&self, raw: &RawLight, i: usize, camera: DVec3) -> Result<Light, SceneError> {
+        let power_w = *raw.power_w.get_ref();
+        if !(power_w.is_finite() && power_w > 0.0) {
+            return Err(self.invalid(
+                raw.power_w.span(),
+                format!("light[{i}].power_w"),
+                format!("{power_w} W must be positive and finite"),
+            ));
+        }
+        let position_m = match &raw.position_m {
+            Some(p) => self.finite3(p, &format!("light[{i}].position_m"))?,
+            None => camera,
+        };
+        Ok(match raw.kind {
+            LightKind::Point => Light::Point {
+                position_m,
+                power_w,
+            },
+        })
+    }
+
+    fn film(&self, raw: &RawFilm) -> Result<Film, SceneError> {
+        let bin_width_opl_m = *raw.bin_width_opl_m.get_ref();
+        if !(bin_width_opl_m.is_finite() && bin_width_opl_m > 0.0) {
+            return Err(self.invalid(
+                raw.bin_width_opl_m.span(),
+                "film.bin_width_opl_m",
+                format!("{bin_width_opl_m} m must be positive and finite"),
+            ));
+        }
+        let temporal_bins = *raw.temporal_bins.get_ref();
+        if temporal_bins == 0 {
+            return Err(self.invalid(
+                raw.temporal_bins.span(),
+                "film.temporal_bins",
+                "0 bins; use at least 1",
+            ));
+        }
+        let fixed = raw
+            .origin
+            .as_ref()
+            .filter(|o| *o.get_ref() == RawOrigin::Fixed);
+        let origin = match (fixed, &raw.start_opl_m) {
+            (None, None) => FilmOrigin::FirstHit,
+            (None, Some(start)) => {
+                return Err(self.invalid(
+                    start.span(),
+                    "film.start_opl_m",
+                    "only used with origin = \"fixed\"; remove it or set origin = \"fixed\"",
+                ));
+            }
+            (Some(origin), None) => {
+                return Err(self.invalid(
+                    origin.span(),
+                    "film.start_opl_m",
+                    "origin = \"fixed\" needs start_opl_m, the path length (m) where bin 0 starts",
+                ));
+            }
+            (Some(_), Some(start)) => {
+                let start_opl_m = *start.get_ref();
+                if !(start_opl_m.is_finite() && start_opl_m >= 0.0) {
+                    return Err(self.invalid(
+                        start.span(),
+                        "film.start_opl_m",
+                        format!("{start_opl_m} m must be finite and at least 0"),
+                    ));
+                }
+                FilmOrigin::Fixed { start_opl_m }
+            }
+        };
+        Ok(Film {
+            bin_width_opl_m,
+            temporal_bins,
+            origin,
+        })
+    }
+
+    /// Validates the sensor and reports at the offending key's value when it is written,
+    /// else at the `[sensor]` table (a defaulted field).
+    fn sensor(&self, raw: Spanned<SensorConfig>) -> Result<SensorConfig, SceneError> {
+        let span = raw.span();
+        let sensor = raw.into_inner();
+        if let Err(e) = sensor.validate() {
+            let span = self
+                .doc
+                .get("sensor")
+                .and_then(|s| s.get_ref().get(e.field))
+                .map_or(span, Spanned::span);
+            return Err(self.invalid(span, format!("sensor.{}", e.field), e.message));
+        }
+        Ok(sensor)
+    }
+
+    fn output(&self, raw: &RawOutput, scene_dir: &Path) -> Result<OutputPaths, SceneError> {
+        let directory = raw
+            .directory
+            .as_ref()
+            .map_or_else(|| PathBuf::from("out"), |d| PathBuf::from(d.get_ref()));
+        let name = match &raw.name {
+            Some(name) => {
+                let n = name.get_ref();
+                if n.is_empty() || n.contains(['/', '\\']) || n == "." || n == ".." {
+                    return Err(self.invalid(
+                        name.span(),
+                        "output.name",
+                        format!("{n:?} must be a plain file stem (no directory separators)"),
+                    ));
+                }
+                n.clone()
+            }
+            None => Path::new(self.file)
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .filter(|s| !s.is_empty())
+                .unwrap_or("scene")
+                .to_owned(),
+        };
+        Ok(OutputPaths {
+            directory: scene_dir.join(directory),
+            name,
+        })
+    }
+
+    /// The entry's transform and albedo, validated.
+    fn mesh_entry(&self, raw: &RawMesh, i: usize) -> Result<(DMat4, Option<f32>), SceneError> {
+        let field = |name: &str| format!("mesh[{i}].{name}");
+        let albedo = match &raw.albedo {
+            Some(a) => {
+                let v = *a.get_ref();
+                if !(0.0..=1.0).contains(&v) {
+                    return Err(self.invalid(
+                        a.span(),
+                        field("albedo"),
+                        format!("{v} must be in [0, 1]"),
+                    ));
+                }
+                Some(v as f32)
+            }
+            None => None,
+        };
+        let translation = match &raw.translation_m {
+            Some(t) => self.finite3(t, &field("translation_m"))?,
+            None => DVec3::ZERO,
+        };
+        let rotation = match &raw.rotation_deg {
+            Some(r) => self.finite3(r, &field("rotation_deg"))?,
+            None => DVec3::ZERO,
+        };
+        let scale = match &raw.scale {
+            Some(s) => {
+                let v = s.get_ref().0;
+                if !v.iter().all(|x| x.is_finite() && *x != 0.0) {
+                    return Err(self.invalid(
+                        s.span(),
+                        field("scale"),
+                        format!("{v:?}: every factor must be nonzero and finite"),
+                    ));
+                }
+                DVec3::from_array(v)
+            }
+            None => DVec3::ONE,
+        };
+        Ok((entry_transform(scale, rotation, translation), albedo))
+    }
+}
+
+/// `T · Rz · Ry · Rx · S`: scale, then rotate about X, Y, Z (degrees), then translate.
+pub(crate) fn entry_transform(scale: DVec3, rotation_deg: DVec3, translation: DVec3) -> DMat4 {
+    let rotation = axis_rotation(rotation_deg.z, 2)
+        * axis_rotation(rotation_deg.y, 1)
+        * axis_rotation(rotation_deg.x, 0);
+    DMat4::from_translation(translation) * DMat4::from_mat3(rotation) * DMat4::from_scale(scale)
+}
+
+/// Right-handed rotation about axis 0/1/2 (x/y/z). Multiples of 90° are exact, so an
+/// axis-aligned scene stays exactly axis-aligned (the analytic tests rely on that).
+fn axis_rotation(degrees: f64, axis: usize) -> DMat3 {
+    let (s, c) = match degrees.rem_euclid(360.0) {
+        0.0 => (0.0, 1.0),
+        90.0 => (1.0, 0.0),
+        180.0 => (0.0, -1.0),
+        270.0 => (-1.0, 0.0),
+        _ => degrees.to_radians().sin_cos(),
+    };
+    match axis {
+        0 => DMat3::from_cols(DVec3::X, DVec3::new(0.0, c, s), DVec3::new(0.0, -s, c)),
+        1 => DMat3::from_cols(DVec3::new(c, 0.0, -s), DVec3::Y, DVec3::new(s, 0.0, c)),
+        _ => DMat3::from_cols(DVec3::new(c, s, 0.0), DVec3::new(-s, c, 0.0), DVec3::Z),
+    }
+}
+
+/// Transforms in f64, casts to f32 and keeps the triangles that are finite and have
+/// nonzero area *as stored* (the area test runs on the f32 vertices, widened to f64).
+fn append_triangles(geometry: &mut Geometry, triangles: &[[DVec3; 3]], m: &DMat4, material: u32) {
+    for tri in triangles {
+        let v = tri.map(|p| m.transform_point3(p).as_vec3());
+        if !v.iter().all(|p| p.is_finite()) {
+            geometry.skipped_non_finite += 1;
+            continue;
+        }
+        let [a, b, c] = v.map(|p| p.as_dvec3());
+        if (b - a).cross(c - a).length_squared() == 0.0 {
+            geometry.skipped_degenerate += 1;
+            continue;
+        }
+        geometry.triangles.push(v);
+        geometry.material_index.push(material);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Naming the field at an error's position.
+
+fn join(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_owned()
+    } else {
+        format!("{prefix}.{key}")
+    }
+}
+
+fn contains(outer: &Range<usize>, inner: &Range<usize>) -> bool {
+    outer.start <= inner.start && inner.end <= outer.end
+}
+
+/// The dotted path of the deepest key or value whose span contains `span` (`""` for the
+/// document itself). The whole tree is searched: a `[table]`'s span covers only its header.
+fn field_at(doc: &DeTable, span: &Range<usize>) -> String {
+    fn walk(
+        value: &DeValue,
+        path: &str,
+        depth: usize,
+        span: &Range<usize>,
+        best: &mut (usize, String),
+    ) {
+        let mut visit = |child: &Spanned<DeValue>, key_span: Option<Range<usize>>, path: String| {
+            let hit = contains(&child.span(), span) || key_span.is_some_and(|k| contains(&k, span));
+            if hit && depth + 1 > best.0 {
+                *best = (depth + 1, path.clone());
+            }
+            walk(child.get_ref(), &path, depth + 1, span, best);
+        };
+        match value {
+            DeValue::Table(table) => {
+                for (key, child) in table.iter() {
+                    visit(child, Some(key.span()), join(path, key.get_ref()));
+                }
+            }
+            DeValue::Array(array) => {
+                for (i, child) in array.iter().enumerate() {
+                    visit(child, None, format!("{path}[{i}]"));
+                }
+            }
+            _ => {}
+        }
+    }
+    if span.is_empty() {
+        return String::new();
+    }
+    let mut best = (0, String::new());
+    for (key, child) in doc.iter() {
+        let path = key.get_ref().to_string();
+        let hit = contains(&child.span(), span) || contains(&key.span(), span);
+        if hit && best.0 < 1 {
+            best = (1, path.clone());
+        }
+        walk(child.get_ref(), &path, 1, span, &mut best);
+    }
+    best.1
+}
+
+/// For serde's "unknown field `x`, expected one of `a`, `b`" (or "unknown variant"), the
+/// expected name closest to `x`, if it is close enough to be a likely typo.
+fn suggestion(message: &str) -> Option<String> {
+    if !(message.starts_with("unknown field `") || message.starts_with("unknown variant `")) {
+        return None;
+    }
+    // Back-quoted names are the odd pieces: the unknown one first, then the expected ones.
+    let mut names = message.split('`').skip(1).step_by(2);
+    let unknown = names.next()?;
+    // Close: a small edit, or one name a prefix of the other (`power` for `power_w`).
+    let close = |name: &str, distance: usize| {
+        distance <= 2
+            || distance * 3 <= name.len()
+            || (!unknown.is_empty() && (name.starts_with(unknown) || unknown.starts_with(name)))
+    };
+    names
+        .map(|name| (edit_distance(unknown, name), name))
+        .filter(|&(distance, name)| close(name, distance))
+        .min()
+        .map(|(_, name)| name.to_owned())
+}
+
+/// Levenshtein distance over characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let substitution = diagonal + usize::from(ca != cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitution.min(row[j] + 1).min(diagonal + 1);
+        }
+    }
+    row[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edit_distance_counts_single_edits() {
+        assert_eq!(edit_distance("fov_deg", "fov_deg"), 0);
+        assert_eq!(edit_distance("fov_dg", "fov_deg"), 1);
+        assert_eq!(edit_distance("fvo_deg", "fov_deg"), 2);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
+
+    #[test]
+    fn suggestions_for_typos_and_missing_unit_suffixes() {
+        let msg = "unknown field `fov_dg`, expected one of `position_m`, `fov_deg`, `spp`";
+        assert_eq!(suggestion(msg).as_deref(), Some("fov_deg"));
+        let msg = "unknown field `power`, expected `type` or `power_w`";
+        assert_eq!(suggestion(msg).as_deref(), Some("power_w"));
+        let msg = "unknown variant `jitered`, expected `center` or `jittered`";
+        assert_eq!(suggestion(msg).as_deref(), Some("jittered"));
+        let msg = "unknown field `dir`, expected `directory` or `name`";
+        assert_eq!(suggestion(msg).as_deref(), Some("directory"));
+        let msg = "unknown field `colour`, expected `file` or `albedo`";
+        assert_eq!(suggestion(msg), None);
+        assert_eq!(suggestion("invalid type: string \"x\", expected f64"), None);
+    }
+
+    #[test]
+    fn axis_rotations_match_glam_and_are_exact_at_right_angles() {
+        for deg in [12.5, -37.0, 200.0] {
+            let r = f64::to_radians(deg);
+            assert!(axis_rotation(deg, 0).abs_diff_eq(DMat3::from_rotation_x(r), 1e-15));
+            assert!(axis_rotation(deg, 1).abs_diff_eq(DMat3::from_rotation_y(r), 1e-15));
+            assert!(axis_rotation(deg, 2).abs_diff_eq(DMat3::from_rotation_z(r), 1e-15));
+        }
+        let m = entry_transform(DVec3::ONE, DVec3::new(-90.0, 0.0, 0.0), DVec3::ZERO);
+        assert_eq!(m.transform_point3(DVec3::Y), DVec3::new(0.0, 0.0, -1.0));
+    }
+
+    #[test]
+    fn field_at_names_nested_keys_and_array_elements() {
+        let text =
+            "version = 1\n[camera]\nfov_deg = 'x'\n[[mesh]]\nfile = 'a'\n[[mesh]]\nfile = 1\n";
+        let doc = DeTable::parse(text).unwrap().into_inner();
+        let at = |needle: &str| {
+            let start = text.rfind(needle).unwrap();
+            field_at(&doc, &(start..start + needle.len()))
+        };
+        assert_eq!(at("'x'"), "camera.fov_deg");
+        assert_eq!(at("[camera]"), "camera");
+        assert_eq!(at("1"), "mesh[1].file");
+        assert_eq!(at("'a'"), "mesh[0].file");
+        assert_eq!(field_at(&doc, &(0..0)), "");
+    }
+}

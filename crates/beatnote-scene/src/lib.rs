@@ -1,0 +1,12 @@
+//! Scene description and loading: the TOML scene file (versioned, strict), meshes
+//! from glTF 2.0 and OBJ, and the resolved [`Scene`] the renderer consumes.
+
+mod error;
+mod file;
+pub mod mesh;
+pub mod types;
+
+pub use error::{Location, SceneError};
+pub use file::{SUPPORTED_VERSIONS, load_scene, parse_scene_str};
+pub use mesh::{MeshData, MeshError, load_mesh};
+pub use types::*;

@@ -1,0 +1,424 @@
+//! Mesh loading: glTF hierarchy/GLB/non-indexed/refusals and OBJ groups/materials, via
+//! `load_mesh` (file frame, f64) and through a scene (scene transform, f32, filtering).
+
+mod common;
+
+use std::path::Path;
+
+use beatnote_scene::{MeshError, load_mesh, parse_scene_str};
+use common::{BASE, Bin, unit_triangle, write};
+use glam::{DVec3, Vec3};
+
+fn d(x: f64, y: f64, z: f64) -> DVec3 {
+    DVec3::new(x, y, z)
+}
+
+fn mesh_err(path: &Path) -> MeshError {
+    load_mesh(path).expect_err("load should fail")
+}
+
+/// A scene with one [[mesh]] entry (`entry` holds its keys).
+fn scene_with_mesh(
+    dir: &Path,
+    entry: &str,
+) -> Result<beatnote_scene::Scene, beatnote_scene::SceneError> {
+    parse_scene_str(&format!("{BASE}\n[[mesh]]\n{entry}\n"), dir, "scene.toml")
+}
+
+#[test]
+fn gltf_embedded_hierarchy_and_matrix_node_are_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
+        "nodes":[
+            {{"translation":[1,2,3],"children":[1]}},
+            {{"scale":[2,2,2],"mesh":0}},
+            {{"matrix":[0,1,0,0, -1,0,0,0, 0,0,1,0, 5,0,0,1],"mesh":0}},
+            {{"translation":[100,0,0],"mesh":0}}
+        ],
+        "scenes":[{{"nodes":[0,2]}},{{"nodes":[3]}}],
+        "scene":0"#
+    );
+    let uri = bin.data_uri();
+    write(dir.path(), "h.gltf", bin.json(Some(&uri), &rest));
+    let mesh = load_mesh(&dir.path().join("h.gltf")).unwrap();
+    // Parent translation (1,2,3) after child scale 2; then the matrix node: x' = 5 - y, y' = x.
+    // Node 3 is only in scene 1, not the default scene, so it is not loaded.
+    assert_eq!(
+        mesh.triangles,
+        vec![
+            [d(1.0, 2.0, 3.0), d(3.0, 2.0, 3.0), d(1.0, 4.0, 3.0)],
+            [d(5.0, 0.0, 0.0), d(5.0, 1.0, 0.0), d(4.0, 0.0, 0.0)],
+        ]
+    );
+    assert_eq!(mesh.albedo, None);
+
+    // Through a scene: same positions, f32, default albedo 0.5.
+    let scene = scene_with_mesh(dir.path(), r#"file = "h.gltf""#).unwrap();
+    assert_eq!(
+        scene.geometry.triangles[0],
+        [
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::new(3.0, 2.0, 3.0),
+            Vec3::new(1.0, 4.0, 3.0)
+        ]
+    );
+    assert_eq!(scene.geometry.material_index, vec![0, 0]);
+    assert_eq!(scene.materials[0].albedo, 0.5);
+}
+
+#[test]
+fn gltf_without_default_scene_loads_every_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
+        "nodes":[{{"mesh":0}},{{"translation":[0,0,7],"mesh":0}}],
+        "scenes":[{{"nodes":[0]}},{{"nodes":[1]}}]"#
+    );
+    let uri = bin.data_uri();
+    write(dir.path(), "s.gltf", bin.json(Some(&uri), &rest));
+    let mesh = load_mesh(&dir.path().join("s.gltf")).unwrap();
+    assert_eq!(mesh.triangles.len(), 2);
+    assert_eq!(mesh.triangles[1][0], d(0.0, 0.0, 7.0));
+}
+
+#[test]
+fn glb_with_bin_chunk_and_base_color_albedo() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i},"material":0}}]}}],
+        "materials":[{{"pbrMetallicRoughness":{{"baseColorFactor":[0.2,0.4,0.6,1.0]}}}}],
+        "nodes":[{{"translation":[0,0,-2],"mesh":0}}],
+        "scenes":[{{"nodes":[0]}}],"scene":0"#
+    );
+    write(dir.path(), "t.glb", bin.glb(&bin.json(None, &rest)));
+    let mesh = load_mesh(&dir.path().join("t.glb")).unwrap();
+    assert_eq!(
+        mesh.triangles,
+        vec![[d(0.0, 0.0, -2.0), d(1.0, 0.0, -2.0), d(0.0, 1.0, -2.0)]]
+    );
+    assert!((mesh.albedo.unwrap() - 0.4).abs() < 1e-6);
+
+    // The scene-file albedo wins over the file's.
+    let scene = scene_with_mesh(dir.path(), "file = \"t.glb\"\nalbedo = 0.9").unwrap();
+    assert_eq!(scene.materials[0].albedo, 0.9);
+    let scene = scene_with_mesh(dir.path(), "file = \"t.glb\"").unwrap();
+    assert!((scene.materials[0].albedo - 0.4).abs() < 1e-6);
+}
+
+#[test]
+fn gltf_external_bin_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
+        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
+    );
+    write(dir.path(), "e.bin", &bin.bytes);
+    write(dir.path(), "e.gltf", bin.json(Some("e.bin"), &rest));
+    assert_eq!(
+        load_mesh(&dir.path().join("e.gltf"))
+            .unwrap()
+            .triangles
+            .len(),
+        1
+    );
+}
+
+#[test]
+fn gltf_non_indexed_primitive() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let p = bin.positions(&[
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 1.0],
+        [0.0, 1.0, 1.0],
+    ]);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}}}}]}}],
+        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
+    );
+    let uri = bin.data_uri();
+    write(dir.path(), "n.gltf", bin.json(Some(&uri), &rest));
+    let mesh = load_mesh(&dir.path().join("n.gltf")).unwrap();
+    assert_eq!(
+        mesh.triangles,
+        vec![
+            [d(0.0, 0.0, 0.0), d(1.0, 0.0, 0.0), d(0.0, 1.0, 0.0)],
+            [d(0.0, 0.0, 1.0), d(1.0, 0.0, 1.0), d(0.0, 1.0, 1.0)],
+        ]
+    );
+}
+
+#[test]
+fn gltf_non_triangle_mode_is_an_error_naming_the_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i},"mode":1}}]}}],
+        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
+    );
+    let uri = bin.data_uri();
+    write(dir.path(), "l.gltf", bin.json(Some(&uri), &rest));
+    let msg = mesh_err(&dir.path().join("l.gltf")).to_string();
+    assert!(msg.contains("mesh 0 primitive 0"), "{msg}");
+    assert!(msg.contains("Lines (1)"), "{msg}");
+}
+
+fn refused(extensions: &str, uri: Option<&str>) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
+        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0{extensions}"#
+    );
+    let data_uri = bin.data_uri();
+    write(
+        dir.path(),
+        "r.gltf",
+        bin.json(Some(uri.unwrap_or(&data_uri)), &rest),
+    );
+    let err = scene_with_mesh(dir.path(), r#"file = "r.gltf""#).expect_err("must be refused");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("scene.toml:26:8: mesh[0].file: cannot load mesh"),
+        "{msg}"
+    );
+    assert!(msg.contains("r.gltf"), "{msg}");
+    msg
+}
+
+#[test]
+fn draco_and_meshopt_are_refused_by_name() {
+    let msg = refused(
+        r#","extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"]"#,
+        None,
+    );
+    assert!(msg.contains("`KHR_draco_mesh_compression`"), "{msg}");
+    assert!(msg.contains("not supported"), "{msg}");
+    // Only "used" (with a fallback) is refused too: we would silently read the fallback.
+    let msg = refused(r#","extensionsUsed":["EXT_meshopt_compression"]"#, None);
+    assert!(msg.contains("`EXT_meshopt_compression`"), "{msg}");
+    let msg = refused(
+        r#","extensionsRequired":["KHR_meshopt_compression"],"extensionsUsed":["KHR_meshopt_compression"]"#,
+        None,
+    );
+    assert!(msg.contains("`KHR_meshopt_compression`"), "{msg}");
+}
+
+#[test]
+fn other_required_extensions_are_refused_by_name() {
+    let msg = refused(
+        r#","extensionsUsed":["KHR_mesh_quantization"],"extensionsRequired":["KHR_mesh_quantization"]"#,
+        None,
+    );
+    assert!(msg.contains("`KHR_mesh_quantization`"), "{msg}");
+}
+
+#[test]
+fn remote_uris_are_refused_never_fetched() {
+    let msg = refused("", Some("https://example.com/mesh.bin"));
+    assert!(
+        msg.contains("remote URI `https://example.com/mesh.bin`"),
+        "{msg}"
+    );
+    let msg = refused(r#","images":[{"uri":"HTTP://example.com/t.png"}]"#, None);
+    assert!(msg.contains("`HTTP://example.com/t.png`"), "{msg}");
+}
+
+#[test]
+fn corrupt_gltf_reports_the_parser_error() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "c.gltf", "{ not json");
+    assert!(matches!(
+        mesh_err(&dir.path().join("c.gltf")),
+        MeshError::Gltf(_)
+    ));
+    write(dir.path(), "c.glb", b"glTF\x02\x00\x00\x00\xff\x00\x00\x00");
+    assert!(matches!(
+        mesh_err(&dir.path().join("c.glb")),
+        MeshError::Gltf(_)
+    ));
+}
+
+const QUAD: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+
+#[test]
+fn obj_quad_is_triangulated() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "quad.obj", QUAD);
+    let mesh = load_mesh(&dir.path().join("quad.obj")).unwrap();
+    assert_eq!(
+        mesh.triangles,
+        vec![
+            [d(0.0, 0.0, 0.0), d(1.0, 0.0, 0.0), d(1.0, 1.0, 0.0)],
+            [d(0.0, 0.0, 0.0), d(1.0, 1.0, 0.0), d(0.0, 1.0, 0.0)],
+        ]
+    );
+    assert_eq!(mesh.albedo, None);
+}
+
+#[test]
+fn obj_two_groups_are_both_loaded_and_mtl_kd_gives_albedo() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "groups.obj",
+        "mtllib groups.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n\
+         g first\nusemtl grey\nf 1 2 3\ng second\nf 1 3 4\n",
+    );
+    write(dir.path(), "groups.mtl", "newmtl grey\nKd 0.2 0.4 0.6\n");
+    let mesh = load_mesh(&dir.path().join("groups.obj")).unwrap();
+    assert_eq!(mesh.triangles.len(), 2);
+    assert_eq!(
+        mesh.triangles[1],
+        [d(0.0, 0.0, 0.0), d(1.0, 1.0, 0.0), d(0.0, 1.0, 0.0)]
+    );
+    assert!((mesh.albedo.unwrap() - 0.4).abs() < 1e-6);
+}
+
+#[test]
+fn obj_with_missing_mtl_still_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "m.obj",
+        format!("mtllib nowhere.mtl\nusemtl x\n{QUAD}"),
+    );
+    let mesh = load_mesh(&dir.path().join("m.obj")).unwrap();
+    assert_eq!(mesh.triangles.len(), 2);
+    assert_eq!(mesh.albedo, None);
+    let scene = scene_with_mesh(dir.path(), r#"file = "m.obj""#).unwrap();
+    assert_eq!(scene.materials[0].albedo, 0.5);
+}
+
+#[test]
+fn corrupt_obj_is_an_error_with_the_scene_location() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "bad.obj", "v 0 0 0\nv 1 0 0\nf 1 2 9\n");
+    let msg = scene_with_mesh(dir.path(), r#"file = "bad.obj""#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.starts_with("scene.toml:26:8: mesh[0].file: cannot load mesh `"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("bad.obj`: invalid OBJ: face vertex index out of bounds"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn unknown_mesh_extension_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "x.ply", "ply\n");
+    let msg = scene_with_mesh(dir.path(), r#"file = "x.ply""#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("unsupported mesh format `.ply`; use .obj, .gltf or .glb"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn scene_transform_scales_then_rotates_then_translates_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "quad.obj", QUAD);
+    let scene = scene_with_mesh(
+        dir.path(),
+        "file = \"quad.obj\"\nscale = [2, 3, 1]\nrotation_deg = [0, 0, 90]\ntranslation_m = [0, 0, -2]",
+    )
+    .unwrap();
+    // (x, y, z) -> scale (2x, 3y, z) -> Rz(90°) (-3y, 2x, z) -> + (0, 0, -2).
+    assert_eq!(
+        scene.geometry.triangles[0],
+        [
+            Vec3::new(0.0, 0.0, -2.0),
+            Vec3::new(0.0, 2.0, -2.0),
+            Vec3::new(-3.0, 2.0, -2.0)
+        ]
+    );
+    // X is applied before Y: Rx(90) takes +y to +z, then Ry(90) takes +z to +x.
+    let scene = scene_with_mesh(
+        dir.path(),
+        "file = \"quad.obj\"\nrotation_deg = [90, 90, 0]",
+    )
+    .unwrap();
+    assert_eq!(scene.geometry.triangles[1][2], Vec3::new(1.0, 0.0, 0.0));
+    // Uniform scale as a number.
+    let scene = scene_with_mesh(dir.path(), "file = \"quad.obj\"\nscale = 0.5").unwrap();
+    assert_eq!(scene.geometry.triangles[0][2], Vec3::new(0.5, 0.5, 0.0));
+}
+
+#[test]
+fn degenerate_and_non_finite_triangles_are_counted_and_dropped() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "dirty.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nv 2 0 0\nv 1e30 0 0\nv 0 1e30 0\n\
+         f 1 2 3\nf 1 2 5\nf 1 1 3\nf 4 2 3\nf 1 6 7\n",
+    );
+    let mesh = load_mesh(&dir.path().join("dirty.obj")).unwrap();
+    assert_eq!(mesh.triangles.len(), 5);
+    // Scale 1e10 overflows f32 for the 1e30 vertices: non-finite as stored.
+    let scene = scene_with_mesh(dir.path(), "file = \"dirty.obj\"\nscale = 1e10").unwrap();
+    let g = &scene.geometry;
+    assert_eq!(g.triangles.len(), 1);
+    assert_eq!(g.material_index, vec![0]);
+    assert_eq!(
+        g.skipped_degenerate, 2,
+        "collinear and repeated-vertex triangles"
+    );
+    assert_eq!(g.skipped_non_finite, 2, "NaN vertex and f32 overflow");
+}
+
+#[test]
+fn materials_are_one_per_mesh_entry() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "quad.obj", QUAD);
+    let text = format!(
+        "{BASE}\n[[mesh]]\nfile = \"quad.obj\"\nalbedo = 0.25\n\n[[mesh]]\nfile = \"quad.obj\"\ntranslation_m = [0, 0, -1]\n"
+    );
+    let scene = parse_scene_str(&text, dir.path(), "scene.toml").unwrap();
+    assert_eq!(scene.materials.len(), 2);
+    assert_eq!(scene.materials[0].albedo, 0.25);
+    assert_eq!(scene.materials[1].albedo, 0.5);
+    assert_eq!(scene.geometry.material_index, vec![0, 0, 1, 1]);
+    assert_eq!(scene.geometry.triangles[2][0], Vec3::new(0.0, 0.0, -1.0));
+}
+
+#[test]
+fn gltf_missing_external_buffer_names_the_buffer() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
+        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
+    );
+    write(dir.path(), "g.gltf", bin.json(Some("gone.bin"), &rest));
+    let msg = mesh_err(&dir.path().join("g.gltf")).to_string();
+    assert!(
+        msg.starts_with("buffer 0 (`gone.bin`): No such file or directory"),
+        "{msg}"
+    );
+    // A short buffer is corrupt, not silently truncated.
+    write(dir.path(), "gone.bin", &bin.bytes[..10]);
+    let msg = mesh_err(&dir.path().join("g.gltf")).to_string();
+    assert!(msg.contains("but the file declares byteLength"), "{msg}");
+}

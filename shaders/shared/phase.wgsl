@@ -1,0 +1,51 @@
+// Exact range-reduced phase: 64-bit fixed-point products of integer path indices
+// with frac(f·q/c) and frac(f·Δ/c). CPU twin: crates/beatnote-sensor/src/phase.rs.
+
+// Keep in sync with beatnote_gpu::layout::GpuLine.
+struct Line {
+    // frac(f·q/c) as a 64-bit fixed-point number: (lo, hi) words.
+    per_quantum: vec2<u32>,
+    // frac(f·Δ/c), Δ the bin width.
+    per_bin: vec2<u32>,
+    // f/c in cycles per metre, for the sub-bin residual.
+    per_metre: f32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+// High word of the 64-bit product of two u32.
+fn mul_hi(a: u32, b: u32) -> u32 {
+    let a0 = a & 0xffffu;
+    let a1 = a >> 16u;
+    let b0 = b & 0xffffu;
+    let b1 = b >> 16u;
+    let p00 = a0 * b0;
+    let p01 = a0 * b1;
+    let p10 = a1 * b0;
+    let p11 = a1 * b1;
+    let mid = (p00 >> 16u) + (p01 & 0xffffu) + (p10 & 0xffffu);
+    return p11 + (p01 >> 16u) + (p10 >> 16u) + (mid >> 16u);
+}
+
+// n · x mod 2^64 for a 64-bit x = (lo, hi).
+fn mul_fixed(n: u32, x: vec2<u32>) -> vec2<u32> {
+    let lo = n * x.x;
+    let hi = n * x.y + mul_hi(n, x.x);
+    return vec2<u32>(lo, hi);
+}
+
+fn add_fixed(a: vec2<u32>, b: vec2<u32>) -> vec2<u32> {
+    let lo = a.x + b.x;
+    let carry = select(0u, 1u, lo < a.x);
+    return vec2<u32>(lo, a.y + b.y + carry);
+}
+
+// Phase in cycles, [0, 1), of the path origin·q + bin·Δ + residual_m.
+fn phase_cycles(line: Line, origin_quanta: u32, bin: u32, residual_m: f32) -> f32 {
+    let fixed = add_fixed(mul_fixed(origin_quanta, line.per_quantum), mul_fixed(bin, line.per_bin));
+    // The high word alone: an f32 near c then holds c to half an ulp of itself.
+    let coarse = f32(fixed.y) * (1.0 / 4294967296.0);
+    let c = coarse + line.per_metre * residual_m;
+    return c - floor(c);
+}

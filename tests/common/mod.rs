@@ -1,0 +1,69 @@
+//! Shared test fixtures: the GPU (a missing adapter is a failure, never a skip) and
+//! analytic scenes built in code.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use beatnote_gpu::GpuContext;
+use beatnote_scene::*;
+use beatnote_sensor::{SensorConfig, Waveform};
+use glam::{DVec3, Vec3};
+
+/// The test GPU. Fails loudly when there is no Vulkan adapter: GPU tests are never
+/// skipped (CI installs lavapipe; so does the README's test command).
+pub fn gpu() -> GpuContext {
+    match GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref()) {
+        Ok(ctx) => ctx,
+        Err(e) => panic!("GPU tests need a Vulkan adapter: {e}"),
+    }
+}
+
+/// A square of side `size` centred on (0, 0, z), facing +z, as two triangles.
+pub fn square(z: f32, size: f32) -> Vec<[Vec3; 3]> {
+    let h = size / 2.0;
+    let p = |x: f32, y: f32| Vec3::new(x, y, z);
+    vec![
+        [p(-h, -h), p(h, -h), p(h, h)],
+        [p(-h, -h), p(h, h), p(-h, h)],
+    ]
+}
+
+/// SPEC §10.2: fronto-parallel Lambertian plane at distance `d`, light at the camera.
+pub fn plane_scene(d: f64, width: u32, height: u32, spp: u32, sampling: PixelSampling) -> Scene {
+    let triangles = square(-d as f32, 8.0 * d as f32);
+    Scene {
+        source: None,
+        seed: 1,
+        camera: Camera {
+            position_m: DVec3::ZERO,
+            look_at_m: DVec3::new(0.0, 0.0, -1.0),
+            up: DVec3::Y,
+            fov_deg: 60.0,
+            width_px: width,
+            height_px: height,
+            spp,
+            sampling,
+        },
+        lights: vec![Light::Point {
+            position_m: DVec3::ZERO,
+            power_w: 1.0,
+        }],
+        geometry: Geometry {
+            material_index: vec![0; triangles.len()],
+            triangles,
+            skipped_degenerate: 0,
+            skipped_non_finite: 0,
+        },
+        materials: vec![Material { albedo: 0.5 }],
+        film: Film {
+            bin_width_opl_m: 1e-3,
+            temporal_bins: 64,
+            origin: FilmOrigin::FirstHit,
+        },
+        sensor: SensorConfig::homodyne(Waveform::Sine, 30e6),
+        output: OutputPaths {
+            directory: PathBuf::from("out"),
+            name: "plane".into(),
+        },
+    }
+}

@@ -1,0 +1,115 @@
+//! The WGSL BVH traversal against obvhs's CPU `ray_traverse` (an independent oracle:
+//! its own tree and its own Möller–Trumbore test) on thousands of random rays.
+
+mod common;
+
+use std::time::Duration;
+
+use beatnote_bvh::SceneBvh;
+use glam::Vec3;
+use obvhs::{
+    BvhBuildParams,
+    bvh2::builder::build_bvh2_from_tris,
+    ray::{Ray, RayHit},
+    triangle::Triangle,
+};
+
+fn bumpy_grid(n: usize) -> Vec<[Vec3; 3]> {
+    let h =
+        |i: usize, j: usize| (((i * 7 + j * 13) % 5) as f32 * 0.05) + 0.01 * (i as f32 * 0.7).sin();
+    let p = |i: usize, j: usize| Vec3::new(i as f32 / n as f32, h(i, j), j as f32 / n as f32);
+    let mut tris = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            tris.push([p(i, j), p(i + 1, j), p(i + 1, j + 1)]);
+            tris.push([p(i, j), p(i + 1, j + 1), p(i, j + 1)]);
+        }
+    }
+    tris
+}
+
+#[test]
+fn gpu_traversal_matches_obvhs() {
+    let ctx = common::gpu();
+    let tris = bumpy_grid(40);
+    let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
+    let otris: Vec<Triangle> = tris
+        .iter()
+        .map(|t| Triangle {
+            v0: t[0].into(),
+            v1: t[1].into(),
+            v2: t[2].into(),
+        })
+        .collect();
+    let obvh = build_bvh2_from_tris(
+        &otris,
+        BvhBuildParams::medium_build(),
+        &mut Duration::default(),
+    );
+
+    let mut state = 0x2545f4914f6cdd1du64;
+    let mut rnd = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let rays: Vec<(Vec3, Vec3)> = (0..8192)
+        .map(|_| {
+            let o = Vec3::new(rnd() * 1.6 - 0.3, 0.5 + rnd(), rnd() * 1.6 - 0.3);
+            let target = Vec3::new(rnd(), rnd() * 0.25, rnd());
+            (o, (target - o).normalize())
+        })
+        .collect();
+    let gpu_hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays).unwrap();
+    let mut hits = 0;
+    let mut edge_cases = 0;
+    for (i, ((o, d), ours)) in rays.iter().zip(&gpu_hits).enumerate() {
+        let mut oh = RayHit::none();
+        let theirs = obvh
+            .ray_traverse(Ray::new_inf((*o).into(), (*d).into()), &mut oh, |r, id| {
+                otris[obvh.primitive_indices[id] as usize].intersect(r)
+            })
+            .then(|| (oh.t, obvh.primitive_indices[oh.primitive_id as usize]));
+        match (ours, theirs) {
+            (Some((t, tri)), Some((t_ref, tri_ref))) => {
+                hits += 1;
+                if *tri == tri_ref {
+                    assert!(
+                        (t - t_ref).abs() <= 2e-6 * t_ref,
+                        "ray {i}: t {t} vs {t_ref}"
+                    );
+                } else {
+                    // Within rounding of a shared edge either neighbour is right: they
+                    // must be adjacent and the hit must lie on (next to) that edge.
+                    let (a, b) = (tris[*tri as usize], tris[tri_ref as usize]);
+                    let shared = a.iter().filter(|v| b.contains(v)).count();
+                    assert!(
+                        shared >= 1,
+                        "ray {i}: non-adjacent triangles {tri} vs {tri_ref}"
+                    );
+                    assert!(
+                        (t - t_ref).abs() <= 1e-4 * t_ref,
+                        "ray {i}: t {t} vs {t_ref}"
+                    );
+                    edge_cases += 1;
+                }
+            }
+            (None, None) => {}
+            (a, b) => panic!("ray {i} o={o} d={d}: GPU {a:?}, obvhs {b:?}"),
+        }
+    }
+    assert!(hits > 6000, "most test rays must hit ({hits})");
+    assert!(
+        edge_cases < hits / 100,
+        "{edge_cases} of {hits} hits picked another triangle"
+    );
+}
+
+#[test]
+fn gpu_traversal_of_empty_scene_misses() {
+    let ctx = common::gpu();
+    let bvh = SceneBvh::build(&[], &[]).unwrap();
+    let hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &[(Vec3::ZERO, Vec3::Z)]).unwrap();
+    assert_eq!(hits, vec![None]);
+}
