@@ -1,6 +1,7 @@
 // Stage 3 — decode: frames → lock-in phasor Z = Σ_k w_k I_k → phase (system phase
 // removed) → unwrapped path in the window → radial and planar depth (SPEC §6).
 // CPU twin: beatnote_sensor::decode::decode (f64).
+// Prepended: shared/phase.wgsl.
 
 // Keep in sync with beatnote_gpu::layout::DecodeParams.
 struct DecodeParams {
@@ -51,8 +52,6 @@ struct DecodedPixel {
 @group(0) @binding(3) var<storage, read> headers: array<PixelHeader>;
 @group(0) @binding(4) var<storage, read_write> decoded: array<DecodedPixel>;
 
-const TAU: f32 = 6.28318530717958648;
-
 fn is_finite(x: f32) -> bool {
     return x == x && abs(x) <= 3.4028234e38;
 }
@@ -77,13 +76,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let r = vec2<f32>(z.x * params.inv_response.x - z.y * params.inv_response.y,
                       z.x * params.inv_response.y + z.y * params.inv_response.x);
     out.amplitude = length(r);
-    var cycles = atan2(r.y, r.x) / TAU;
-    if cycles < 0.0 {
-        cycles += 1.0;
-    }
-    if cycles >= 1.0 {
-        cycles -= 1.0;
-    }
+    let cycles = arg_cycles(r);
     out.phase_cycles = cycles;
     out.wraps = params.window_whole + select(0, 1, cycles < params.window_frac);
     let path = (f32(out.wraps) + cycles) * params.wavelength_m;

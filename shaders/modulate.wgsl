@@ -33,8 +33,6 @@ struct PixelHeader {
 @group(0) @binding(4) var<storage, read> headers: array<PixelHeader>;
 @group(0) @binding(5) var<storage, read_write> frames: array<f32>;
 
-const TAU: f32 = 6.28318530717958648;
-
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = gid.x;
@@ -58,9 +56,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             if wm.x == 0.0 {
                 continue;
             }
-            let phase = TAU * phase_cycles(line, origin, b, wm.y / wm.x);
+            let cs = cos_sin_cycles(phase_cycles(line, origin, b, wm.y / wm.x));
             // e^{-iφ}
-            h += wm.x * vec2<f32>(cos(phase), -sin(phase));
+            h += wm.x * vec2<f32>(cs.x, -cs.y);
         }
         for (var k = 0u; k < params.frames; k++) {
             let c = coeff[k * params.lines + j];

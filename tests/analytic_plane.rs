@@ -56,6 +56,12 @@ fn plane_decodes_to_its_distance_at_every_pixel() {
         );
     }
     eprintln!("worst planar depth error {worst:e} m at d = {D} m");
+    // Far inside the contract: guards the own cos/sin/arg of shared/phase.wgsl. With
+    // the built-ins, lavapipe showed 1.4 µm rings (7e-7·d); other GPUs may be worse.
+    assert!(
+        worst <= 3e-7 * D,
+        "worst error {worst:e} m: trig or phase precision regressed"
+    );
 }
 
 #[test]

@@ -49,3 +49,42 @@ fn phase_cycles(line: Line, origin_quanta: u32, bin: u32, residual_m: f32) -> f3
     let c = coarse + line.per_metre * residual_m;
     return c - floor(c);
 }
+
+// (cos, sin) of 2π·c for c in [0, 1), accurate to ~1e-7 on every GPU: Vulkan lets
+// built-in sin/cos be off by 2^-11 (lavapipe's error showed as µm rings on a plane).
+// Quadrant reduction is exact (Sterbenz), then Taylor polynomials on |x| ≤ π/4.
+// CPU twin: beatnote_sensor::phase::cos_sin_cycles.
+fn cos_sin_cycles(c: f32) -> vec2<f32> {
+    let q = round(4.0 * c);
+    let x = 6.28318530717958648 * (c - 0.25 * q);
+    let x2 = x * x;
+    let s = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0)))));
+    let co = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0))));
+    let quadrant = u32(q) & 3u;
+    if quadrant == 0u {
+        return vec2<f32>(co, s);
+    } else if quadrant == 1u {
+        return vec2<f32>(-s, co);
+    } else if quadrant == 2u {
+        return vec2<f32>(-co, -s);
+    }
+    return vec2<f32>(s, -co);
+}
+
+// arg(z) in cycles, [0, 1): the built-in atan2 (Vulkan allows 4096 ulp) refined by
+// two Newton steps against the accurate cos_sin_cycles.
+// CPU twin: beatnote_sensor::phase::arg_cycles.
+fn arg_cycles(z: vec2<f32>) -> f32 {
+    if z.x == 0.0 && z.y == 0.0 {
+        return 0.0;
+    }
+    var c = atan2(z.y, z.x) * 0.15915494309189535;
+    for (var i = 0; i < 2; i++) {
+        c = c - floor(c);
+        let cs = cos_sin_cycles(c);
+        // Residual angle of z rotated by −c, small: atan(t) ≈ t − t³/3.
+        let t = (z.y * cs.x - z.x * cs.y) / (z.x * cs.x + z.y * cs.y);
+        c += (t - t * t * t / 3.0) * 0.15915494309189535;
+    }
+    return c - floor(c);
+}

@@ -37,7 +37,7 @@ pub const MODULATE: StageSource = StageSource {
 
 pub const DECODE: StageSource = StageSource {
     name: "decode",
-    parts: &[part!("decode.wgsl")],
+    parts: &[part!("shared/phase.wgsl"), part!("decode.wgsl")],
 };
 
 /// Test-only stage: closest hit of arbitrary rays, to check traversal against obvhs.

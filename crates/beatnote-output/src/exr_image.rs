@@ -133,6 +133,9 @@ fn text(what: &str, s: &str) -> Result<Text, String> {
 /// [`OutputError::InvalidInput`] (before touching the disk) if the image is
 /// empty, has no channels, a channel of the wrong length, a duplicate or empty
 /// name, or text EXR cannot hold; otherwise the errors of [`write_atomic`].
+/// Header attribute that carries all of [`ExrImage::attributes`].
+pub const PACKED_ATTRIBUTE: &str = "beatnote";
+
 pub fn write_exr(path: impl AsRef<Path>, image: &ExrImage) -> Result<(), OutputError> {
     let path = path.as_ref();
     let invalid = |reason| OutputError::invalid(path, reason);
@@ -143,11 +146,24 @@ pub fn write_exr(path: impl AsRef<Path>, image: &ExrImage) -> Result<(), OutputE
         let name = text("channel name", name).map_err(invalid)?;
         channels.push(AnyChannel::new(name, FlatSamples::F32(samples.clone())));
     }
+    // exr keeps custom attributes in a HashMap and writes them in its (random)
+    // order, so several attributes would make the same image give different bytes.
+    // They travel as one sorted `key=value` line list in the attribute `beatnote`.
     let mut attributes = LayerAttributes::default();
-    for (key, value) in &image.attributes {
-        let key = text("attribute name", key).map_err(invalid)?;
-        let value = text("attribute value", value).map_err(invalid)?;
-        attributes.other.insert(key, AttributeValue::Text(value));
+    if !image.attributes.is_empty() {
+        let mut packed = String::new();
+        for (key, value) in &image.attributes {
+            if key.contains(['=', '\n']) || value.contains('\n') {
+                return Err(invalid(format!(
+                    "attribute `{key}`: keys may not contain `=` or newlines, values no newlines"
+                )));
+            }
+            packed.push_str(&format!("{key}={value}\n"));
+        }
+        let value = text("attribute value", &packed).map_err(invalid)?;
+        attributes
+            .other
+            .insert(Text::from(PACKED_ATTRIBUTE), AttributeValue::Text(value));
     }
 
     let layer = Layer::new(
@@ -158,7 +174,13 @@ pub fn write_exr(path: impl AsRef<Path>, image: &ExrImage) -> Result<(), OutputE
     );
     let exr_image = Image::from_layer(layer);
     write_atomic(path, |w| {
-        exr_image.write().to_buffered(w).map_err(exr_to_io)
+        // Sequential: parallel compression may place chunks in any order, and the same
+        // image must give the same bytes.
+        exr_image
+            .write()
+            .non_parallel()
+            .to_buffered(w)
+            .map_err(exr_to_io)
     })
 }
 
@@ -208,6 +230,19 @@ pub fn read_exr(path: impl AsRef<Path>) -> Result<ExrImage, OutputError> {
         .filter_map(|(key, value)| match value {
             AttributeValue::Text(value) => Some((key.to_string(), value.to_string())),
             _ => None,
+        })
+        .flat_map(|(key, value)| {
+            if key == PACKED_ATTRIBUTE {
+                value
+                    .lines()
+                    .filter_map(|l| {
+                        l.split_once('=')
+                            .map(|(k, v)| (k.to_string(), v.to_string()))
+                    })
+                    .collect::<Vec<_>>()
+            } else {
+                vec![(key, value)]
+            }
         })
         .collect();
 

@@ -95,20 +95,19 @@ fn header_says_f32_zip_one_layer_with_attributes() {
             channel.name
         );
     }
-    let scene = header
-        .own_attributes
-        .other
-        .get(&Text::from("beatnote.scene"));
-    assert_eq!(
-        scene,
-        Some(&AttributeValue::Text(Text::from("scenes/corner.toml")))
-    );
+    // All custom attributes travel sorted in one packed text attribute (exr writes
+    // its attribute map in random order; one entry keeps the bytes deterministic).
+    let packed = header.own_attributes.other.get(&Text::from("beatnote"));
+    let Some(AttributeValue::Text(packed)) = packed else {
+        panic!("no packed attribute: {packed:?}")
+    };
+    let packed = packed.to_string();
     assert!(
-        header
-            .own_attributes
-            .other
-            .contains_key(&Text::from("beatnote.units"))
+        packed.contains("beatnote.scene=scenes/corner.toml\n"),
+        "{packed}"
     );
+    assert!(packed.contains("beatnote.units="), "{packed}");
+    assert_eq!(header.own_attributes.other.len(), 1);
 }
 
 #[test]
@@ -154,4 +153,26 @@ fn read_errors_name_the_path() {
             "{msg}"
         );
     }
+}
+
+#[test]
+fn the_same_image_gives_the_same_bytes() {
+    // Guards two causes seen in practice: exr's parallel chunk order and its HashMap
+    // attribute order. Many attributes make the second one near-certain to show.
+    let dir = tempfile::tempdir().unwrap();
+    let mut image =
+        ExrImage::new(64, 64).with_channel("Z", (0..64 * 64).map(|i| i as f32 * 0.37).collect());
+    for k in 0..12 {
+        image = image.with_attribute(format!("beatnote.k{k}"), format!("value {k}"));
+    }
+    let mut files = Vec::new();
+    for name in ["a.exr", "b.exr", "c.exr"] {
+        write_exr(dir.path().join(name), &image).unwrap();
+        files.push(std::fs::read(dir.path().join(name)).unwrap());
+    }
+    assert!(files[0] == files[1] && files[1] == files[2]);
+    assert_eq!(
+        read_exr(dir.path().join("a.exr")).unwrap().attributes,
+        image.attributes
+    );
 }

@@ -62,6 +62,43 @@ impl PhaseKey {
     }
 }
 
+/// (cos, sin) of 2π·c for c in [0, 1), to ~1e-7 with plain f32 arithmetic: exact
+/// quadrant reduction, then Taylor polynomials on |x| ≤ π/4. Twin of
+/// `cos_sin_cycles` in WGSL, which replaces the built-ins because Vulkan lets them be
+/// off by 2⁻¹¹ (µm-scale rings on a plane at 30 MHz on lavapipe).
+pub fn cos_sin_cycles(c: f32) -> (f32, f32) {
+    let q = (4.0 * c).round();
+    let x = std::f32::consts::TAU * (c - 0.25 * q);
+    let x2 = x * x;
+    let s = x
+        * (1.0
+            + x2 * (-1.0 / 6.0
+                + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0)))));
+    let co = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0))));
+    match (q as i32) & 3 {
+        0 => (co, s),
+        1 => (-s, co),
+        2 => (-co, -s),
+        _ => (s, -co),
+    }
+}
+
+/// arg(x + iy) in cycles, [0, 1): built-in atan2 refined by two Newton steps against
+/// [`cos_sin_cycles`]. Twin of `arg_cycles` in WGSL.
+pub fn arg_cycles(x: f32, y: f32) -> f32 {
+    if x == 0.0 && y == 0.0 {
+        return 0.0;
+    }
+    let mut c = y.atan2(x) * std::f32::consts::FRAC_1_PI * 0.5;
+    for _ in 0..2 {
+        c -= c.floor();
+        let (cs, sn) = cos_sin_cycles(c);
+        let t = (y * cs - x * sn) / (x * cs + y * sn);
+        c += (t - t * t * t / 3.0) * std::f32::consts::FRAC_1_PI * 0.5;
+    }
+    c - c.floor()
+}
+
 /// f64 reference: phase in cycles of a path length given in f64, for tests.
 pub fn cycles_f64(frequency_hz: f64, path_m: f64) -> f64 {
     let c = frequency_hz * path_m / C_M_PER_S;
@@ -103,6 +140,25 @@ mod tests {
         let path = 20.000123_f64;
         let naive = ((f / C_M_PER_S) as f32 * path as f32).fract() as f64;
         assert!(wrapped_diff(naive, cycles_f64(f, path)).abs() > 1.7e-4);
+    }
+
+    #[test]
+    fn own_cos_sin_and_arg_are_accurate() {
+        let mut worst = 0.0f64;
+        let mut worst_arg = 0.0f64;
+        for i in 0..100_000 {
+            let c = i as f32 / 100_000.0;
+            let (co, s) = cos_sin_cycles(c);
+            let a = std::f64::consts::TAU * c as f64;
+            worst = worst
+                .max((co as f64 - a.cos()).abs())
+                .max((s as f64 - a.sin()).abs());
+            let back = arg_cycles(3.7 * a.cos() as f32, 3.7 * a.sin() as f32) as f64;
+            worst_arg = worst_arg.max(wrapped_diff(back, c as f64).abs());
+        }
+        assert!(worst < 2e-7, "cos/sin error {worst:e}");
+        assert!(worst_arg < 1e-7, "arg error {worst_arg:e} cycles");
+        assert_eq!(arg_cycles(0.0, 0.0), 0.0);
     }
 
     #[test]

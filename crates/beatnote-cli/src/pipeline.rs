@@ -1,0 +1,221 @@
+//! Scene file → GPU render → decoded image → files. The CLI's `render` command and the
+//! end-to-end tests both go through [`render_scene`].
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use beatnote_bvh::SceneBvh;
+use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN};
+use beatnote_gpu::{GpuContext, RenderOptions, RenderResult};
+use beatnote_output::{ExrImage, PreviewOptions, write_depth_preview_png, write_exr};
+use beatnote_scene::Scene;
+use beatnote_sensor::frames::{FrameTable, Measurement};
+use beatnote_transport::TransportSetup;
+
+/// Overrides from the command line.
+#[derive(Debug, Clone, Default)]
+pub struct RenderRequest {
+    pub out_dir: Option<PathBuf>,
+    pub spp: Option<u32>,
+    pub seed: Option<u64>,
+    pub tile_pixels: Option<u32>,
+}
+
+/// What a render produced, for the summary line and for tests.
+pub struct RenderReport {
+    pub scene: Scene,
+    pub result: RenderResult,
+    /// Pixels that pass every validity test (return seen, amplitude above the floor).
+    pub valid: Vec<bool>,
+    pub exr_path: PathBuf,
+    pub png_path: PathBuf,
+    pub bvh_seconds: f64,
+    pub write_seconds: f64,
+    pub seconds: f64,
+}
+
+/// Validity mask: a decoded return whose amplitude is at least `floor` times the
+/// image's largest amplitude (SPEC §6).
+pub fn validity(pixels: &[DecodedPixel], floor: f64) -> Vec<bool> {
+    let has = |p: &DecodedPixel| p.flags & FLAG_RETURN != 0;
+    let max_amp = pixels
+        .iter()
+        .filter(|p| has(p))
+        .map(|p| p.amplitude as f64)
+        .fold(0.0, f64::max);
+    pixels
+        .iter()
+        .map(|p| has(p) && p.amplitude as f64 >= floor * max_amp)
+        .collect()
+}
+
+pub fn frame_tables(scene: &Scene) -> Vec<FrameTable> {
+    Measurement::homodyne(&scene.sensor)
+        .iter()
+        .map(Measurement::frame_table)
+        .collect()
+}
+
+/// The EXR a render writes. Channels (all 32-bit float, row-major, top row first):
+/// `Z` planar depth (m, 0 where invalid), `Z_truth` planar depth of the pixel-centre
+/// ray's first hit (m, 0 where it misses), `path_m` unwrapped optical path (m),
+/// `phase_rad` decoded phase with the system phase removed, `amplitude` (histogram
+/// weight units, W·m⁻²·sr⁻¹), `valid` (1 or 0).
+pub fn depth_image(scene: &Scene, result: &RenderResult, valid: &[bool]) -> ExrImage {
+    let px = &result.pixels;
+    let masked = |f: &dyn Fn(&DecodedPixel) -> f32| -> Vec<f32> {
+        px.iter()
+            .zip(valid)
+            .map(|(p, &v)| if v { f(p) } else { 0.0 })
+            .collect()
+    };
+    let sensor = &scene.sensor;
+    ExrImage::new(result.width as usize, result.height as usize)
+        .with_channel("Z", masked(&|p| p.depth_m))
+        .with_channel(
+            "Z_truth",
+            px.iter().map(|p| p.truth_depth_m.max(0.0)).collect(),
+        )
+        .with_channel("path_m", masked(&|p| p.path_m))
+        .with_channel(
+            "phase_rad",
+            masked(&|p| p.phase_cycles * std::f32::consts::TAU),
+        )
+        .with_channel("amplitude", px.iter().map(|p| p.amplitude).collect())
+        .with_channel("valid", valid.iter().map(|&v| v as u8 as f32).collect())
+        .with_attribute("beatnote.version", env!("CARGO_PKG_VERSION"))
+        .with_attribute(
+            "beatnote.sensor",
+            format!(
+                "{:?} {:?} {:?} Hz, {} phase steps",
+                sensor.kind,
+                sensor.waveform,
+                sensor.frequencies_hz,
+                sensor.phase_steps_deg.len()
+            ),
+        )
+        .with_attribute("beatnote.seed", scene.seed.to_string())
+        .with_attribute("beatnote.spp", scene.camera.spp.to_string())
+        .with_attribute(
+            "beatnote.units",
+            "Z, Z_truth, path_m: metres (planar depth along the camera axis; path is optical); \
+             phase_rad: radians; amplitude: W m^-2 sr^-1; valid: 1 valid, 0 invalid",
+        )
+}
+
+/// Loads, renders and writes one scene.
+pub fn render_scene(
+    ctx: &GpuContext,
+    scene_path: &Path,
+    request: &RenderRequest,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RenderReport> {
+    let start = Instant::now();
+    let mut scene = beatnote_scene::load_scene(scene_path)?;
+    if let Some(spp) = request.spp {
+        anyhow::ensure!(spp >= 1, "--spp must be at least 1");
+        anyhow::ensure!(
+            spp == 1 || scene.camera.sampling != beatnote_scene::PixelSampling::Center,
+            "--spp {spp} with camera.sampling = \"center\" repeats one ray; set sampling = \"jittered\""
+        );
+        scene.camera.spp = spp;
+    }
+    if let Some(seed) = request.seed {
+        scene.seed = seed;
+    }
+    if let Some(dir) = &request.out_dir {
+        scene.output.directory = dir.clone();
+    }
+    let t = Instant::now();
+    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
+    let bvh_seconds = t.elapsed().as_secs_f64();
+    let setup = TransportSetup::new(&scene);
+    let tables = frame_tables(&scene);
+    let options = RenderOptions {
+        tile_pixels: request.tile_pixels,
+        ..Default::default()
+    };
+    let result = beatnote_gpu::render(ctx, &setup, &bvh, &tables, &options, progress)
+        .with_context(|| format!("rendering {}", scene_path.display()))?;
+    let valid = validity(&result.pixels, scene.sensor.amplitude_floor);
+    let t = Instant::now();
+    let exr_path = scene.output.depth_exr();
+    let png_path = scene.output.preview_png();
+    write_exr(&exr_path, &depth_image(&scene, &result, &valid))?;
+    let depth: Vec<f32> = result.pixels.iter().map(|p| p.depth_m).collect();
+    let valid_f: Vec<f32> = valid.iter().map(|&v| v as u8 as f32).collect();
+    write_depth_preview_png(
+        &png_path,
+        result.width as usize,
+        result.height as usize,
+        &depth,
+        &valid_f,
+        &PreviewOptions::default(),
+    )?;
+    let write_seconds = t.elapsed().as_secs_f64();
+    Ok(RenderReport {
+        scene,
+        result,
+        valid,
+        exr_path,
+        png_path,
+        bvh_seconds,
+        write_seconds,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+impl RenderReport {
+    /// One line: what was rendered, how fast, which stages ran and what each cost.
+    pub fn summary(&self, adapter: &str) -> String {
+        let s = &self.result.stats;
+        let cam = &self.scene.camera;
+        let stages: Vec<String> = std::iter::once(format!("bvh {:.3}s", self.bvh_seconds))
+            .chain(
+                s.stages
+                    .iter()
+                    .map(|st| format!("{} {:.3}s", st.name, st.seconds)),
+            )
+            .chain(std::iter::once(format!("write {:.3}s", self.write_seconds)))
+            .collect();
+        let valid = self.valid.iter().filter(|&&v| v).count();
+        format!(
+            "{}x{} px × {} spp in {:.2}s ({:.3e} paths/s, ≤{:.3e} rays/s) on {adapter}; {} tile(s) of {} px; \
+             stages: {}; {valid}/{} px valid; wrote {} and {}",
+            cam.width_px,
+            cam.height_px,
+            cam.spp,
+            self.seconds,
+            s.paths as f64 / s.seconds,
+            s.rays_upper_bound as f64 / s.seconds,
+            s.tiles,
+            s.tile_pixels,
+            stages.join(", "),
+            self.valid.len(),
+            self.exr_path.display(),
+            self.png_path.display()
+        )
+    }
+
+    /// Things the user should know about (never silently dropped).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        let g = &self.scene.geometry;
+        if g.skipped_degenerate + g.skipped_non_finite > 0 {
+            w.push(format!(
+                "skipped {} degenerate and {} non-finite triangles while loading",
+                g.skipped_degenerate, g.skipped_non_finite
+            ));
+        }
+        if self.result.stats.overflow_samples > 0 {
+            w.push(format!(
+                "{} sample paths fell past the last histogram bin (kept in the overflow bin at their mean path); \
+                 raise film.temporal_bins or film.bin_width_opl_m to resolve them",
+                self.result.stats.overflow_samples
+            ));
+        }
+        w
+    }
+}

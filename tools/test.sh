@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# One command runs every test: installs a Vulkan driver if needed (GPU tests run on
+# lavapipe and fail, never skip, without an adapter), then the whole workspace.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tools/setup.sh
+cargo test --workspace --all-targets "$@"
