@@ -7,18 +7,18 @@ use beatnote_bvh::SceneBvh;
 use beatnote_gpu::{RenderOptions, layout::FLAG_RETURN, render};
 use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::decode::{PixelHistogram, decode, frames as reference_frames};
-use beatnote_sensor::frames::{FrameTable, Measurement};
+use beatnote_sensor::frames::SensorModel;
 use beatnote_transport::{TransportSetup, reference::trace_direct};
 
 const D: f64 = 2.0;
 
-fn setup(scene: &Scene) -> (TransportSetup, SceneBvh, Vec<FrameTable>) {
+fn setup(scene: &Scene) -> (TransportSetup, SceneBvh, SensorModel) {
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
-    let tables = Measurement::homodyne(&scene.sensor)
-        .iter()
-        .map(|m| m.frame_table())
-        .collect();
-    (TransportSetup::new(scene), bvh, tables)
+    (
+        TransportSetup::new(scene),
+        bvh,
+        scene.sensor.model().unwrap(),
+    )
 }
 
 #[test]
@@ -123,7 +123,7 @@ fn gpu_stages_match_their_plain_rust_twins() {
     let out = render(&ctx, &setup, &bvh, &tables, &opts, &mut |_| {}).unwrap();
     let gpu = out.transient.unwrap();
     let cpu = trace_direct(&bvh, &setup, 0, 24 * 16);
-    let table = &tables[0];
+    let table = &tables.tables[0];
     for i in 0..(24 * 16) {
         let (gh, ch) = (gpu.headers[i], cpu.headers[i]);
         // Origins may differ by a quantum (~1 µm) where the GPU rounds a sum differently.
@@ -208,7 +208,7 @@ fn sub_pixel_samples_decode_the_mean_phasor() {
         &mut |_| {},
     )
     .unwrap();
-    let f = scene.sensor.frequencies_hz[0];
+    let f = tables.finest().target_hz();
     let k = std::f64::consts::TAU * f / beatnote_sensor::phase::C_M_PER_S;
     let centre_pixel = 16 * 33 + 16;
     for pixel in [centre_pixel, 16 * 33 + 31, 2 * 33 + 2] {

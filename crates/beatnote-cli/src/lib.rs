@@ -2,3 +2,4 @@
 //! [`pipeline`] so that tests drive exactly what users run.
 
 pub mod pipeline;
+pub mod spectrum;

@@ -41,9 +41,18 @@ enum Command {
         /// Pixels per tile (default: the largest that fits the memory budget).
         #[arg(long)]
         tile_pixels: Option<u32>,
+        /// Also write every frame the sensor records to <name>_frames.exr.
+        #[arg(long)]
+        save_frames: bool,
     },
     /// List the Vulkan adapters.
     Adapters,
+    /// Print the lines of a scene's sensor that reach the detector, the target line
+    /// and the phase error every other line can cause: design a cascade before rendering.
+    Spectrum {
+        /// The scene file (TOML).
+        scene: PathBuf,
+    },
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -61,12 +70,22 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Spectrum { scene } => {
+            let loaded = beatnote_scene::load_scene(&scene)?;
+            print!(
+                "{}",
+                beatnote_cli::spectrum::report(&loaded.sensor)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?
+            );
+            Ok(())
+        }
         Command::Render {
             scene,
             out,
             spp,
             seed,
             tile_pixels,
+            save_frames,
         } => {
             let ctx = GpuContext::new(cli.adapter.as_deref())?;
             let bar = ProgressBar::new(1000);
@@ -80,6 +99,7 @@ fn run(cli: Cli) -> Result<()> {
                 spp,
                 seed,
                 tile_pixels,
+                save_frames,
             };
             let report = render_scene(&ctx, &scene, &request, &mut |f| {
                 bar.set_position((f * 1000.0) as u64)

@@ -6,11 +6,11 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN};
+use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN, FLAG_UNWRAP_DISAGREE};
 use beatnote_gpu::{GpuContext, RenderOptions, RenderResult};
 use beatnote_output::{ExrImage, PreviewOptions, write_depth_preview_png, write_exr};
 use beatnote_scene::Scene;
-use beatnote_sensor::frames::{FrameTable, Measurement};
+use beatnote_sensor::frames::SensorModel;
 use beatnote_transport::TransportSetup;
 
 /// Overrides from the command line.
@@ -20,6 +20,8 @@ pub struct RenderRequest {
     pub spp: Option<u32>,
     pub seed: Option<u64>,
     pub tile_pixels: Option<u32>,
+    /// Also write every frame to `<name>_frames.exr`.
+    pub save_frames: bool,
 }
 
 /// What a render produced, for the summary line and for tests.
@@ -35,10 +37,10 @@ pub struct RenderReport {
     pub seconds: f64,
 }
 
-/// Validity mask: a decoded return whose amplitude is at least `floor` times the
-/// image's largest amplitude (SPEC §6).
+/// Validity mask: a decoded return on which every measurement agrees, whose amplitude
+/// is at least `floor` times the image's largest amplitude (SPEC §6).
 pub fn validity(pixels: &[DecodedPixel], floor: f64) -> Vec<bool> {
-    let has = |p: &DecodedPixel| p.flags & FLAG_RETURN != 0;
+    let has = |p: &DecodedPixel| p.flags & FLAG_RETURN != 0 && p.flags & FLAG_UNWRAP_DISAGREE == 0;
     let max_amp = pixels
         .iter()
         .filter(|p| has(p))
@@ -50,11 +52,9 @@ pub fn validity(pixels: &[DecodedPixel], floor: f64) -> Vec<bool> {
         .collect()
 }
 
-pub fn frame_tables(scene: &Scene) -> Vec<FrameTable> {
-    Measurement::homodyne(&scene.sensor)
-        .iter()
-        .map(Measurement::frame_table)
-        .collect()
+/// The scene's sensor as frame tables (validated when the scene was loaded).
+pub fn sensor_model(scene: &Scene) -> Result<SensorModel> {
+    scene.sensor.model().map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 /// The EXR a render writes. Channels (all 32-bit float, row-major, top row first):
@@ -70,7 +70,6 @@ pub fn depth_image(scene: &Scene, result: &RenderResult, valid: &[bool]) -> ExrI
             .map(|(p, &v)| if v { f(p) } else { 0.0 })
             .collect()
     };
-    let sensor = &scene.sensor;
     ExrImage::new(result.width as usize, result.height as usize)
         .with_channel("Z", masked(&|p| p.depth_m))
         .with_channel(
@@ -85,16 +84,7 @@ pub fn depth_image(scene: &Scene, result: &RenderResult, valid: &[bool]) -> ExrI
         .with_channel("amplitude", px.iter().map(|p| p.amplitude).collect())
         .with_channel("valid", valid.iter().map(|&v| v as u8 as f32).collect())
         .with_attribute("beatnote.version", env!("CARGO_PKG_VERSION"))
-        .with_attribute(
-            "beatnote.sensor",
-            format!(
-                "{:?} {:?} {:?} Hz, {} phase steps",
-                sensor.kind,
-                sensor.waveform,
-                sensor.frequencies_hz,
-                sensor.phase_steps_deg.len()
-            ),
-        )
+        .with_attribute("beatnote.sensor", scene.sensor.describe())
         .with_attribute("beatnote.seed", scene.seed.to_string())
         .with_attribute("beatnote.spp", scene.camera.spp.to_string())
         .with_attribute(
@@ -102,6 +92,42 @@ pub fn depth_image(scene: &Scene, result: &RenderResult, valid: &[bool]) -> ExrI
             "Z, Z_truth, path_m: metres (planar depth along the camera axis; path is optical); \
              phase_rad: radians; amplitude: W m^-2 sr^-1; valid: 1 valid, 0 invalid",
         )
+}
+
+/// `<directory>/<name>_frames.exr`.
+pub fn frames_exr_path(scene: &Scene) -> PathBuf {
+    scene
+        .output
+        .directory
+        .join(format!("{}_frames.exr", scene.output.name))
+}
+
+/// Every frame as a channel `m<i>.f<kk>` (measurement i in unwrapping order, coarsest
+/// first; frame k in time order), in histogram weight × seconds (W·m⁻²·sr⁻¹·s).
+pub fn frames_image(sensor: &SensorModel, result: &RenderResult, frames: &[f32]) -> ExrImage {
+    let per_pixel = result.frames_per_pixel;
+    let mut image = ExrImage::new(result.width as usize, result.height as usize);
+    let mut offset = 0;
+    for (i, t) in sensor.tables.iter().enumerate() {
+        for k in 0..t.frames {
+            let channel = frames
+                .iter()
+                .skip(offset + k)
+                .step_by(per_pixel)
+                .copied()
+                .collect();
+            image = image.with_channel(format!("m{i}.f{k:02}"), channel);
+        }
+        offset += t.frames;
+        image = image.with_attribute(
+            format!("beatnote.m{i}.target_hz"),
+            format!("{}", t.target_hz()),
+        );
+    }
+    image.with_attribute(
+        "beatnote.units",
+        "frames: W m^-2 sr^-1 s (histogram weight times exposure)",
+    )
 }
 
 /// Loads, renders and writes one scene.
@@ -132,12 +158,13 @@ pub fn render_scene(
         .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
     let bvh_seconds = t.elapsed().as_secs_f64();
     let setup = TransportSetup::new(&scene);
-    let tables = frame_tables(&scene);
+    let sensor = sensor_model(&scene)?;
     let options = RenderOptions {
         tile_pixels: request.tile_pixels,
+        keep_frames: request.save_frames,
         ..Default::default()
     };
-    let result = beatnote_gpu::render(ctx, &setup, &bvh, &tables, &options, progress)
+    let result = beatnote_gpu::render(ctx, &setup, &bvh, &sensor, &options, progress)
         .with_context(|| format!("rendering {}", scene_path.display()))?;
     let valid = validity(&result.pixels, scene.sensor.amplitude_floor);
     let t = Instant::now();
@@ -154,6 +181,12 @@ pub fn render_scene(
         &valid_f,
         &PreviewOptions::default(),
     )?;
+    if let Some(frames) = &result.frames {
+        write_exr(
+            frames_exr_path(&scene),
+            &frames_image(&sensor, &result, frames),
+        )?;
+    }
     let write_seconds = t.elapsed().as_secs_f64();
     Ok(RenderReport {
         scene,

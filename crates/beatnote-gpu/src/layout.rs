@@ -86,13 +86,27 @@ pub struct DecodeParams {
     pub tile_start: u32,
     pub light_offset: [f32; 3],
     pub tile_pixels: u32,
+    pub measurements: u32,
+    pub frames_per_pixel: u32,
+    pub synthetic: u32,
+    pub synthetic_wavelength_m: f32,
+    pub synthetic_window_whole: i32,
+    pub synthetic_window_frac: f32,
+    pub _pad: [u32; 2],
+}
+
+/// One measurement as the decode reads it. Keep in sync with `Measurement` in
+/// shaders/decode.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuMeasurement {
     pub inv_response: [f32; 2],
     pub wavelength_m: f32,
     pub frames: u32,
+    pub frame_offset: u32,
     pub window_whole: i32,
     pub window_frac: f32,
-    pub frame_offset: u32,
-    pub frames_per_pixel: u32,
+    pub _pad: u32,
 }
 
 /// One decoded pixel. Keep in sync with `DecodedPixel` in shaders/decode.wgsl.
@@ -111,12 +125,14 @@ pub struct DecodedPixel {
     pub amplitude: f32,
     /// Planar depth of the pixel-centre ray's first hit, metres; −1 on a miss.
     pub truth_depth_m: f32,
-    /// Bit 0: a return was decoded.
+    /// Bit 0 ([`FLAG_RETURN`]): a return was decoded. Bit 1 ([`FLAG_UNWRAP_DISAGREE`]):
+    /// the measurements disagree by more than a quarter wavelength.
     pub flags: u32,
     pub overflow_samples: u32,
 }
 
 pub const FLAG_RETURN: u32 = 1;
+pub const FLAG_UNWRAP_DISAGREE: u32 = 2;
 
 #[cfg(test)]
 mod tests {
@@ -181,9 +197,12 @@ mod tests {
         let decode = shaders::DECODE.validate().unwrap();
         check!(&decode, "DecodeParams", DecodeParams, [cam_fwd => "cam_fwd", width => "width", cam_right => "cam_right",
             height => "height", cam_up => "cam_up", tile_start => "tile_start", light_offset => "light_offset",
-            tile_pixels => "tile_pixels", inv_response => "inv_response", wavelength_m => "wavelength_m",
-            frames => "frames", window_whole => "window_whole", window_frac => "window_frac",
-            frame_offset => "frame_offset", frames_per_pixel => "frames_per_pixel"]);
+            tile_pixels => "tile_pixels", measurements => "measurements", frames_per_pixel => "frames_per_pixel",
+            synthetic => "synthetic", synthetic_wavelength_m => "synthetic_wavelength_m",
+            synthetic_window_whole => "synthetic_window_whole", synthetic_window_frac => "synthetic_window_frac"]);
+        check!(&decode, "Measurement", GpuMeasurement, [inv_response => "inv_response", wavelength_m => "wavelength_m",
+            frames => "frames", frame_offset => "frame_offset", window_whole => "window_whole",
+            window_frac => "window_frac"]);
         check!(&decode, "DecodedPixel", DecodedPixel, [depth_m => "depth_m", path_m => "path_m",
             phase_cycles => "phase_cycles", wraps => "wraps", amplitude => "amplitude",
             truth_depth_m => "truth_depth_m", flags => "flags", overflow_samples => "overflow_samples"]);

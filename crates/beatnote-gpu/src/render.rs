@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
-use beatnote_sensor::frames::FrameTable;
+use beatnote_sensor::frames::SensorModel;
 use beatnote_sensor::phase::PhaseKey;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::{PixelHeader, TransportSetup};
@@ -242,11 +242,10 @@ pub(crate) fn dispatch(
     ctx.queue.submit([enc.finish()]);
 }
 
-/// Per-measurement GPU tables (lines, coefficients, decode weights).
+/// Per-measurement modulation tables (lines, coefficients).
 struct MeasurementBuffers {
     lines: wgpu::Buffer,
     coeff: wgpu::Buffer,
-    weights: wgpu::Buffer,
     line_count: u32,
     frames: u32,
     frame_offset: u32,
@@ -254,11 +253,12 @@ struct MeasurementBuffers {
 
 fn measurement_buffers(
     ctx: &GpuContext,
-    tables: &[FrameTable],
+    sensor: &SensorModel,
     bin_width_m: f32,
 ) -> Vec<MeasurementBuffers> {
     let mut offset = 0;
-    tables
+    sensor
+        .tables
         .iter()
         .map(|t| {
             let lines: Vec<GpuLine> = t
@@ -267,15 +267,9 @@ fn measurement_buffers(
                 .map(|&f| PhaseKey::new(f, bin_width_m).into())
                 .collect();
             let coeff: Vec<[f32; 2]> = t.coeff.iter().map(|c| [c.re as f32, c.im as f32]).collect();
-            let weights: Vec<[f32; 2]> = t
-                .decode_weight
-                .iter()
-                .map(|c| [c.re as f32, c.im as f32])
-                .collect();
             let m = MeasurementBuffers {
                 lines: storage(ctx, "lines", &lines, 1),
                 coeff: storage(ctx, "coeff", &coeff, 1),
-                weights: storage(ctx, "weights", &weights, 1),
                 line_count: lines.len() as u32,
                 frames: t.frames as u32,
                 frame_offset: offset,
@@ -286,32 +280,64 @@ fn measurement_buffers(
         .collect()
 }
 
-fn decode_params(
-    setup: &TransportSetup,
-    table: &FrameTable,
-    m: &MeasurementBuffers,
-    frames_per_pixel: u32,
-) -> DecodeParams {
-    let inv = table.response.inv();
-    let lambda = table.wavelength_m();
-    let window = table.window_start_m / lambda;
+/// Whole and fractional parts of a window start measured in wavelengths.
+fn window_parts(window_start_m: f64, wavelength_m: f64) -> (i32, f32) {
+    let w = window_start_m / wavelength_m;
+    (w.floor() as i32, (w - w.floor()) as f32)
+}
+
+/// The decode stage's inputs: every measurement's descriptor and weights.
+struct DecodeTables {
+    measurements: wgpu::Buffer,
+    weights: wgpu::Buffer,
+    params: DecodeParams,
+}
+
+fn decode_tables(ctx: &GpuContext, setup: &TransportSetup, sensor: &SensorModel) -> DecodeTables {
+    let mut offset = 0;
+    let mut descriptors = Vec::new();
+    let mut weights: Vec<[f32; 2]> = Vec::new();
+    for t in &sensor.tables {
+        let inv = t.response.inv();
+        let lambda = t.wavelength_m();
+        let (window_whole, window_frac) = window_parts(t.window_start_m, lambda);
+        descriptors.push(GpuMeasurement {
+            inv_response: [inv.re as f32, inv.im as f32],
+            wavelength_m: lambda as f32,
+            frames: t.frames as u32,
+            frame_offset: offset,
+            window_whole,
+            window_frac,
+            _pad: 0,
+        });
+        weights.extend(t.decode_weight.iter().map(|c| [c.re as f32, c.im as f32]));
+        offset += t.frames as u32;
+    }
+    let synthetic = sensor.synthetic_wavelength_m();
+    let (synthetic_window_whole, synthetic_window_frac) = synthetic.map_or((0, 0.0), |l| {
+        window_parts(sensor.tables[0].window_start_m, l)
+    });
     let cam = &setup.camera;
-    DecodeParams {
-        cam_fwd: cam.forward.into(),
-        width: cam.width,
-        cam_right: cam.right.into(),
-        height: cam.height,
-        cam_up: cam.up.into(),
-        tile_start: 0,
-        light_offset: setup.decode_light_offset().into(),
-        tile_pixels: 0,
-        inv_response: [inv.re as f32, inv.im as f32],
-        wavelength_m: lambda as f32,
-        frames: m.frames,
-        window_whole: window.floor() as i32,
-        window_frac: (window - window.floor()) as f32,
-        frame_offset: m.frame_offset,
-        frames_per_pixel,
+    DecodeTables {
+        measurements: storage(ctx, "measurements", &descriptors, 1),
+        weights: storage(ctx, "weights", &weights, 1),
+        params: DecodeParams {
+            cam_fwd: cam.forward.into(),
+            width: cam.width,
+            cam_right: cam.right.into(),
+            height: cam.height,
+            cam_up: cam.up.into(),
+            tile_start: 0,
+            light_offset: setup.decode_light_offset().into(),
+            tile_pixels: 0,
+            measurements: descriptors.len() as u32,
+            frames_per_pixel: offset,
+            synthetic: synthetic.is_some() as u32,
+            synthetic_wavelength_m: synthetic.unwrap_or(0.0) as f32,
+            synthetic_window_whole,
+            synthetic_window_frac,
+            _pad: [0; 2],
+        },
     }
 }
 
@@ -339,13 +365,13 @@ pub fn choose_tile_pixels(
     Ok(fit.min(total_pixels.div_ceil(WORKGROUP) * WORKGROUP))
 }
 
-/// Renders `setup` over `bvh` and decodes every measurement table; the decoded
-/// image carries the first table's measurement.
+/// Renders `setup` over `bvh` and decodes every measurement of `sensor`, unwrapped
+/// into one path per pixel.
 pub fn render(
     ctx: &GpuContext,
     setup: &TransportSetup,
     bvh: &SceneBvh,
-    tables: &[FrameTable],
+    sensor: &SensorModel,
     options: &RenderOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RenderResult, GpuError> {
@@ -355,7 +381,7 @@ pub fn render(
     let width = setup.camera.width;
     let height = setup.camera.height;
     let total = width * height;
-    let frames_per_pixel: u32 = tables.iter().map(|t| t.frames as u32).sum();
+    let frames_per_pixel = sensor.frames_per_pixel() as u32;
     let tile = match options.tile_pixels {
         Some(t) => t.max(1),
         None => choose_tile_pixels(ctx, total, setup.bins, frames_per_pixel)?,
@@ -392,7 +418,7 @@ pub fn render(
         "decoded",
         total as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
-    let measurements = measurement_buffers(ctx, tables, setup.bin_width_m);
+    let measurements = measurement_buffers(ctx, sensor, setup.bin_width_m);
     let cam = &setup.camera;
     let mut trace_params = TraceParams {
         cam_pos: cam.position.into(),
@@ -441,23 +467,20 @@ pub fn render(
             (u, g)
         })
         .collect();
-    let dec_params: Vec<DecodeParams> = tables
-        .iter()
-        .zip(&measurements)
-        .map(|(t, m)| decode_params(setup, t, m, frames_per_pixel))
-        .collect();
-    let dec_uniform = uniform(
+    let dec = decode_tables(ctx, setup, sensor);
+    let dec_uniform = uniform(ctx, "decode_params", &dec.params);
+    let decode_group = bind(
         ctx,
-        "decode_params",
-        &dec_params.first().copied().unwrap_or_default(),
+        &pipelines.decode,
+        &[
+            &dec_uniform,
+            &dec.measurements,
+            &dec.weights,
+            &frames,
+            &headers,
+            &decoded,
+        ],
     );
-    let decode_group = measurements.first().map(|m| {
-        bind(
-            ctx,
-            &pipelines.decode,
-            &[&dec_uniform, &m.weights, &frames, &headers, &decoded],
-        )
-    });
     stats.add("upload", upload.elapsed().as_secs_f64());
 
     let samples_per_pass = options
@@ -513,14 +536,14 @@ pub fn render(
         }
         wait(ctx)?;
         stats.add("modulate", t.elapsed().as_secs_f64());
-        if let Some(group) = &decode_group {
+        {
             let t = Instant::now();
-            let mut p = dec_params[0];
+            let mut p = dec.params;
             p.tile_start = tile_start;
             p.tile_pixels = count;
             ctx.queue
                 .write_buffer(&dec_uniform, 0, bytemuck::bytes_of(&p));
-            dispatch(ctx, &pipelines.decode, group, count);
+            dispatch(ctx, &pipelines.decode, &decode_group, count);
             wait(ctx)?;
             stats.add("decode", t.elapsed().as_secs_f64());
         }
@@ -581,12 +604,12 @@ pub fn modulate_and_decode(
     ctx: &GpuContext,
     setup: &TransportSetup,
     transient: &Transient,
-    tables: &[FrameTable],
+    sensor: &SensorModel,
 ) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
     let pipelines = Pipelines::new(ctx)?;
     let count = transient.headers.len() as u32;
-    let frames_per_pixel: u32 = tables.iter().map(|t| t.frames as u32).sum();
+    let frames_per_pixel = sensor.frames_per_pixel() as u32;
     let histogram = storage(ctx, "histogram", &transient.histogram, 1);
     let headers = storage(ctx, "headers", &transient.headers, 1);
     let frames = scratch(ctx, "frames", count as u64 * frames_per_pixel as u64 * 4);
@@ -595,7 +618,7 @@ pub fn modulate_and_decode(
         "decoded",
         count as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
-    let measurements = measurement_buffers(ctx, tables, transient.bin_width_m);
+    let measurements = measurement_buffers(ctx, sensor, transient.bin_width_m);
     for m in &measurements {
         let p = ModulateParams {
             tile_pixels: count,
@@ -614,7 +637,8 @@ pub fn modulate_and_decode(
         );
         dispatch(ctx, &pipelines.modulate, &g, count);
     }
-    let mut p = decode_params(setup, &tables[0], &measurements[0], frames_per_pixel);
+    let dec = decode_tables(ctx, setup, sensor);
+    let mut p = dec.params;
     p.tile_start = transient.first_pixel;
     p.tile_pixels = count;
     let u = uniform(ctx, "decode_params", &p);
@@ -633,7 +657,8 @@ pub fn modulate_and_decode(
         &pipelines.decode,
         &[
             &u,
-            &measurements[0].weights,
+            &dec.measurements,
+            &dec.weights,
             &frames,
             &headers,
             &decoded_all,

@@ -490,11 +490,21 @@ impl Context<'_> {
         let span = raw.span();
         let sensor = raw.into_inner();
         if let Err(e) = sensor.validate() {
-            let span = self
-                .doc
-                .get("sensor")
-                .and_then(|s| s.get_ref().get(e.field))
-                .map_or(span, Spanned::span);
+            // The field is a path below `sensor`: `frame_rate_hz`, `emit[1].duty`.
+            let mut node = self.doc.get("sensor");
+            for part in e.field.split('.') {
+                let (key, index) = match part.split_once('[') {
+                    Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+                    None => (part, None),
+                };
+                node = node.and_then(|n| n.get_ref().get(key));
+                if let Some(i) = index {
+                    node = node
+                        .and_then(|n| n.get_ref().as_array())
+                        .and_then(|a| a.get(i));
+                }
+            }
+            let span = node.map_or(span, Spanned::span);
             return Err(self.invalid(span, format!("sensor.{}", e.field), e.message));
         }
         Ok(sensor)

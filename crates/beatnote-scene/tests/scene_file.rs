@@ -144,10 +144,11 @@ name = "quad"
             origin: FilmOrigin::Fixed { start_opl_m: 1.5 }
         }
     );
-    assert_eq!(scene.sensor.waveform, Waveform::Square);
+    assert_eq!(scene.sensor.waveform, Some(Waveform::Square));
     assert_eq!(scene.sensor.frequencies_hz, vec![20e6]);
-    assert_eq!(scene.sensor.exposure_s, 2e-3);
-    assert_eq!(scene.sensor.phase_steps_deg, vec![0.0, 90.0, 180.0, 270.0]);
+    assert_eq!(scene.sensor.exposure_s, Some(2e-3));
+    // Four phase steps by default: one frame each.
+    assert_eq!(scene.sensor.measurements().unwrap()[0].frames.len(), 4);
     assert_eq!(scene.output.directory, dir.path().join("renders"));
     assert_eq!(scene.output.name, "quad");
 }
@@ -286,7 +287,7 @@ fn unknown_variants_suggest_the_nearest_value() {
     );
     assert_error(
         &base_with("waveform = \"sine\"", "waveform = \"sin\""),
-        "scene.toml:22:12: sensor.waveform: unknown variant `sin`, expected `sine` or `square`; did you mean `sine`?",
+        "scene.toml:22:12: sensor.waveform: unknown variant `sin`, expected one of `sine`, `square`, `triangle`; did you mean `sine`?",
     );
 }
 
@@ -440,7 +441,7 @@ fn out_of_range_values_are_reported_at_the_value() {
         (
             "frequencies_hz = [30e6]",
             "frequencies_hz = [-30e6]",
-            "scene.toml:23:18: sensor.frequencies_hz: -30000000 Hz is not a positive finite frequency",
+            "scene.toml:23:19: sensor.frequencies_hz[0]: -30000000 Hz must be positive and finite",
         ),
         (
             "frequencies_hz = [30e6]",

@@ -1,39 +1,97 @@
-//! The `[sensor]` table of a scene file, as the user writes it.
+//! The `[sensor]` table of a scene file, as the user writes it, and its translation
+//! into [`Measurement`]s.
 //!
 //! Deserialised by the scene crate (which owns file/line/column reporting) and checked
-//! here by [`SensorConfig::validate`], which names the offending field.
+//! here; every error names its field (`emit[1].frequency_hz`) and the fix.
+
+use std::f64::consts::PI;
 
 use serde::Deserialize;
 
-/// Kind of ToF sensor. Only homodyne (Kinect-like) cameras exist so far; the GHz cascade
-/// grows from the same line-spectrum model (see `model.rs`).
+use crate::element::{Element, Shape};
+use crate::frames::{FrameSpec, Measurement};
+
+/// Kind of ToF sensor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SensorKind {
+    /// Kinect-like: the pixel demodulates with the emitter's own waveform, stepped in phase.
     Homodyne,
+    /// Kadambi & Raskar: Mach–Zehnder chains before and after the scene, heterodyned to a
+    /// Hz-level beat note sampled by a slow camera (paper §IV–V).
+    Cascade,
 }
 
-/// Waveform of the light modulation and of the demodulation reference.
+/// Waveform of a homodyne camera's emitter and reference.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Waveform {
-    /// g = ½(1 + cos(ωt + θ)): a pure tone, no cyclic error.
+    /// A pure tone: no cyclic error.
     Sine,
     /// 50 % duty square wave (Kinect-style): odd harmonics alias into the decode.
     Square,
+    Triangle,
 }
 
-fn default_phase_steps_deg() -> Vec<f64> {
-    vec![0.0, 90.0, 180.0, 270.0]
+/// Homodyne presets; explicit fields override them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// SwissRanger-like: 30 MHz, sine, 4 taps (0/90/180/270°).
+    Swissranger,
+    /// Kinect-v2-like: square waves at 120, 80 and 16 MHz, three phase steps each
+    /// (0/120/240°), unwrapped coarse-to-fine from 16 MHz (unambiguous to 9.37 m).
+    KinectV2,
 }
-fn default_exposure_s() -> f64 {
-    1e-3
+
+/// How several measurements are combined into one path length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Unwrap {
+    /// The lowest frequency fixes the window; each higher one refines
+    /// (n_i = round(L̂/λ_i − φ_i/2π)).
+    #[default]
+    CoarseToFine,
+    /// Two frequencies: the difference phase at the synthetic wavelength c/|f₁ − f₂|
+    /// (paper eq. 11) gives the coarse path, the higher frequency refines it.
+    Synthetic,
 }
-fn default_amplitude_floor() -> f64 {
-    1e-6
+
+/// Kind of a modulating element of a cascade.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ElementKind {
+    Sine,
+    Square,
+    Triangle,
+    Trapezoid,
+    MachZehnder,
+    Samples,
 }
-fn default_harmonics() -> u32 {
-    1
+
+/// One `[[sensor.emit]]` / `[[sensor.demod]]` element.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElementConfig {
+    pub kind: ElementKind,
+    pub frequency_hz: f64,
+    /// θ of the element, degrees.
+    #[serde(default)]
+    pub phase_deg: f64,
+    /// Sine: modulation depth m in [0, 1] (default 1).
+    pub depth: Option<f64>,
+    /// Square / trapezoid: fraction of the period that is on (default 0.5).
+    pub duty: Option<f64>,
+    /// Trapezoid: fraction of the period each edge takes (default 0.1).
+    pub rise: Option<f64>,
+    /// Mach–Zehnder: modulation depth η = πV₀/V_π in radians (default 1, as in the paper).
+    pub modulation_depth_rad: Option<f64>,
+    /// Mach–Zehnder: bias phase φ_b = πV_b/V_π in radians (default π/2, quadrature).
+    pub bias_rad: Option<f64>,
+    /// Samples: one period of the transmission, equally spaced from phase 0.
+    pub samples: Option<Vec<f64>>,
+    /// Highest frequency the element can be driven at, Hz (checked when given).
+    pub bandwidth_hz: Option<f64>,
 }
 
 /// `[sensor]` in a scene file.
@@ -42,100 +100,167 @@ fn default_harmonics() -> u32 {
 pub struct SensorConfig {
     #[serde(rename = "type")]
     pub kind: SensorKind,
-    /// Waveform of both the emitter and the pixel's demodulation reference.
-    pub waveform: Waveform,
-    /// Modulation frequencies in Hz; the first one gives the reported depth, several
-    /// are unwrapped coarse-to-fine (issue: cascade/unwrapping).
+    /// Homodyne: preset defaults for waveform, frequencies and phase steps.
+    pub preset: Option<Preset>,
+    /// Homodyne: waveform of both the emitter and the pixel's reference.
+    pub waveform: Option<Waveform>,
+    /// Homodyne: modulation frequencies, one measurement each, unwrapped together.
+    #[serde(default)]
     pub frequencies_hz: Vec<f64>,
-    /// Demodulation phase steps ψ_k in degrees, one frame each (4-bucket by default).
-    #[serde(default = "default_phase_steps_deg")]
+    /// Homodyne: demodulation phase steps ψ_k in degrees, one frame each.
+    #[serde(default)]
     pub phase_steps_deg: Vec<f64>,
-    /// Exposure of one frame in seconds (scales the frames, not the decoded phase).
-    #[serde(default = "default_exposure_s")]
-    pub exposure_s: f64,
-    /// Start of the unambiguous window as a radial distance in metres: a single
-    /// frequency decodes to path lengths in [2·range_min_m, 2·range_min_m + c/f).
+    /// Cascade: the modulators before the scene, in series.
+    #[serde(default)]
+    pub emit: Vec<ElementConfig>,
+    /// Cascade: the modulators after the scene (the receive side), in series.
+    #[serde(default)]
+    pub demod: Vec<ElementConfig>,
+    /// Cascade: camera frame rate F, Hz; frame k starts at start_s + k/F.
+    pub frame_rate_hz: Option<f64>,
+    /// Cascade: number of frames N (default 4).
+    pub frames: Option<u32>,
+    /// Time of the first frame, seconds (default 0).
+    #[serde(default)]
+    pub start_s: f64,
+    /// Exposure of one frame, seconds (cascade default 1/F, homodyne default 1e-3).
+    pub exposure_s: Option<f64>,
+    /// Lines whose beat |ν + μ| exceeds this average out on the detector (default 1 kHz).
+    pub detector_bandwidth_hz: Option<f64>,
+    /// Start of the unambiguous window as a radial distance in metres: the coarsest
+    /// measurement decodes to paths in [2·range_min_m, 2·range_min_m + λ).
     #[serde(default)]
     pub range_min_m: f64,
-    /// Pixels whose demodulated amplitude is below this fraction of the image's
-    /// largest amplitude are flagged invalid.
+    /// Pixels whose amplitude is below this fraction of the image's largest are invalid.
     #[serde(default = "default_amplitude_floor")]
     pub amplitude_floor: f64,
-    /// Highest harmonic order H kept in each element's Fourier series.
+    /// Highest harmonic order H kept in each element's Fourier series (default 1).
     #[serde(default = "default_harmonics")]
     pub harmonics: u32,
+    #[serde(default)]
+    pub unwrap: Unwrap,
+}
+
+fn default_amplitude_floor() -> f64 {
+    1e-6
+}
+fn default_harmonics() -> u32 {
+    1
 }
 
 /// A sensor setting that cannot be simulated, with the field that is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("sensor.{field}: {message}")]
 pub struct SensorConfigError {
-    pub field: &'static str,
+    /// Path below `sensor`, e.g. `frame_rate_hz` or `emit[1].frequency_hz`.
+    pub field: String,
     pub message: String,
 }
 
-fn err(field: &'static str, message: impl Into<String>) -> SensorConfigError {
+pub(crate) fn err(field: impl Into<String>, message: impl Into<String>) -> SensorConfigError {
     SensorConfigError {
-        field,
+        field: field.into(),
         message: message.into(),
     }
 }
 
+fn positive(field: impl Into<String>, v: f64, unit: &str) -> Result<f64, SensorConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(err(
+            field,
+            format!("{v} {unit} must be positive and finite"),
+        ))
+    }
+}
+
 impl SensorConfig {
-    /// A 4-bucket homodyne camera at one frequency: the slice's default sensor.
+    /// A 4-bucket homodyne camera at one frequency.
     pub fn homodyne(waveform: Waveform, frequency_hz: f64) -> Self {
         Self {
             kind: SensorKind::Homodyne,
-            waveform,
+            preset: None,
+            waveform: Some(waveform),
             frequencies_hz: vec![frequency_hz],
-            phase_steps_deg: default_phase_steps_deg(),
-            exposure_s: default_exposure_s(),
+            phase_steps_deg: vec![0.0, 90.0, 180.0, 270.0],
+            emit: Vec::new(),
+            demod: Vec::new(),
+            frame_rate_hz: None,
+            frames: None,
+            start_s: 0.0,
+            exposure_s: None,
+            detector_bandwidth_hz: None,
             range_min_m: 0.0,
             amplitude_floor: default_amplitude_floor(),
             harmonics: default_harmonics(),
+            unwrap: Unwrap::CoarseToFine,
         }
     }
 
-    /// Checks every field; the error names the field and what would fix it.
-    pub fn validate(&self) -> Result<(), SensorConfigError> {
-        if self.frequencies_hz.is_empty() {
-            return Err(err(
-                "frequencies_hz",
-                "needs at least one frequency, e.g. [30e6]",
-            ));
+    /// A cascade of Mach–Zehnder modulators at quadrature with η = 1: emit at
+    /// `emit_hz[k]`, demod at `emit_hz[k] + offset_hz[k]`, N frames at `frame_rate_hz`.
+    pub fn mz_cascade(emit_hz: &[f64], offset_hz: &[f64], frame_rate_hz: f64, frames: u32) -> Self {
+        let mz = |f: f64| ElementConfig {
+            kind: ElementKind::MachZehnder,
+            frequency_hz: f,
+            phase_deg: 0.0,
+            depth: None,
+            duty: None,
+            rise: None,
+            modulation_depth_rad: None,
+            bias_rad: None,
+            samples: None,
+            bandwidth_hz: None,
+        };
+        Self {
+            kind: SensorKind::Cascade,
+            waveform: None,
+            frequencies_hz: Vec::new(),
+            phase_steps_deg: Vec::new(),
+            emit: emit_hz.iter().map(|&f| mz(f)).collect(),
+            demod: emit_hz
+                .iter()
+                .zip(offset_hz)
+                .map(|(&f, &d)| mz(f + d))
+                .collect(),
+            frame_rate_hz: Some(frame_rate_hz),
+            frames: Some(frames),
+            ..Self::homodyne(Waveform::Sine, 1.0)
         }
-        for &f in &self.frequencies_hz {
-            if !(f.is_finite() && f > 0.0) {
-                return Err(err(
-                    "frequencies_hz",
-                    format!("{f} Hz is not a positive finite frequency"),
-                ));
-            }
-        }
-        if self.frequencies_hz.len() > 1 {
-            return Err(err(
-                "frequencies_hz",
-                "multi-frequency unwrapping is not implemented yet; give one frequency",
-            ));
-        }
-        if self.phase_steps_deg.len() < 3 {
-            return Err(err(
-                "phase_steps_deg",
-                format!(
-                    "{} phase steps cannot determine offset, amplitude and phase; give at least 3 (e.g. [0, 90, 180, 270])",
-                    self.phase_steps_deg.len()
-                ),
-            ));
-        }
-        if self.phase_steps_deg.iter().any(|p| !p.is_finite()) {
-            return Err(err("phase_steps_deg", "phase steps must be finite degrees"));
-        }
-        if !(self.exposure_s.is_finite() && self.exposure_s > 0.0) {
-            return Err(err(
-                "exposure_s",
-                format!("{} s must be positive", self.exposure_s),
-            ));
-        }
+    }
+
+    fn homodyne_defaults(&self) -> (Option<Waveform>, Vec<f64>, Vec<f64>) {
+        let (w, f, p) = match self.preset {
+            Some(Preset::Swissranger) => (
+                Some(Waveform::Sine),
+                vec![30e6],
+                vec![0.0, 90.0, 180.0, 270.0],
+            ),
+            Some(Preset::KinectV2) => (
+                Some(Waveform::Square),
+                vec![120e6, 80e6, 16e6],
+                vec![0.0, 120.0, 240.0],
+            ),
+            None => (None, Vec::new(), vec![0.0, 90.0, 180.0, 270.0]),
+        };
+        (
+            self.waveform.or(w),
+            if self.frequencies_hz.is_empty() {
+                f
+            } else {
+                self.frequencies_hz.clone()
+            },
+            if self.phase_steps_deg.is_empty() {
+                p
+            } else {
+                self.phase_steps_deg.clone()
+            },
+        )
+    }
+
+    /// The measurements this sensor takes, in unwrapping order (coarsest first).
+    pub fn measurements(&self) -> Result<Vec<Measurement>, SensorConfigError> {
         if !(self.range_min_m.is_finite() && self.range_min_m >= 0.0) {
             return Err(err(
                 "range_min_m",
@@ -154,6 +279,410 @@ impl SensorConfig {
                 format!("{} must be in 1..=63", self.harmonics),
             ));
         }
-        Ok(())
+        if !self.start_s.is_finite() {
+            return Err(err("start_s", "must be finite"));
+        }
+        let bandwidth = match self.detector_bandwidth_hz {
+            Some(b) => positive("detector_bandwidth_hz", b, "Hz")?,
+            None => 1e3,
+        };
+        let window_start_m = 2.0 * self.range_min_m;
+        let mut out = match self.kind {
+            SensorKind::Homodyne => self.homodyne_measurements(bandwidth, window_start_m)?,
+            SensorKind::Cascade => vec![self.cascade_measurement(bandwidth, window_start_m)?],
+        };
+        // Coarsest (lowest target frequency) first: it fixes the unambiguous window.
+        out.sort_by(|a, b| a.target_emit_hz.total_cmp(&b.target_emit_hz));
+        if self.unwrap == Unwrap::Synthetic && out.len() != 2 {
+            return Err(err(
+                "unwrap",
+                format!(
+                    "\"synthetic\" combines exactly two frequencies, not {}",
+                    out.len()
+                ),
+            ));
+        }
+        if self.unwrap == Unwrap::Synthetic
+            && (out[1].target_emit_hz - out[0].target_emit_hz).abs() < 1.0
+        {
+            return Err(err(
+                "frequencies_hz",
+                "the two frequencies must differ for a synthetic wavelength",
+            ));
+        }
+        for m in &out {
+            m.check()?;
+        }
+        Ok(out)
+    }
+
+    fn homodyne_measurements(
+        &self,
+        bandwidth: f64,
+        window_start_m: f64,
+    ) -> Result<Vec<Measurement>, SensorConfigError> {
+        for (field, given) in [
+            ("emit", !self.emit.is_empty()),
+            ("demod", !self.demod.is_empty()),
+        ] {
+            if given {
+                return Err(err(
+                    field,
+                    "only for type = \"cascade\"; a homodyne camera demodulates with its own waveform",
+                ));
+            }
+        }
+        for (field, given) in [
+            ("frame_rate_hz", self.frame_rate_hz.is_some()),
+            ("frames", self.frames.is_some()),
+        ] {
+            if given {
+                return Err(err(
+                    field,
+                    "only for type = \"cascade\"; homodyne frames are set by phase_steps_deg",
+                ));
+            }
+        }
+        let (waveform, freqs, steps) = self.homodyne_defaults();
+        let waveform = waveform.ok_or_else(|| {
+            err("waveform", "required for type = \"homodyne\" (\"sine\", \"square\" or \"triangle\"), or give a preset")
+        })?;
+        if freqs.is_empty() {
+            return Err(err(
+                "frequencies_hz",
+                "needs at least one frequency, e.g. [30e6]",
+            ));
+        }
+        for (i, &f) in freqs.iter().enumerate() {
+            positive(format!("frequencies_hz[{i}]"), f, "Hz")?;
+            if freqs[..i].iter().any(|&g| (g - f).abs() < 1.0) {
+                return Err(err(
+                    format!("frequencies_hz[{i}]"),
+                    format!("{f} Hz is given twice"),
+                ));
+            }
+        }
+        if steps.len() < 3 {
+            return Err(err(
+                "phase_steps_deg",
+                format!(
+                    "{} phase steps cannot determine offset, amplitude and phase; give at least 3",
+                    steps.len()
+                ),
+            ));
+        }
+        if steps.iter().any(|p| !p.is_finite()) {
+            return Err(err("phase_steps_deg", "phase steps must be finite degrees"));
+        }
+        let exposure_s = match self.exposure_s {
+            Some(t) => positive("exposure_s", t, "s")?,
+            None => 1e-3,
+        };
+        let shape = match waveform {
+            Waveform::Sine => Shape::Sine { depth: 1.0 },
+            Waveform::Square => Shape::Square { duty: 0.5 },
+            Waveform::Triangle => Shape::Triangle,
+        };
+        Ok(freqs
+            .iter()
+            .map(|&f| Measurement {
+                emit: vec![Element {
+                    shape: shape.clone(),
+                    frequency_hz: f,
+                    phase_rad: 0.0,
+                }],
+                frames: steps
+                    .iter()
+                    .enumerate()
+                    .map(|(k, psi)| FrameSpec {
+                        demod: vec![Element {
+                            shape: shape.clone(),
+                            frequency_hz: f,
+                            phase_rad: psi.to_radians(),
+                        }],
+                        start_s: self.start_s + k as f64 * exposure_s,
+                        exposure_s,
+                    })
+                    .collect(),
+                target_emit_hz: f,
+                target_beat_hz: 0.0,
+                detector_bandwidth_hz: bandwidth,
+                harmonics: self.harmonics,
+                window_start_m,
+                frame_rate_hz: None,
+            })
+            .collect())
+    }
+
+    fn cascade_measurement(
+        &self,
+        bandwidth: f64,
+        window_start_m: f64,
+    ) -> Result<Measurement, SensorConfigError> {
+        for (field, given) in [
+            ("waveform", self.waveform.is_some()),
+            ("preset", self.preset.is_some()),
+            ("frequencies_hz", !self.frequencies_hz.is_empty()),
+            ("phase_steps_deg", !self.phase_steps_deg.is_empty()),
+        ] {
+            if given {
+                return Err(err(
+                    field,
+                    "only for type = \"homodyne\"; a cascade is set by [[sensor.emit]] and [[sensor.demod]]",
+                ));
+            }
+        }
+        if self.emit.is_empty() || self.demod.is_empty() {
+            return Err(err(
+                if self.emit.is_empty() {
+                    "emit"
+                } else {
+                    "demod"
+                },
+                "a cascade needs at least one [[sensor.emit]] and one [[sensor.demod]] element",
+            ));
+        }
+        if self.emit.len() != self.demod.len() {
+            return Err(err(
+                "demod",
+                format!(
+                    "{} demod elements for {} emit elements: each emit modulator k beats against demod k",
+                    self.demod.len(),
+                    self.emit.len()
+                ),
+            ));
+        }
+        let emit = self
+            .emit
+            .iter()
+            .enumerate()
+            .map(|(i, e)| e.element(&format!("emit[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let demod = self
+            .demod
+            .iter()
+            .enumerate()
+            .map(|(i, e)| e.element(&format!("demod[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let frame_rate = positive(
+            "frame_rate_hz",
+            self.frame_rate_hz
+                .ok_or_else(|| err("frame_rate_hz", "required for a cascade, e.g. 40"))?,
+            "Hz",
+        )?;
+        let frames = self.frames.unwrap_or(4);
+        if frames < 3 {
+            return Err(err(
+                "frames",
+                format!("{frames} frames cannot determine offset, amplitude and phase; give ≥ 3"),
+            ));
+        }
+        let period = 1.0 / frame_rate;
+        let exposure_s = match self.exposure_s {
+            Some(t) => positive("exposure_s", t, "s")?,
+            None => period,
+        };
+        if exposure_s > period * (1.0 + 1e-12) {
+            return Err(err(
+                "exposure_s",
+                format!(
+                    "{exposure_s} s is longer than the frame period 1/frame_rate_hz = {period} s"
+                ),
+            ));
+        }
+        // The all-plus line: Σ Ω₁^(k) emitted, beating at Σ (Ω₁^(k) − Ω₂^(k)).
+        let target_emit_hz: f64 = emit.iter().map(|e| e.frequency_hz).sum();
+        let target_beat_hz: f64 = emit
+            .iter()
+            .zip(&demod)
+            .map(|(e, d)| e.frequency_hz - d.frequency_hz)
+            .sum();
+        Ok(Measurement {
+            emit,
+            frames: (0..frames)
+                .map(|k| FrameSpec {
+                    demod: demod.clone(),
+                    start_s: self.start_s + k as f64 * period,
+                    exposure_s,
+                })
+                .collect(),
+            target_emit_hz,
+            target_beat_hz,
+            detector_bandwidth_hz: bandwidth,
+            harmonics: self.harmonics,
+            window_start_m,
+            frame_rate_hz: Some(frame_rate),
+        })
+    }
+
+    /// The frame tables of every measurement and the unwrapping mode.
+    pub fn model(&self) -> Result<crate::frames::SensorModel, SensorConfigError> {
+        Ok(crate::frames::SensorModel {
+            tables: self
+                .measurements()?
+                .iter()
+                .map(Measurement::frame_table)
+                .collect(),
+            unwrap: self.unwrap,
+        })
+    }
+
+    /// Checks every field; the error names the field and what would fix it.
+    pub fn validate(&self) -> Result<(), SensorConfigError> {
+        self.measurements().map(|_| ())
+    }
+
+    /// Short description for file metadata and summaries.
+    pub fn describe(&self) -> String {
+        match self.measurements() {
+            Ok(ms) => ms
+                .iter()
+                .map(Measurement::describe)
+                .collect::<Vec<_>>()
+                .join("; "),
+            Err(e) => e.to_string(),
+        }
+    }
+}
+
+impl ElementConfig {
+    fn element(&self, field: &str) -> Result<Element, SensorConfigError> {
+        let f = |name: &str| format!("{field}.{name}");
+        let frequency_hz = positive(f("frequency_hz"), self.frequency_hz, "Hz")?;
+        if let Some(b) = self.bandwidth_hz {
+            positive(f("bandwidth_hz"), b, "Hz")?;
+            if frequency_hz > b {
+                return Err(err(
+                    f("frequency_hz"),
+                    format!("{frequency_hz} Hz is above this element's bandwidth_hz = {b} Hz"),
+                ));
+            }
+        }
+        if !self.phase_deg.is_finite() {
+            return Err(err(f("phase_deg"), "must be finite"));
+        }
+        let unused = |name: &str, given: bool| -> Result<(), SensorConfigError> {
+            if given {
+                Err(err(
+                    f(name),
+                    format!("does not apply to kind {:?}", self.kind),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let fraction = |name: &str, v: f64, lo_open: bool| -> Result<f64, SensorConfigError> {
+            let ok = v.is_finite() && v <= 1.0 && if lo_open { v > 0.0 } else { v >= 0.0 };
+            if ok {
+                Ok(v)
+            } else {
+                Err(err(f(name), format!("{v} must be a fraction in (0, 1]")))
+            }
+        };
+        let shape = match self.kind {
+            ElementKind::Sine => {
+                for (n, g) in [
+                    ("duty", self.duty.is_some()),
+                    ("rise", self.rise.is_some()),
+                    ("samples", self.samples.is_some()),
+                    ("modulation_depth_rad", self.modulation_depth_rad.is_some()),
+                    ("bias_rad", self.bias_rad.is_some()),
+                ] {
+                    unused(n, g)?;
+                }
+                Shape::Sine {
+                    depth: fraction("depth", self.depth.unwrap_or(1.0), false)?,
+                }
+            }
+            ElementKind::Square | ElementKind::Trapezoid => {
+                for (n, g) in [
+                    ("depth", self.depth.is_some()),
+                    ("samples", self.samples.is_some()),
+                    ("modulation_depth_rad", self.modulation_depth_rad.is_some()),
+                    ("bias_rad", self.bias_rad.is_some()),
+                ] {
+                    unused(n, g)?;
+                }
+                let duty = fraction("duty", self.duty.unwrap_or(0.5), true)?;
+                if self.kind == ElementKind::Square {
+                    unused("rise", self.rise.is_some())?;
+                    Shape::Square { duty }
+                } else {
+                    let rise = fraction("rise", self.rise.unwrap_or(0.1), true)?;
+                    if duty + rise > 1.0 || rise > duty {
+                        return Err(err(
+                            f("rise"),
+                            format!("rise {rise} must be ≤ duty {duty} and duty + rise ≤ 1"),
+                        ));
+                    }
+                    Shape::Trapezoid { duty, rise }
+                }
+            }
+            ElementKind::Triangle => {
+                for (n, g) in [
+                    ("depth", self.depth.is_some()),
+                    ("duty", self.duty.is_some()),
+                    ("rise", self.rise.is_some()),
+                    ("samples", self.samples.is_some()),
+                    ("modulation_depth_rad", self.modulation_depth_rad.is_some()),
+                    ("bias_rad", self.bias_rad.is_some()),
+                ] {
+                    unused(n, g)?;
+                }
+                Shape::Triangle
+            }
+            ElementKind::MachZehnder => {
+                for (n, g) in [
+                    ("depth", self.depth.is_some()),
+                    ("duty", self.duty.is_some()),
+                    ("rise", self.rise.is_some()),
+                    ("samples", self.samples.is_some()),
+                ] {
+                    unused(n, g)?;
+                }
+                let depth_rad = self.modulation_depth_rad.unwrap_or(1.0);
+                if !(depth_rad.is_finite() && (0.0..=50.0).contains(&depth_rad)) {
+                    return Err(err(
+                        f("modulation_depth_rad"),
+                        format!("{depth_rad} rad must be in [0, 50]"),
+                    ));
+                }
+                let bias_rad = self.bias_rad.unwrap_or(PI / 2.0);
+                if !bias_rad.is_finite() {
+                    return Err(err(f("bias_rad"), "must be finite"));
+                }
+                Shape::MachZehnder {
+                    depth_rad,
+                    bias_rad,
+                }
+            }
+            ElementKind::Samples => {
+                for (n, g) in [
+                    ("depth", self.depth.is_some()),
+                    ("duty", self.duty.is_some()),
+                    ("rise", self.rise.is_some()),
+                    ("modulation_depth_rad", self.modulation_depth_rad.is_some()),
+                    ("bias_rad", self.bias_rad.is_some()),
+                ] {
+                    unused(n, g)?;
+                }
+                let s = self
+                    .samples
+                    .as_ref()
+                    .ok_or_else(|| err(f("samples"), "required for kind = \"samples\""))?;
+                if s.len() < 2
+                    || s.iter()
+                        .any(|v| !(v.is_finite() && (0.0..=1.0).contains(v)))
+                {
+                    return Err(err(f("samples"), "needs ≥ 2 transmissions, each in [0, 1]"));
+                }
+                Shape::Samples(s.clone().into())
+            }
+        };
+        Ok(Element {
+            shape,
+            frequency_hz,
+            phase_rad: self.phase_deg.to_radians(),
+        })
     }
 }

@@ -4,6 +4,7 @@
 use num_complex::Complex64;
 use std::f64::consts::TAU;
 
+use crate::config::Unwrap;
 use crate::frames::FrameTable;
 use crate::phase::{PATH_QUANTUM_M, cycles_f64};
 
@@ -104,6 +105,50 @@ pub fn decode(table: &FrameTable, frames: &[f64]) -> Decoded {
     }
 }
 
+/// Several measurements combined into one path (SPEC §6 unwrapping).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unwrapped {
+    /// Path length, metres: (wraps + phase_cycles) · λ of the finest measurement.
+    pub path_m: f64,
+    pub wraps: i64,
+    pub phase_cycles: f64,
+    /// Every refinement landed within a quarter wavelength of the coarser estimate.
+    pub consistent: bool,
+}
+
+/// Unwraps decoded measurements given coarsest first (as `SensorConfig::measurements`
+/// orders them). One measurement: its window. Coarse-to-fine: each finer one picks
+/// the wrap nearest the coarser path. Synthetic: the difference phase of two
+/// frequencies at c/|f₁ − f₂| gives the coarse path (paper eq. 11), then refine.
+pub fn unwrap(tables: &[FrameTable], decoded: &[Decoded], mode: Unwrap) -> Unwrapped {
+    let (mut path, mut consistent, first_refined) = match mode {
+        Unwrap::Synthetic if tables.len() == 2 => {
+            let lambda = crate::phase::C_M_PER_S / (tables[1].target_hz() - tables[0].target_hz());
+            let c = (decoded[1].phase_cycles - decoded[0].phase_cycles).rem_euclid(1.0);
+            let n = (tables[0].window_start_m / lambda - c).ceil();
+            ((n + c) * lambda, true, 0)
+        }
+        _ => (decoded[0].path_m, true, 1),
+    };
+    let (mut wraps, mut cycles) = (decoded[0].wraps, decoded[0].phase_cycles);
+    for m in first_refined..tables.len() {
+        let lambda = tables[m].wavelength_m();
+        let c = decoded[m].phase_cycles;
+        let n = (path / lambda - c).round();
+        let refined = (n + c) * lambda;
+        consistent &= (refined - path).abs() <= lambda / 4.0;
+        path = refined;
+        wraps = n as i64;
+        cycles = c;
+    }
+    Unwrapped {
+        path_m: path,
+        wraps,
+        phase_cycles: cycles,
+        consistent,
+    }
+}
+
 /// Radial distance from the camera of a surface seen along unit direction d̂, given
 /// the optical path L = r + |r·d̂ − ℓ| with the light at offset ℓ from the camera:
 /// r = (L² − |ℓ|²) / (2 (L − d̂·ℓ)). Co-located light (ℓ = 0): r = L/2.
@@ -114,9 +159,12 @@ pub fn radial_distance_m(path_m: f64, dir_dot_light: f64, light_offset_sq_m2: f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frames::Measurement;
     use crate::phase::C_M_PER_S;
     use crate::{SensorConfig, Waveform};
+
+    fn table(cfg: &SensorConfig) -> FrameTable {
+        cfg.measurements().unwrap()[0].frame_table()
+    }
 
     fn single_path(path_m: f64, bins: &mut Vec<[f32; 2]>) -> PixelHistogram<'_> {
         let origin_quanta = ((path_m - 0.0105) / PATH_QUANTUM_M) as u32;
@@ -138,7 +186,7 @@ mod tests {
             let mut cfg = SensorConfig::homodyne(waveform, 30e6);
             // Square waves alias their 3rd/5th harmonics: keep H = 1 here (pure tone).
             cfg.harmonics = 1;
-            let table = Measurement::homodyne(&cfg)[0].frame_table();
+            let table = table(&cfg);
             for path in [0.3, 4.0, 9.99] {
                 let mut bins = Vec::new();
                 let h = single_path(path, &mut bins);
@@ -162,7 +210,7 @@ mod tests {
     fn four_bucket_matches_paper_formula() {
         // Paper eq. (7): φ = atan2(I₃ − I₁, I₀ − I₂) for ψ = 0, 90, 180, 270° (sign by convention).
         let cfg = SensorConfig::homodyne(Waveform::Sine, 30e6);
-        let table = Measurement::homodyne(&cfg)[0].frame_table();
+        let table = table(&cfg);
         let mut bins = Vec::new();
         let path = 3.21;
         let h = single_path(path, &mut bins);
@@ -177,8 +225,7 @@ mod tests {
     fn two_path_mixed_pixel_decodes_arg_of_sum() {
         // SPEC §10.3.
         let f = 30e6;
-        let table =
-            Measurement::homodyne(&SensorConfig::homodyne(Waveform::Sine, f))[0].frame_table();
+        let table = table(&SensorConfig::homodyne(Waveform::Sine, f));
         let (l1, a1, l2, a2) = (2.0, 1.0, 2.6, 0.4);
         let mut bins = vec![[0.0f32; 2]; 1001];
         let origin_quanta = (1.9 / PATH_QUANTUM_M) as u32;

@@ -3,17 +3,38 @@
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
+use crate::bessel::bessel_j;
+
 /// The waveform of one element. g(t) is a transmission in [0, 1].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// g = ½(1 + m·cos x): G₀ = ½, G±₁ = m/4.
     Sine { depth: f64 },
     /// g = 1 on |x| < π·duty (mod 2π), else 0: G₀ = duty, G_h = sin(hπ·duty)/(πh).
     Square { duty: f64 },
+    /// Symmetric triangle from 0 (at x = π) to 1 (at x = 0): G₀ = ½, G_h = 2/(π²h²), h odd.
+    Triangle,
+    /// Trapezoid of unit height: `duty` is the fraction of the period at or above half
+    /// height, `rise` the fraction each edge takes. A rectangle of width `duty`
+    /// convolved with a unit-area box of width `rise`: G_h = duty·sinc(πh·duty)·sinc(πh·rise).
+    Trapezoid { duty: f64, rise: f64 },
+    /// Mach–Zehnder modulator, g = ½[1 + cos(φ_b + η cos x)] (SPEC §4, Jacobi–Anger).
+    MachZehnder { depth_rad: f64, bias_rad: f64 },
+    /// Any periodic waveform, sampled at N equally spaced points of one period starting
+    /// at x = 0: G_h is the DFT coefficient (1/N) Σ_n s_n e^{−i2πhn/N}.
+    Samples(std::sync::Arc<[f64]>),
+}
+
+fn sinc_pi(x: f64) -> f64 {
+    if x.abs() < 1e-12 {
+        1.0
+    } else {
+        (PI * x).sin() / (PI * x)
+    }
 }
 
 /// A periodic element g(t) = Σ_h G_h e^{ih(2πf t + θ)}.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Element {
     pub shape: Shape,
     pub frequency_hz: f64,
@@ -31,7 +52,7 @@ pub struct Line {
 impl Shape {
     /// Fourier coefficient G_h (without the element's phase).
     pub fn coefficient(&self, h: i32) -> Complex64 {
-        match *self {
+        match self {
             Shape::Sine { depth } => match h.abs() {
                 0 => 0.5.into(),
                 1 => (depth / 4.0).into(),
@@ -39,11 +60,63 @@ impl Shape {
             },
             Shape::Square { duty } => {
                 if h == 0 {
-                    duty.into()
+                    (*duty).into()
                 } else {
                     ((h as f64 * PI * duty).sin() / (PI * h as f64)).into()
                 }
             }
+            Shape::Triangle => Shape::Trapezoid {
+                duty: 0.5,
+                rise: 0.5,
+            }
+            .coefficient(h),
+            Shape::Trapezoid { duty, rise } => {
+                (duty * sinc_pi(h as f64 * duty) * sinc_pi(h as f64 * rise)).into()
+            }
+            Shape::MachZehnder {
+                depth_rad,
+                bias_rad,
+            } => {
+                let j = bessel_j(h, *depth_rad);
+                let i_h = Complex64::i().powi(h);
+                if h == 0 {
+                    (0.5 * (1.0 + j * bias_rad.cos())).into()
+                } else if h % 2 == 0 {
+                    0.5 * i_h * j * bias_rad.cos()
+                } else {
+                    0.5 * i_h * j * Complex64::i() * bias_rad.sin()
+                }
+            }
+            Shape::Samples(s) => {
+                let n = s.len() as f64;
+                s.iter()
+                    .enumerate()
+                    .map(|(k, &v)| {
+                        v * Complex64::from_polar(1.0, -2.0 * PI * h as f64 * k as f64 / n)
+                    })
+                    .sum::<Complex64>()
+                    / n
+            }
+        }
+    }
+
+    /// Transmission at phase x (radians): the waveform itself, for tests.
+    pub fn value(&self, x: f64) -> f64 {
+        let x = x.rem_euclid(2.0 * PI);
+        let d = x.min(2.0 * PI - x); // distance from 0 on the circle
+        match self {
+            Shape::Sine { depth } => 0.5 * (1.0 + depth * x.cos()),
+            Shape::Square { duty } => (d < PI * duty) as u8 as f64,
+            Shape::Triangle => 1.0 - d / PI,
+            Shape::Trapezoid { duty, rise } => {
+                let (half, edge) = (PI * duty, PI * rise);
+                ((half + edge - d) / (2.0 * edge)).clamp(0.0, 1.0)
+            }
+            Shape::MachZehnder {
+                depth_rad,
+                bias_rad,
+            } => 0.5 * (1.0 + (bias_rad + depth_rad * x.cos()).cos()),
+            Shape::Samples(s) => s[((x / (2.0 * PI)) * s.len() as f64) as usize % s.len()],
         }
     }
 }
@@ -162,7 +235,7 @@ mod tests {
             frequency_hz: 7.0,
             phase_rad: 1.0,
         };
-        let lines = chain_lines(&[a, b], 3);
+        let lines = chain_lines(&[a.clone(), b.clone()], 3);
         assert_eq!(lines.len(), 9); // 0, ±2, ±5, ±7, ±12
         let ea = a.lines(3);
         let eb = b.lines(3);

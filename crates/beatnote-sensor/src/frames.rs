@@ -6,9 +6,9 @@
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
-use crate::element::{Element, Shape, chain_lines};
+use crate::config::{SensorConfigError, err};
+use crate::element::{Element, LINE_MERGE_HZ, Line, chain_lines};
 use crate::phase::C_M_PER_S;
-use crate::{SensorConfig, Waveform};
 
 /// One exposure.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,12 +26,26 @@ pub struct Measurement {
     pub frames: Vec<FrameSpec>,
     /// Frequency (Hz) of the emitted line whose phase carries the depth (ν*/2π).
     pub target_emit_hz: f64,
+    /// Beat (Hz) at which that line reaches the detector (0 for homodyne).
+    pub target_beat_hz: f64,
     /// Lines with |ν + μ| above this average out on the detector.
     pub detector_bandwidth_hz: f64,
     /// Harmonic order H kept in every element.
     pub harmonics: u32,
     /// Start of the unambiguous path-length window, metres.
     pub window_start_m: f64,
+    /// Camera frame rate (cascades), for the Nyquist and collision checks.
+    pub frame_rate_hz: Option<f64>,
+}
+
+/// One (emit line, demod line) pair that reaches the detector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectedPair {
+    pub emit_hz: f64,
+    pub demod_hz: f64,
+    pub beat_hz: f64,
+    /// |G_ν D_μ| (per unit exposure time).
+    pub magnitude: f64,
 }
 
 /// What the modulation and decode stages evaluate for one measurement.
@@ -42,16 +56,30 @@ pub struct FrameTable {
     /// C_{k,j}, row-major [frame][line].
     pub coeff: Vec<Complex64>,
     pub frames: usize,
-    /// Decode weights w_k: Z = Σ_k w_k I_k (a matched filter of the target line).
+    /// Decode weights w_k: Z = Σ_k w_k I_k, a matched filter of the target pair.
     pub decode_weight: Vec<Complex64>,
     /// Index of the target line in `line_hz`.
     pub target: usize,
-    /// Z of a unit-weight return at zero path is `response`·1 + `image`·1 (for
-    /// path L: response·e^{+iφ} + image·e^{−iφ}, φ = 2π ν* L / c); arg(response)
-    /// is the system phase removed by the decode, |image| the mirror leakage.
+    /// For a unit return at path L, the target line alone gives
+    /// Z = response·e^{+iφ} + image·e^{−iφ}, φ = 2π ν* L / c. arg(response) is the
+    /// system phase the decode removes, |image/response| the mirror leakage.
     pub response: Complex64,
     pub image: Complex64,
     pub window_start_m: f64,
+    /// Every pair that reaches the detector (diagnostics: `beatnote spectrum`).
+    pub pairs: Vec<DetectedPair>,
+}
+
+/// A line other than the target that reaches the decode, and what it can cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leak {
+    pub emit_hz: f64,
+    /// Its lock-in contribution relative to the target's (for equal return strength).
+    pub relative: f64,
+    /// Largest phase error it can cause, radians (asin of `relative`).
+    pub max_phase_error_rad: f64,
+    /// The same as a path error, metres.
+    pub max_path_error_m: f64,
 }
 
 fn sinc(x: f64) -> f64 {
@@ -62,42 +90,108 @@ fn sinc(x: f64) -> f64 {
     }
 }
 
+/// ∫ over [start, start + T] of e^{i2π beat t} dt, in closed form.
+pub fn exposure_integral(beat_hz: f64, start_s: f64, exposure_s: f64) -> Complex64 {
+    let w = 2.0 * PI * beat_hz;
+    exposure_s
+        * sinc(w * exposure_s / 2.0)
+        * Complex64::from_polar(1.0, w * (start_s + exposure_s / 2.0))
+}
+
 impl Measurement {
-    /// The homodyne measurements of a `[sensor]` table, one per frequency.
-    pub fn homodyne(config: &SensorConfig) -> Vec<Measurement> {
-        let shape = match config.waveform {
-            Waveform::Sine => Shape::Sine { depth: 1.0 },
-            Waveform::Square => Shape::Square { duty: 0.5 },
+    /// Validation that needs the line spectra: the target must reach the detector,
+    /// sit below Nyquist and not collide with another line's beat.
+    pub fn check(&self) -> Result<(), SensorConfigError> {
+        let beat = self.target_beat_hz.abs();
+        if beat > self.detector_bandwidth_hz {
+            return Err(err(
+                "detector_bandwidth_hz",
+                format!(
+                    "the target beat {beat} Hz is outside the detector band of {} Hz",
+                    self.detector_bandwidth_hz
+                ),
+            ));
+        }
+        if let Some(rate) = self.frame_rate_hz {
+            if beat >= rate / 2.0 {
+                return Err(err(
+                    "frame_rate_hz",
+                    format!(
+                        "the target beat {beat} Hz is at or above half the frame rate ({} Hz): raise frame_rate_hz above {} Hz or lower the demod offsets",
+                        rate / 2.0,
+                        2.0 * beat
+                    ),
+                ));
+            }
+            if beat == 0.0 {
+                return Err(err(
+                    "demod",
+                    "the demod frequencies equal the emit ones: no beat to sample; offset them by a few Hz",
+                ));
+            }
+            let resolution = rate / self.frames.len() as f64;
+            let table = self.frame_table();
+            let target_mag = table
+                .pairs_of(self.target_emit_hz, self.target_beat_hz)
+                .fold(0.0f64, |m, p| m.max(p.magnitude));
+            if target_mag == 0.0 {
+                return Err(err(
+                    "emit",
+                    "the target line (every emit modulator's fundamental) has no power",
+                ));
+            }
+            for p in &table.pairs {
+                let same_line = (p.emit_hz.abs() - self.target_emit_hz).abs() <= LINE_MERGE_HZ;
+                let collides = (p.beat_hz.abs() - beat).abs() < resolution / 2.0;
+                if !same_line && collides && p.magnitude > 1e-3 * target_mag {
+                    return Err(err(
+                        "demod",
+                        format!(
+                            "the line emitted at {} Hz beats at {} Hz, within the frame resolution ({resolution} Hz) of the target beat {beat} Hz: choose demod offsets whose signed sums differ",
+                            p.emit_hz.abs(),
+                            p.beat_hz.abs()
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// "homodyne 30 MHz ×4" or "cascade 1 GHz → beat 1 Hz ×4".
+    pub fn describe(&self) -> String {
+        let f = |x: f64| {
+            if x >= 1e9 {
+                format!("{} GHz", x / 1e9)
+            } else if x >= 1e6 {
+                format!("{} MHz", x / 1e6)
+            } else {
+                format!("{x} Hz")
+            }
         };
-        config
-            .frequencies_hz
-            .iter()
-            .map(|&f| Measurement {
-                emit: vec![Element {
-                    shape,
-                    frequency_hz: f,
-                    phase_rad: 0.0,
-                }],
-                frames: config
-                    .phase_steps_deg
-                    .iter()
-                    .enumerate()
-                    .map(|(k, psi)| FrameSpec {
-                        demod: vec![Element {
-                            shape,
-                            frequency_hz: f,
-                            phase_rad: psi.to_radians(),
-                        }],
-                        start_s: k as f64 * config.exposure_s,
-                        exposure_s: config.exposure_s,
-                    })
-                    .collect(),
-                target_emit_hz: f,
-                detector_bandwidth_hz: 1e3,
-                harmonics: config.harmonics,
-                window_start_m: 2.0 * config.range_min_m,
-            })
-            .collect()
+        if self.target_beat_hz == 0.0 {
+            format!("homodyne {} x{}", f(self.target_emit_hz), self.frames.len())
+        } else {
+            format!(
+                "cascade {} beat {} Hz x{}",
+                f(self.target_emit_hz),
+                self.target_beat_hz.abs(),
+                self.frames.len()
+            )
+        }
+    }
+
+    fn detected(&self, emit: &[Line], frame: &FrameSpec) -> Vec<(Line, Line)> {
+        let demod = chain_lines(&frame.demod, self.harmonics);
+        let mut out = Vec::new();
+        for nu in emit {
+            for mu in &demod {
+                if (nu.frequency_hz + mu.frequency_hz).abs() <= self.detector_bandwidth_hz {
+                    out.push((*nu, *mu));
+                }
+            }
+        }
+        out
     }
 
     /// Builds the frame table: every (emit line, demod line) pair within the detector
@@ -105,57 +199,67 @@ impl Measurement {
     pub fn frame_table(&self) -> FrameTable {
         let emit = chain_lines(&self.emit, self.harmonics);
         let mut line_hz: Vec<f64> = Vec::new();
-        let mut per_frame: Vec<Vec<(usize, Complex64)>> = Vec::new();
+        let mut rows: Vec<Vec<(usize, Complex64)>> = Vec::new();
+        let mut target_pair = Vec::new();
+        let mut pairs: Vec<DetectedPair> = Vec::new();
         for frame in &self.frames {
-            let demod = chain_lines(&frame.demod, self.harmonics);
             let mut row = Vec::new();
-            for nu in &emit {
-                for mu in &demod {
-                    let beat_hz = nu.frequency_hz + mu.frequency_hz;
-                    if beat_hz.abs() > self.detector_bandwidth_hz {
-                        continue;
-                    }
-                    let w = 2.0 * PI * beat_hz;
-                    let t = frame.exposure_s;
-                    let mut c = nu.coeff
-                        * mu.coeff
-                        * (t * sinc(w * t / 2.0))
-                        * Complex64::from_polar(1.0, w * (frame.start_s + t / 2.0));
-                    // H(−ν) = conj H(ν), and Re(c·conj z) = Re(conj c · z).
-                    if nu.frequency_hz < 0.0 {
-                        c = c.conj();
-                    }
-                    let f = nu.frequency_hz.abs();
-                    let j = match line_hz
-                        .iter()
-                        .position(|&x| (x - f).abs() <= crate::element::LINE_MERGE_HZ)
-                    {
-                        Some(j) => j,
-                        None => {
-                            line_hz.push(f);
-                            line_hz.len() - 1
-                        }
-                    };
-                    row.push((j, c));
+            let mut target_c = Complex64::new(0.0, 0.0);
+            for (nu, mu) in self.detected(&emit, frame) {
+                let beat_hz = nu.frequency_hz + mu.frequency_hz;
+                let mut c = nu.coeff
+                    * mu.coeff
+                    * exposure_integral(beat_hz, frame.start_s, frame.exposure_s);
+                if (nu.frequency_hz - self.target_emit_hz).abs() <= LINE_MERGE_HZ
+                    && (beat_hz - self.target_beat_hz).abs() <= LINE_MERGE_HZ
+                {
+                    target_c += c;
                 }
+                if !pairs.iter().any(|p| {
+                    (p.emit_hz - nu.frequency_hz).abs() <= LINE_MERGE_HZ
+                        && (p.demod_hz - mu.frequency_hz).abs() <= LINE_MERGE_HZ
+                }) {
+                    pairs.push(DetectedPair {
+                        emit_hz: nu.frequency_hz,
+                        demod_hz: mu.frequency_hz,
+                        beat_hz,
+                        magnitude: (nu.coeff * mu.coeff).norm(),
+                    });
+                }
+                // H(−ν) = conj H(ν), and Re(c·conj z) = Re(conj c · z).
+                if nu.frequency_hz < 0.0 {
+                    c = c.conj();
+                }
+                let f = nu.frequency_hz.abs();
+                let j = match line_hz.iter().position(|&x| (x - f).abs() <= LINE_MERGE_HZ) {
+                    Some(j) => j,
+                    None => {
+                        line_hz.push(f);
+                        line_hz.len() - 1
+                    }
+                };
+                row.push((j, c));
             }
-            per_frame.push(row);
+            rows.push(row);
+            target_pair.push(target_c);
         }
         let frames = self.frames.len();
-        let mut coeff = vec![Complex64::new(0.0, 0.0); frames * line_hz.len()];
-        for (k, row) in per_frame.iter().enumerate() {
+        let nl = line_hz.len();
+        let mut coeff = vec![Complex64::new(0.0, 0.0); frames * nl];
+        for (k, row) in rows.iter().enumerate() {
             for &(j, c) in row {
-                coeff[k * line_hz.len() + j] += c;
+                coeff[k * nl + j] += c;
             }
         }
         let target = line_hz
             .iter()
-            .position(|&x| (x - self.target_emit_hz).abs() <= crate::element::LINE_MERGE_HZ)
-            .expect("the target line reaches the detector (checked by validation)");
-        let nl = line_hz.len();
-        let decode_weight: Vec<Complex64> = (0..frames)
-            .map(|k| {
-                let c = coeff[k * nl + target];
+            .position(|&x| (x - self.target_emit_hz).abs() <= LINE_MERGE_HZ)
+            .unwrap_or(0);
+        // Matched filter of the target pair alone, so other pairs on the same line do
+        // not bend the weights.
+        let decode_weight: Vec<Complex64> = target_pair
+            .iter()
+            .map(|c| {
                 if c.norm() > 0.0 {
                     c / c.norm()
                 } else {
@@ -163,24 +267,19 @@ impl Measurement {
                 }
             })
             .collect();
-        // Z(L) for the target line alone: Σ_k w_k (c e^{−iφ} + c̄ e^{iφ})/2.
-        let mut response = Complex64::new(0.0, 0.0);
-        let mut image = Complex64::new(0.0, 0.0);
-        for k in 0..frames {
-            let c = coeff[k * nl + target];
-            response += decode_weight[k] * c.conj() * 0.5;
-            image += decode_weight[k] * c * 0.5;
-        }
-        FrameTable {
+        let mut table = FrameTable {
             line_hz,
             coeff,
             frames,
             decode_weight,
             target,
-            response,
-            image,
+            response: 0.0.into(),
+            image: 0.0.into(),
             window_start_m: self.window_start_m,
-        }
+            pairs,
+        };
+        (table.image, table.response) = table.lock_in(target);
+        table
     }
 }
 
@@ -194,5 +293,80 @@ impl FrameTable {
     /// Unambiguous path range of the target line, metres.
     pub fn wavelength_m(&self) -> f64 {
         C_M_PER_S / self.line_hz[self.target]
+    }
+    pub fn target_hz(&self) -> f64 {
+        self.line_hz[self.target]
+    }
+
+    /// (P, Q) with Z = P·H(ν_j) + Q·conj H(ν_j) for line j's share of the lock-in.
+    pub fn lock_in(&self, j: usize) -> (Complex64, Complex64) {
+        let mut p = Complex64::new(0.0, 0.0);
+        let mut q = Complex64::new(0.0, 0.0);
+        for k in 0..self.frames {
+            let c = self.coeff(k, j);
+            p += self.decode_weight[k] * c * 0.5;
+            q += self.decode_weight[k] * c.conj() * 0.5;
+        }
+        (p, q)
+    }
+
+    pub fn pairs_of(&self, emit_hz: f64, beat_hz: f64) -> impl Iterator<Item = &DetectedPair> {
+        self.pairs.iter().filter(move |p| {
+            (p.emit_hz - emit_hz).abs() <= LINE_MERGE_HZ
+                && (p.beat_hz - beat_hz).abs() <= LINE_MERGE_HZ
+        })
+    }
+
+    /// Every other line that reaches the decode, strongest first, plus the target's own
+    /// mirror term (emit_hz = target, relative = |image/response|).
+    pub fn leakage(&self) -> Vec<Leak> {
+        let r = self.response.norm();
+        let lambda = self.wavelength_m();
+        let mut out: Vec<Leak> = (0..self.lines())
+            .filter_map(|j| {
+                let (p, q) = self.lock_in(j);
+                let rel = if j == self.target {
+                    p.norm() / r
+                } else {
+                    (p.norm() + q.norm()) / r
+                };
+                (rel > 1e-15).then(|| {
+                    let e = rel.min(1.0).asin();
+                    Leak {
+                        emit_hz: self.line_hz[j],
+                        relative: rel,
+                        max_phase_error_rad: e,
+                        max_path_error_m: e / (2.0 * PI) * lambda,
+                    }
+                })
+            })
+            .collect();
+        out.sort_by(|a, b| b.relative.total_cmp(&a.relative));
+        out
+    }
+}
+
+/// Everything the modulation and decode stages need for one sensor: its frame
+/// tables, coarsest first, and how to unwrap them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorModel {
+    pub tables: Vec<FrameTable>,
+    pub unwrap: crate::config::Unwrap,
+}
+
+impl SensorModel {
+    pub fn frames_per_pixel(&self) -> usize {
+        self.tables.iter().map(|t| t.frames).sum()
+    }
+    /// The finest measurement: its phase and wraps are what the decode reports.
+    pub fn finest(&self) -> &FrameTable {
+        self.tables
+            .last()
+            .expect("a sensor has at least one measurement")
+    }
+    /// Synthetic wavelength c/|f₁ − f₀| when unwrapping synthetically.
+    pub fn synthetic_wavelength_m(&self) -> Option<f64> {
+        (self.unwrap == crate::config::Unwrap::Synthetic && self.tables.len() == 2)
+            .then(|| C_M_PER_S / (self.tables[1].target_hz() - self.tables[0].target_hz()).abs())
     }
 }

@@ -7,6 +7,7 @@
 //! - [`frames`]: a measurement → the frame table the GPU evaluates.
 //! - [`decode`]: reference histogram → phasor → frames → decoded path length.
 
+pub mod bessel;
 pub mod config;
 pub mod decode;
 pub mod element;

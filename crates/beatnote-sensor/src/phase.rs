@@ -99,6 +99,11 @@ pub fn arg_cycles(x: f32, y: f32) -> f32 {
     c - c.floor()
 }
 
+/// Path change per degree of phase at `frequency_hz`: z₁° = c / (360 f) (paper Table 1).
+pub fn path_per_degree_m(frequency_hz: f64) -> f64 {
+    C_M_PER_S / (360.0 * frequency_hz)
+}
+
 /// f64 reference: phase in cycles of a path length given in f64, for tests.
 pub fn cycles_f64(frequency_hz: f64, path_m: f64) -> f64 {
     let c = frequency_hz * path_m / C_M_PER_S;
