@@ -57,6 +57,7 @@ struct DecodedPixel {
     amplitude: f32,
     truth_depth_m: f32,
     // Bit 0: a return was decoded. Bit 1: the measurements disagree (unwrapping).
+    // Bit 2: a frame saturated.
     flags: u32,
     overflow_samples: u32,
 }
@@ -69,9 +70,13 @@ struct DecodedPixel {
 @group(0) @binding(4) var<storage, read> headers: array<PixelHeader>;
 @group(0) @binding(5) var<storage, read_write> decoded: array<DecodedPixel>;
 
+// By the bits: WGSL lets implementations assume NaN never occurs, so x == x may fold.
 fn is_finite(x: f32) -> bool {
-    return x == x && abs(x) <= 3.4028234e38;
+    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
 }
+
+// Frame value the noise stage writes for a saturated frame. Keep in sync with noise.wgsl.
+const SATURATED_FRAME: f32 = -3.0e38;
 
 struct Phase {
     cycles: f32,
@@ -157,6 +162,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     if !consistent {
         out.flags |= 2u;
+    }
+    // The noise stage marks a frame that hit full well or the ADC's top code.
+    let base = local * params.frames_per_pixel;
+    for (var k = 0u; k < params.frames_per_pixel; k++) {
+        if frames[base + k] <= SATURATED_FRAME {
+            out.flags = (out.flags & ~1u) | 4u;
+            out.depth_m = 0.0;
+            out.path_m = 0.0;
+        }
     }
     decoded[pixel] = out;
 }

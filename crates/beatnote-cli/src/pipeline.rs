@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN, FLAG_UNWRAP_DISAGREE};
+use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN, FLAG_SATURATED, FLAG_UNWRAP_DISAGREE};
 use beatnote_gpu::{GpuContext, RenderOptions, RenderResult};
 use beatnote_output::{ExrImage, PreviewOptions, write_depth_preview_png, write_exr};
 use beatnote_scene::Scene;
@@ -37,10 +37,12 @@ pub struct RenderReport {
     pub seconds: f64,
 }
 
-/// Validity mask: a decoded return on which every measurement agrees, whose amplitude
+/// Validity mask: a decoded, unsaturated return on which every measurement agrees, whose amplitude
 /// is at least `floor` times the image's largest amplitude (SPEC §6).
 pub fn validity(pixels: &[DecodedPixel], floor: f64) -> Vec<bool> {
-    let has = |p: &DecodedPixel| p.flags & FLAG_RETURN != 0 && p.flags & FLAG_UNWRAP_DISAGREE == 0;
+    let has = |p: &DecodedPixel| {
+        p.flags & FLAG_RETURN != 0 && p.flags & (FLAG_UNWRAP_DISAGREE | FLAG_SATURATED) == 0
+    };
     let max_amp = pixels
         .iter()
         .filter(|p| has(p))

@@ -109,6 +109,23 @@ pub struct GpuMeasurement {
     pub _pad: u32,
 }
 
+/// Keep in sync with `NoiseParams` in shaders/noise.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct NoiseParams {
+    pub tile_start: u32,
+    pub tile_pixels: u32,
+    pub frames: u32,
+    pub frame_offset: u32,
+    pub frames_per_pixel: u32,
+    pub adc_bits: u32,
+    pub seed: [u32; 2],
+    pub electrons_per_unit: f32,
+    pub read_noise_e: f32,
+    pub gain_e_per_dn: f32,
+    pub full_well_e: f32,
+}
+
 /// One decoded pixel. Keep in sync with `DecodedPixel` in shaders/decode.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -133,6 +150,8 @@ pub struct DecodedPixel {
 
 pub const FLAG_RETURN: u32 = 1;
 pub const FLAG_UNWRAP_DISAGREE: u32 = 2;
+/// A frame reached full well or the ADC's top code.
+pub const FLAG_SATURATED: u32 = 4;
 
 #[cfg(test)]
 mod tests {
@@ -203,6 +222,11 @@ mod tests {
         check!(&decode, "Measurement", GpuMeasurement, [inv_response => "inv_response", wavelength_m => "wavelength_m",
             frames => "frames", frame_offset => "frame_offset", window_whole => "window_whole",
             window_frac => "window_frac"]);
+        let noise = shaders::NOISE.validate().unwrap();
+        check!(&noise, "NoiseParams", NoiseParams, [tile_start => "tile_start", tile_pixels => "tile_pixels",
+            frames => "frames", frame_offset => "frame_offset", frames_per_pixel => "frames_per_pixel",
+            adc_bits => "adc_bits", seed => "seed", electrons_per_unit => "electrons_per_unit",
+            read_noise_e => "read_noise_e", gain_e_per_dn => "gain_e_per_dn", full_well_e => "full_well_e"]);
         check!(&decode, "DecodedPixel", DecodedPixel, [depth_m => "depth_m", path_m => "path_m",
             phase_cycles => "phase_cycles", wraps => "wraps", amplitude => "amplitude",
             truth_depth_m => "truth_depth_m", flags => "flags", overflow_samples => "overflow_samples"]);

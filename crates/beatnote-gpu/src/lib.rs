@@ -5,6 +5,7 @@
 
 pub mod context;
 pub mod layout;
+pub mod noise;
 pub mod render;
 pub mod shaders;
 pub mod traverse;

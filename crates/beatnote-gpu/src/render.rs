@@ -13,6 +13,7 @@ use bytemuck::Pod;
 use wgpu::util::DeviceExt;
 
 use crate::layout::*;
+use crate::noise::NoiseStage;
 use crate::{GpuContext, GpuError, shaders};
 
 const WORKGROUP: u32 = 64;
@@ -87,7 +88,12 @@ pub struct RenderResult {
     pub stats: RenderStats,
 }
 
-fn storage<T: Pod>(ctx: &GpuContext, label: &str, data: &[T], min_items: usize) -> wgpu::Buffer {
+pub(crate) fn storage<T: Pod>(
+    ctx: &GpuContext,
+    label: &str,
+    data: &[T],
+    min_items: usize,
+) -> wgpu::Buffer {
     // Zero-sized bindings are invalid: pad empty inputs with zeroed items.
     let mut bytes = bytemuck::cast_slice::<T, u8>(data).to_vec();
     let min = min_items.max(1) * std::mem::size_of::<T>();
@@ -115,7 +121,7 @@ fn scratch(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
     })
 }
 
-fn uniform<T: Pod>(ctx: &GpuContext, label: &str, value: &T) -> wgpu::Buffer {
+pub(crate) fn uniform<T: Pod>(ctx: &GpuContext, label: &str, value: &T) -> wgpu::Buffer {
     ctx.device
         .create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(label),
@@ -176,6 +182,15 @@ pub(crate) fn pipeline(
     ctx: &GpuContext,
     stage: &shaders::StageSource,
 ) -> Result<wgpu::ComputePipeline, GpuError> {
+    pipeline_with_constants(ctx, stage, &[])
+}
+
+/// A pipeline with its `override` constants set (pipeline specialisation).
+pub(crate) fn pipeline_with_constants(
+    ctx: &GpuContext,
+    stage: &shaders::StageSource,
+    constants: &[(&str, f64)],
+) -> Result<wgpu::ComputePipeline, GpuError> {
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
     stage.validate().map_err(GpuError::Shader)?;
     let module = ctx
@@ -191,7 +206,10 @@ pub(crate) fn pipeline(
             layout: None,
             module: &module,
             entry_point: Some("main"),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
             cache: None,
         }))
 }
@@ -206,7 +224,7 @@ impl Pipelines {
     }
 }
 
-fn bind(
+pub(crate) fn bind(
     ctx: &GpuContext,
     pipeline: &wgpu::ComputePipeline,
     buffers: &[&wgpu::Buffer],
@@ -467,6 +485,7 @@ pub fn render(
             (u, g)
         })
         .collect();
+    let noise = NoiseStage::new(ctx, sensor, setup.seed, &frames)?;
     let dec = decode_tables(ctx, setup, sensor);
     let dec_uniform = uniform(ctx, "decode_params", &dec.params);
     let decode_group = bind(
@@ -536,6 +555,12 @@ pub fn render(
         }
         wait(ctx)?;
         stats.add("modulate", t.elapsed().as_secs_f64());
+        if let Some(noise) = &noise {
+            let t = Instant::now();
+            noise.run_tile(ctx, tile_start, count);
+            wait(ctx)?;
+            stats.add("noise", t.elapsed().as_secs_f64());
+        }
         {
             let t = Instant::now();
             let mut p = dec.params;
@@ -636,6 +661,9 @@ pub fn modulate_and_decode(
             &[&u, &m.lines, &m.coeff, &histogram, &headers, &frames],
         );
         dispatch(ctx, &pipelines.modulate, &g, count);
+    }
+    if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
+        noise.run_tile(ctx, transient.first_pixel, count);
     }
     let dec = decode_tables(ctx, setup, sensor);
     let mut p = dec.params;

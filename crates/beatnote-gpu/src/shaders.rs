@@ -46,7 +46,16 @@ pub const TRAVERSE_TEST: StageSource = StageSource {
     parts: &[part!("shared/geometry.wgsl"), part!("traverse_test.wgsl")],
 };
 
-pub const ALL: &[StageSource] = &[TRACE, MODULATE, DECODE, TRAVERSE_TEST];
+pub const NOISE: StageSource = StageSource {
+    name: "noise",
+    parts: &[
+        part!("shared/random.wgsl"),
+        part!("shared/phase.wgsl"),
+        part!("noise.wgsl"),
+    ],
+};
+
+pub const ALL: &[StageSource] = &[TRACE, MODULATE, NOISE, DECODE, TRAVERSE_TEST];
 
 impl StageSource {
     /// The stage's complete WGSL text.

@@ -139,6 +139,63 @@ pub struct SensorConfig {
     pub harmonics: u32,
     #[serde(default)]
     pub unwrap: Unwrap,
+    /// Photon budget: turns frames into electrons (needed by every noise effect).
+    pub photon: Option<PhotonConfig>,
+    /// Noise effects, each off unless given.
+    pub noise: Option<NoiseConfig>,
+}
+
+/// `[sensor.photon]`: how much of the pixel's radiance becomes electrons.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhotonConfig {
+    /// Laser wavelength, metres (photons per joule = λ / hc). Default 850 nm.
+    #[serde(default = "default_wavelength")]
+    pub wavelength_m: f64,
+    /// Electrons per photon (default 0.5).
+    #[serde(default = "default_qe")]
+    pub quantum_efficiency: f64,
+    /// Pixel pitch (square pixel), metres; with `f_number` gives the étendue
+    /// pitch² · π / (4 N²).
+    pub pixel_pitch_m: Option<f64>,
+    pub f_number: Option<f64>,
+    /// Or the étendue directly, m²·sr.
+    pub collection_factor_m2_sr: Option<f64>,
+    /// Extra attenuation of the laser's path, dB (paper Fig. 10 left).
+    #[serde(default)]
+    pub attenuation_db: f64,
+}
+
+fn default_wavelength() -> f64 {
+    850e-9
+}
+fn default_qe() -> f64 {
+    0.5
+}
+
+/// `[sensor.noise]`: every effect is off unless given.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// Poisson shot noise on each frame's electrons.
+    #[serde(default)]
+    pub shot: bool,
+    /// Gaussian read noise, electrons rms per frame.
+    #[serde(default)]
+    pub read_noise_e: f64,
+    /// Dark current, electrons per second.
+    #[serde(default)]
+    pub dark_current_e_per_s: f64,
+    /// Ambient radiance at the laser wavelength (after the pixel's filter), W·m⁻²·sr⁻¹:
+    /// adds a DC level (and its shot noise) through the demod chain's DC transmission.
+    #[serde(default)]
+    pub ambient_radiance_w_m2_sr: f64,
+    /// ADC resolution; with `gain_e_per_dn`, frames are quantised to whole DN.
+    pub adc_bits: Option<u32>,
+    /// Conversion gain, electrons per DN (default 1).
+    pub gain_e_per_dn: Option<f64>,
+    /// Full-well capacity, electrons: a frame at or above it saturates the pixel.
+    pub full_well_e: Option<f64>,
 }
 
 fn default_amplitude_floor() -> f64 {
@@ -195,6 +252,8 @@ impl SensorConfig {
             amplitude_floor: default_amplitude_floor(),
             harmonics: default_harmonics(),
             unwrap: Unwrap::CoarseToFine,
+            photon: None,
+            noise: None,
         }
     }
 
@@ -515,16 +574,120 @@ impl SensorConfig {
         })
     }
 
-    /// The frame tables of every measurement and the unwrapping mode.
+    /// The frame tables of every measurement, the unwrapping mode and the noise.
     pub fn model(&self) -> Result<crate::frames::SensorModel, SensorConfigError> {
+        let measurements = self.measurements()?;
+        let noise = self.noise_models(&measurements)?;
         Ok(crate::frames::SensorModel {
-            tables: self
-                .measurements()?
-                .iter()
-                .map(Measurement::frame_table)
-                .collect(),
+            tables: measurements.iter().map(Measurement::frame_table).collect(),
             unwrap: self.unwrap,
+            noise,
         })
+    }
+
+    /// Electrons per frame unit of laser light: étendue · QE · λ/hc · 10^(−dB/10).
+    pub fn electrons_per_unit(&self) -> Result<Option<f64>, SensorConfigError> {
+        Ok(self
+            .photon_budget()?
+            .map(|(per_unit, attenuation)| per_unit * attenuation))
+    }
+
+    /// (electrons per frame unit without attenuation, the attenuation factor).
+    fn photon_budget(&self) -> Result<Option<(f64, f64)>, SensorConfigError> {
+        let Some(p) = &self.photon else {
+            return Ok(None);
+        };
+        positive("photon.wavelength_m", p.wavelength_m, "m")?;
+        if !(p.quantum_efficiency > 0.0 && p.quantum_efficiency <= 1.0) {
+            return Err(err(
+                "photon.quantum_efficiency",
+                format!("{} must be in (0, 1]", p.quantum_efficiency),
+            ));
+        }
+        if !(p.attenuation_db.is_finite() && p.attenuation_db >= 0.0) {
+            return Err(err(
+                "photon.attenuation_db",
+                format!("{} dB must be ≥ 0", p.attenuation_db),
+            ));
+        }
+        let etendue = match (p.collection_factor_m2_sr, p.pixel_pitch_m, p.f_number) {
+            (Some(g), None, None) => positive("photon.collection_factor_m2_sr", g, "m²·sr")?,
+            (None, Some(pitch), Some(n)) => {
+                let pitch = positive("photon.pixel_pitch_m", pitch, "m")?;
+                let n = positive("photon.f_number", n, "")?;
+                pitch * pitch * PI / (4.0 * n * n)
+            }
+            _ => {
+                return Err(err(
+                    "photon",
+                    "give either collection_factor_m2_sr, or both pixel_pitch_m and f_number",
+                ));
+            }
+        };
+        let per_unit = etendue * p.quantum_efficiency * p.wavelength_m / crate::noise::HC_J_M;
+        Ok(Some((per_unit, 10f64.powf(-p.attenuation_db / 10.0))))
+    }
+
+    fn noise_models(
+        &self,
+        ms: &[Measurement],
+    ) -> Result<Option<Vec<crate::noise::NoiseModel>>, SensorConfigError> {
+        let budget = self.photon_budget()?;
+        let Some(n) = &self.noise else {
+            return Ok(None);
+        };
+        let (per_unit, attenuation) = budget.ok_or_else(|| {
+            err(
+                "noise",
+                "needs [sensor.photon] to turn frames into electrons",
+            )
+        })?;
+        for (field, v) in [
+            ("noise.read_noise_e", n.read_noise_e),
+            ("noise.dark_current_e_per_s", n.dark_current_e_per_s),
+            ("noise.ambient_radiance_w_m2_sr", n.ambient_radiance_w_m2_sr),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(err(field, format!("{v} must be ≥ 0")));
+            }
+        }
+        let adc = match (n.adc_bits, n.gain_e_per_dn) {
+            (Some(bits), gain) => {
+                if !(1..=32).contains(&bits) {
+                    return Err(err("noise.adc_bits", format!("{bits} must be in 1..=32")));
+                }
+                Some((
+                    bits,
+                    positive("noise.gain_e_per_dn", gain.unwrap_or(1.0), "e⁻/DN")?,
+                ))
+            }
+            (None, Some(_)) => return Err(err("noise.gain_e_per_dn", "only with adc_bits")),
+            (None, None) => None,
+        };
+        let full_well_e = n
+            .full_well_e
+            .map(|w| positive("noise.full_well_e", w, "e⁻"))
+            .transpose()?;
+        Ok(Some(
+            ms.iter()
+                .map(|m| crate::noise::NoiseModel {
+                    // The attenuator sits in the laser's path; ambient light bypasses it.
+                    electrons_per_unit: per_unit * attenuation,
+                    offset_e: m
+                        .frames
+                        .iter()
+                        .map(|f| {
+                            n.ambient_radiance_w_m2_sr * per_unit * m.demod_dc_transmission(f)
+                                + n.dark_current_e_per_s * f.exposure_s
+                        })
+                        .collect(),
+                    shot: n.shot,
+                    read_noise_e: n.read_noise_e,
+                    adc,
+                    full_well_e,
+                })
+                .collect(),
+        ))
     }
 
     /// Checks every field; the error names the field and what would fix it.

@@ -181,6 +181,18 @@ impl Measurement {
         }
     }
 
+    /// ∫ g_demod(t) dt over the exposure, keeping the lines inside the detector band:
+    /// how much of a constant (ambient) radiance a frame integrates, in seconds.
+    pub fn demod_dc_transmission(&self, frame: &FrameSpec) -> f64 {
+        chain_lines(&frame.demod, self.harmonics)
+            .iter()
+            .filter(|mu| mu.frequency_hz.abs() <= self.detector_bandwidth_hz)
+            .map(|mu| {
+                (mu.coeff * exposure_integral(mu.frequency_hz, frame.start_s, frame.exposure_s)).re
+            })
+            .sum()
+    }
+
     fn detected(&self, emit: &[Line], frame: &FrameSpec) -> Vec<(Line, Line)> {
         let demod = chain_lines(&frame.demod, self.harmonics);
         let mut out = Vec::new();
@@ -352,6 +364,8 @@ impl FrameTable {
 pub struct SensorModel {
     pub tables: Vec<FrameTable>,
     pub unwrap: crate::config::Unwrap,
+    /// One per table when the scene asks for noise; None: the noise stage is skipped.
+    pub noise: Option<Vec<crate::noise::NoiseModel>>,
 }
 
 impl SensorModel {

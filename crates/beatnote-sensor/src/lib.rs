@@ -12,7 +12,9 @@ pub mod config;
 pub mod decode;
 pub mod element;
 pub mod frames;
+pub mod noise;
 pub mod phase;
+pub mod random;
 
 pub use config::{SensorConfig, SensorConfigError, SensorKind, Waveform};
 pub use num_complex::Complex64;
