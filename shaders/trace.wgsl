@@ -1,10 +1,36 @@
-// Stage 1 — transient path tracer, direct light (primary ray + shadow ray to each
-// point light). One invocation owns one pixel of the tile and accumulates its
-// samples in order, so no atomics are needed and the sums are deterministic.
-// Writes the pixel's path-length histogram (SPEC §3): bins of (Σw, Σw·(L − L_b))
-// from the per-pixel origin, plus an overflow bin at index `bins`.
+// Stage 1 — transient path tracer. One invocation owns one pixel of the tile and
+// accumulates its samples in order, so no atomics are needed and the sums are
+// deterministic. Writes the pixel's path-length histogram (SPEC §3): bins of
+// (Σw, Σw·(L − L_b)) from the per-pixel origin, plus an overflow bin at index `bins`.
+//
+// Estimator: unidirectional path tracing; at every non-mirror vertex next-event
+// estimation to every point/spot light and to one emissive triangle chosen by power
+// (MIS with BSDF sampling, power heuristic); at most MAX_BOUNCES reflections; Russian
+// roulette from rr_start_bounce reflections on. Path length relative to the pixel's
+// origin L0: ((t0 + last segment) − L0) + Σ middle segments, so the large parts cancel
+// before the middle of an indirect path is added, and a direct path is exactly what the
+// direct-light tracer computed.
+//
+// Consecutive contributions to the same bin are summed in registers (Kahan) and written
+// once; that pending sum lives in `states` between sample passes, so the output does not
+// depend on how samples are batched.
 // CPU twin: crates/beatnote-transport/src/reference.rs.
-// Prepended: shared/random.wgsl, shared/geometry.wgsl.
+// Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl.
+
+// Effects are opt-in (SPEC §8): these specialise the pipeline, so a direct-light render
+// of a scene without emitters or lens runs none of that code.
+// Reflections per path (1: direct light only).
+override MAX_BOUNCES: u32 = 1u;
+// Some triangle emits: sample area lights, add emission seen along paths.
+override HAS_EMITTERS: bool = false;
+// Thin lens (aperture > 0).
+override THIN_LENS: bool = false;
+// Number of point/spot lights (constant, so light loops unroll).
+override LIGHT_COUNT: u32 = 1u;
+// Light 0 sits at a pinhole camera: the camera ray's hit needs no shadow ray toward it.
+override LIGHT0_AT_CAMERA: bool = false;
+// Some light is a spot.
+override HAS_SPOT: bool = false;
 
 // Keep in sync with beatnote_gpu::layout::TraceParams.
 struct TraceParams {
@@ -18,6 +44,12 @@ struct TraceParams {
     cam_up: vec3<f32>,
     // 0: pixel centre, 1: jittered (R2 rotated per pixel).
     sampling: u32,
+    // Unit right/up scaled by the aperture radius.
+    lens_right: vec3<f32>,
+    focus_distance_m: f32,
+    lens_up: vec3<f32>,
+    // Σ area·radiance of the emitters.
+    emitter_power: f32,
     tile_start: u32,
     tile_pixels: u32,
     bins: u32,
@@ -30,58 +62,141 @@ struct TraceParams {
     seed: vec2<u32>,
     sample_begin: u32,
     sample_end: u32,
+    emitter_count: u32,
+    rr_start_bounce: u32,
+    // 1 on the tile's first dispatch: initialise every pixel's header and state.
+    first_dispatch: u32,
+    // Stop starting samples once this invocation has run this many loop iterations;
+    // more than twice as many is reported (lavapipe may have cut a loop short).
+    iteration_budget: u32,
+    // 1.0, opaque to the compiler: Kahan's compensation (t − s) − y is algebraically
+    // zero, and lavapipe's optimiser folds it away unless t is written t·one.
+    one: f32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 
-// Keep in sync with beatnote_gpu::layout::GpuLight.
-struct PointLight {
+// Keep in sync with beatnote_transport::DeltaLight.
+struct Light {
     position: vec3<f32>,
     intensity_w_sr: f32,
+    // Spot axis; zero for a point light.
+    direction: vec3<f32>,
+    // Spot: cos of the cutoff half-angle; point: -2.
+    cos_cutoff: f32,
+    cos_beam: f32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 
-// Keep in sync with beatnote_gpu::layout::PixelHeader.
+// Keep in sync with beatnote_transport::Emitter.
+struct Emitter {
+    v0: vec3<f32>,
+    cdf: f32,
+    v1: vec3<f32>,
+    area_m2: f32,
+    v2: vec3<f32>,
+    radiance_w_m2_sr: f32,
+}
+
+// Keep in sync with beatnote_transport::PixelHeader.
 struct PixelHeader {
     // Histogram origin in path quanta (2^-20 m); 0xffffffff until a sample hits.
     origin_quanta: u32,
     // Planar depth of the pixel-centre ray's first hit (m), or -1 when it misses.
     truth_depth_m: f32,
-    // Samples whose path landed in the overflow bin.
+    // Contributions that landed in the overflow bin.
     overflow_samples: u32,
-    // Samples that hit geometry and saw a light.
+    // Contributions (light samples and emitter hits) that reached the histogram.
     lit_samples: u32,
 }
 
+// Keep in sync with beatnote_transport::TraceState.
+struct TraceState {
+    // Two pending sums, slot = bin parity (a pixel straddling two bins never flushes).
+    pending_bin: vec2<u32>,
+    pending_w: vec2<f32>,
+    pending_c: vec2<f32>,
+    pending_m: vec2<f32>,
+    steady_w: f32,
+    steady_c: f32,
+    rays: u32,
+    // The next sample to trace.
+    next_sample: u32,
+}
+
 @group(0) @binding(0) var<uniform> params: TraceParams;
-@group(0) @binding(1) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(0) @binding(2) var<storage, read> triangles: array<Triangle>;
-@group(0) @binding(3) var<storage, read> albedo: array<f32>;
-@group(0) @binding(4) var<storage, read> lights: array<PointLight>;
+@group(0) @binding(1) var bvh_tex: texture_2d<u32>;
+@group(0) @binding(2) var<storage, read> materials: array<Material>;
+@group(0) @binding(3) var<storage, read> lights: array<Light>;
+@group(0) @binding(4) var<storage, read> emitters: array<Emitter>;
 @group(0) @binding(5) var<storage, read_write> histogram: array<vec2<f32>>;
 @group(0) @binding(6) var<storage, read_write> headers: array<PixelHeader>;
+@group(0) @binding(7) var<storage, read_write> states: array<TraceState>;
+// [0]: some pixel has samples of this pass left (dispatch again); [1]: some invocation
+// ran past twice its iteration budget.
+@group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>, 2>;
 
 const PATH_QUANTA_PER_M: f32 = 1048576.0;
-const INV_PI: f32 = 0.31830988618;
 // R2 low-discrepancy sequence (Roberts 2018).
 const R2: vec2<f32> = vec2<f32>(0.75487766624669276, 0.56984029099805327);
 const NO_ORIGIN: u32 = 0xffffffffu;
+const NO_BIN: u32 = 0xffffffffu;
+// Random-number dimensions; keep in sync with beatnote_transport::random.
+const DIM_PIXEL_ROTATION: u32 = 0u;
+const DIM_LENS: u32 = 1u;
+
+// This invocation's pixel: header, accumulator state, first histogram entry.
+var<private> hdr: PixelHeader;
+var<private> st: TraceState;
+var<private> hist_base: u32;
 
 fn scene_node_count() -> u32 {
     return params.node_count;
 }
 
-fn pixel_ray_dir(pixel: u32, offset: vec2<f32>) -> vec3<f32> {
-    let px = f32(pixel % params.width) + offset.x;
-    let py = f32(pixel / params.width) + offset.y;
+fn dim_light(vertex: u32) -> u32 {
+    return 2u + 2u * vertex;
+}
+
+fn dim_bsdf(vertex: u32) -> u32 {
+    return 3u + 2u * vertex;
+}
+
+// Column and row of `pixel`, as floats (exact).
+fn pixel_xy(pixel: u32) -> vec2<f32> {
+    return vec2<f32>(f32(pixel % params.width), f32(pixel / params.width));
+}
+
+fn pixel_ray_dir(xy: vec2<f32>, offset: vec2<f32>) -> vec3<f32> {
+    let px = xy.x + offset.x;
+    let py = xy.y + offset.y;
     let ndc_x = 2.0 * px / f32(params.width) - 1.0;
     let ndc_y = 1.0 - 2.0 * py / f32(params.height);
     return normalize(params.cam_fwd + ndc_x * params.cam_right + ndc_y * params.cam_up);
 }
 
-fn sample_offset(pixel: u32, s: u32) -> vec2<f32> {
-    if params.sampling == 0u {
-        return vec2<f32>(0.5);
+struct CameraRay {
+    origin: vec3<f32>,
+    dir: vec3<f32>,
+    // Optical path to add to the hit distance (ideal, isochronous lens).
+    path_offset_m: f32,
+}
+
+// Twin of CameraBasis::ray.
+fn camera_ray(xy: vec2<f32>, offset: vec2<f32>, lens_u: vec2<f32>) -> CameraRay {
+    let pin = pixel_ray_dir(xy, offset);
+    if !THIN_LENS {
+        return CameraRay(params.cam_pos, pin, 0.0);
     }
-    let rotation = random2(params.seed, pixel, 0u, 0u);
-    return fract(rotation + f32(s) * R2);
+    let d = concentric_disk(lens_u);
+    let a = d.x * params.lens_right + d.y * params.lens_up;
+    let s = params.focus_distance_m / dot(pin, params.cam_fwd);
+    let q = pin * s - a;
+    let len_q = length(q);
+    return CameraRay(params.cam_pos + a, q / len_q, (2.0 * s * dot(pin, a) - dot(a, a)) / (s + len_q));
 }
 
 // Floor to a whole number of path quanta; the result is exact in f32.
@@ -89,28 +204,28 @@ fn origin_quanta_below(path_m: f32) -> u32 {
     return u32(floor(max(path_m, 0.0) * PATH_QUANTA_PER_M));
 }
 
-struct DirectPath {
-    // Optical path camera → surface → light (m), per light.
+struct SurfaceHit {
     hit: bool,
     t_m: f32,
     point: vec3<f32>,
+    // Geometric normal on the side the ray came from.
     normal: vec3<f32>,
     material: u32,
 }
 
-fn first_hit(dir: vec3<f32>) -> DirectPath {
-    var out: DirectPath;
+fn closest_surface(origin: vec3<f32>, dir: vec3<f32>) -> SurfaceHit {
+    var out: SurfaceHit;
     out.hit = false;
-    let h = trace_ray(params.cam_pos, dir, 0.0, 3.0e38, false);
+    let h = trace_ray(origin, dir, 0.0, 3.0e38, false);
     if h.triangle == NO_HIT {
         return out;
     }
-    let tri = triangles[h.triangle];
+    let tri = fetch_triangle(h.triangle);
     out.hit = true;
     out.t_m = h.t;
     // Barycentric reconstruction: error bounded by the vertices' magnitude, not t.
     out.point = (1.0 - h.u - h.v) * tri.v0 + h.u * tri.v1 + h.v * tri.v2;
-    let n = normalize(cross(tri.v1 - tri.v0, tri.v2 - tri.v0));
+    let n = normalize(tri.n);
     out.normal = select(n, -n, dot(n, dir) > 0.0);
     out.material = tri.material;
     return out;
@@ -123,18 +238,295 @@ fn surface_offset(p: vec3<f32>) -> f32 {
     return m * 3.0e-6;
 }
 
-fn add_to_histogram(base: u32, origin_quanta: u32, path_m: f32, weight: f32) -> bool {
-    let origin_m = f32(origin_quanta) / PATH_QUANTA_PER_M;
-    let rel = path_m - origin_m;
+fn occluded(origin: vec3<f32>, dir: vec3<f32>, t_max: f32) -> bool {
+    st.rays += 1u;
+    return trace_ray(origin, dir, 0.0, t_max, true).triangle != NO_HIT;
+}
+
+// Writes pending slot k to its bin.
+fn flush_slot(k: u32) {
+    if st.pending_bin[k] != NO_BIN {
+        let i = hist_base + st.pending_bin[k];
+        histogram[i] += vec2<f32>(st.pending_w[k] - st.pending_c[k], st.pending_m[k]);
+    }
+    st.pending_bin[k] = NO_BIN;
+    st.pending_w[k] = 0.0;
+    st.pending_c[k] = 0.0;
+    st.pending_m[k] = 0.0;
+}
+
+fn flush() {
+    flush_slot(0u);
+    flush_slot(1u);
+}
+
+// Adds `weight` at path length t0 + tail + last, relative to the pixel's origin.
+fn contribute(t0: f32, tail: f32, last: f32, weight: f32) {
+    if hdr.origin_quanta == NO_ORIGIN {
+        hdr.origin_quanta = origin_quanta_below((t0 + last) + tail - 2.0 * params.bin_width_m);
+    }
+    let origin_m = f32(hdr.origin_quanta) / PATH_QUANTA_PER_M;
+    let rel = ((t0 + last) - origin_m) + tail;
     var bin = 0u;
     if rel > 0.0 {
         bin = u32(min(floor(rel / params.bin_width_m), f32(params.bins)));
     }
     let moment = rel - f32(bin) * params.bin_width_m;
-    histogram[base + bin] += vec2<f32>(weight, weight * moment);
-    return bin == params.bins;
+    let k = bin & 1u;
+    if bin != st.pending_bin[k] {
+        flush_slot(k);
+        st.pending_bin[k] = bin;
+    }
+    // Kahan sums (see TraceParams::one).
+    let y = weight - st.pending_c[k];
+    let t = st.pending_w[k] + y;
+    st.pending_c[k] = (t * params.one - st.pending_w[k]) - y;
+    st.pending_w[k] = t;
+    st.pending_m[k] += weight * moment;
+    let ys = weight - st.steady_c;
+    let ts = st.steady_w + ys;
+    st.steady_c = (ts * params.one - st.steady_w) - ys;
+    st.steady_w = ts;
+    if bin == params.bins {
+        hdr.overflow_samples += 1u;
+    }
+    hdr.lit_samples += 1u;
 }
 
+fn pick_emitter(u: f32) -> u32 {
+    var lo = 0u;
+    var hi = params.emitter_count - 1u;
+    while lo < hi {
+        loop_iterations += 1u;
+        let mid = (lo + hi) / 2u;
+        if u < emitters[mid].cdf {
+            hi = mid;
+        } else {
+            lo = mid + 1u;
+        }
+    }
+    return lo;
+}
+
+// Truth depth and histogram origin from the pixel-centre ray.
+fn init_pixel(pixel: u32) {
+    hdr.origin_quanta = NO_ORIGIN;
+    hdr.truth_depth_m = -1.0;
+    hdr.overflow_samples = 0u;
+    hdr.lit_samples = 0u;
+    st = TraceState(vec2<u32>(NO_BIN), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), 0.0, 0.0, 1u, 0u);
+    loop_iterations += 1u;
+    let centre_dir = pixel_ray_dir(pixel_xy(pixel), vec2<f32>(0.5));
+    let centre = closest_surface(params.cam_pos, centre_dir);
+    if centre.hit {
+        hdr.truth_depth_m = centre.t_m * dot(centre_dir, params.cam_fwd);
+    }
+    if params.origin_mode == 1u {
+        hdr.origin_quanta = params.fixed_origin_quanta;
+    } else if centre.hit {
+        // Two bins of headroom below the centre ray's shortest direct path.
+        var shortest = 3.0e38;
+        for (var l = 0u; l < params.light_count; l++) {
+            loop_iterations += 1u;
+            shortest = min(shortest, centre.t_m + distance(lights[l].position, centre.point));
+        }
+        if HAS_EMITTERS && materials[centre.material].emission_w_m2_sr > 0.0 {
+            shortest = min(shortest, centre.t_m);
+        }
+        if shortest < 3.0e38 {
+            hdr.origin_quanta = origin_quanta_below(shortest - 2.0 * params.bin_width_m);
+        }
+    }
+}
+
+struct Vertex {
+    point: vec3<f32>,
+    n: vec3<f32>,
+    lift: vec3<f32>,
+    frame: Basis,
+    // Toward the previous vertex, local.
+    wo: vec3<f32>,
+    mat: Material,
+}
+
+fn make_vertex(hit: SurfaceHit, dir: vec3<f32>) -> Vertex {
+    let frame = make_basis(hit.normal);
+    return Vertex(
+        hit.point,
+        hit.normal,
+        hit.normal * surface_offset(hit.point),
+        frame,
+        to_local(-dir, frame),
+        materials[hit.material],
+    );
+}
+
+// Next-event estimation to delta light l; `shadow` false skips the shadow ray (light 0
+// at a pinhole camera, seen from the camera ray's own hit).
+fn delta_light(l: u32, shadow: bool, x: Vertex, t0: f32, tail: f32, scale: f32) {
+    let light = lights[l];
+    let to_light = light.position - x.point;
+    let dist = length(to_light);
+    let wi = to_light / dist;
+    let cos_i = dot(x.n, wi);
+    if cos_i <= 0.0 {
+        return;
+    }
+    var fall = 1.0;
+    let spot = HAS_SPOT && light.cos_cutoff > -1.5;
+    if spot {
+        fall = falloff_step(light.cos_cutoff, light.cos_beam, dot(light.direction, -wi));
+        if fall <= 0.0 {
+            return;
+        }
+    }
+    if shadow && occluded(x.point + x.lift, wi, dist * (1.0 - 1.0e-6)) {
+        return;
+    }
+    let f = bsdf_eval(x.mat, x.wo, to_local(wi, x.frame)).x;
+    var weight = f * light.intensity_w_sr * cos_i / (dist * dist);
+    if spot {
+        weight *= fall;
+    }
+    contribute(t0, tail, dist, weight * scale);
+}
+
+// Next-event estimation to one emissive triangle chosen by power (MIS with BSDF sampling).
+fn area_light(u: vec4<f32>, x: Vertex, t0: f32, tail: f32, scale: f32) {
+    let e = emitters[pick_emitter(u.x)];
+    let b = triangle_barycentrics(u.yz);
+    let y = b.x * e.v0 + b.y * e.v1 + (1.0 - b.x - b.y) * e.v2;
+    let to = y - x.point;
+    let dist2 = dot(to, to);
+    let dist = sqrt(dist2);
+    let wi = to / dist;
+    let cos_i = dot(x.n, wi);
+    let cos_l = abs(dot(normalize(cross(e.v1 - e.v0, e.v2 - e.v0)), wi));
+    if !(cos_i > 0.0 && cos_l > 0.0) {
+        return;
+    }
+    let fp = bsdf_eval(x.mat, x.wo, to_local(wi, x.frame));
+    let t_max = dist * (1.0 - 1.0e-6) - surface_offset(y) / cos_l;
+    if !(fp.x > 0.0 && t_max > 0.0) {
+        return;
+    }
+    if occluded(x.point + x.lift, wi, t_max) {
+        return;
+    }
+    let light_pdf = e.radiance_w_m2_sr / params.emitter_power * dist2 / cos_l;
+    let w = fp.x * cos_i * e.radiance_w_m2_sr / light_pdf * power_heuristic(light_pdf, fp.y);
+    contribute(t0, tail, dist, w * scale);
+}
+
+// Every light from vertex x; vertex 0 is the camera ray's hit.
+fn next_event(pixel: u32, s: u32, v: u32, x: Vertex, t0: f32, tail: f32, scale: f32) {
+    if HAS_MIRROR && x.mat.kind == KIND_MIRROR {
+        return;
+    }
+    if LIGHT_COUNT > 0u {
+        delta_light(0u, !(LIGHT0_AT_CAMERA && v == 0u), x, t0, tail, scale);
+    }
+    for (var l = 1u; l < LIGHT_COUNT; l++) {
+        loop_iterations += 1u;
+        delta_light(l, true, x, t0, tail, scale);
+    }
+    if HAS_EMITTERS {
+        area_light(random4(params.seed, pixel, s, dim_light(v)), x, t0, tail, scale);
+    }
+}
+
+fn camera_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) -> CameraRay {
+    var offset = vec2<f32>(0.5);
+    if params.sampling != 0u {
+        offset = fract(rotation + f32(s) * R2);
+    }
+    var lens_u = vec2<f32>(0.0);
+    if THIN_LENS {
+        lens_u = random4(params.seed, pixel, s, DIM_LENS).xy;
+    }
+    return camera_ray(xy, offset, lens_u);
+}
+
+// Direct light only, no emitters: the camera ray's hit and its light samples. (On
+// lavapipe every branch of a shader runs, masked: this specialisation is what keeps the
+// path-tracing code out of direct-light renders.)
+fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) {
+    let ray = camera_sample(pixel, xy, s, rotation);
+    st.rays += 1u;
+    let hit = closest_surface(ray.origin, ray.dir);
+    if !hit.hit {
+        return;
+    }
+    let t0 = hit.t_m + ray.path_offset_m;
+    next_event(pixel, s, 0u, make_vertex(hit, ray.dir), t0, 0.0, 1.0 / f32(params.spp));
+}
+
+fn trace_path_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) {
+    let ray = camera_sample(pixel, xy, s, rotation);
+    let inv_spp = 1.0 / f32(params.spp);
+    var origin = ray.origin;
+    var dir = ray.dir;
+    var beta = 1.0;
+    var t0 = 0.0;
+    var tail = 0.0;
+    var prev_pdf = 0.0;
+    var prev_specular = true;
+    for (var v = 0u; v <= MAX_BOUNCES; v++) {
+        loop_iterations += 1u;
+        st.rays += 1u;
+        let hit = closest_surface(origin, dir);
+        if !hit.hit {
+            break;
+        }
+        if v == 0u {
+            t0 = hit.t_m + ray.path_offset_m;
+        } else {
+            tail += hit.t_m;
+        }
+        let x = make_vertex(hit, dir);
+        if HAS_EMITTERS && x.mat.emission_w_m2_sr > 0.0 {
+            var w = beta * x.mat.emission_w_m2_sr;
+            if !prev_specular {
+                let cos_l = -dot(x.n, dir);
+                let light_pdf = x.mat.emission_w_m2_sr / params.emitter_power * (hit.t_m * hit.t_m) / cos_l;
+                w *= power_heuristic(prev_pdf, light_pdf);
+            }
+            contribute(t0, tail, 0.0, w * inv_spp);
+        }
+        if v == MAX_BOUNCES {
+            break;
+        }
+        next_event(pixel, s, v, x, t0, tail, beta * inv_spp);
+        if v + 1u == MAX_BOUNCES && !HAS_EMITTERS {
+            break;
+        }
+        let u = random4(params.seed, pixel, s, dim_bsdf(v));
+        let bs = bsdf_sample(x.mat, x.wo, u.xy);
+        if !bs.ok {
+            break;
+        }
+        beta *= bs.weight;
+        if !(beta > 0.0) {
+            break;
+        }
+        prev_pdf = bs.pdf;
+        prev_specular = HAS_MIRROR && x.mat.kind == KIND_MIRROR;
+        if v + 1u >= params.rr_start_bounce && v + 1u < MAX_BOUNCES {
+            let q = min(beta, 1.0);
+            if u.z >= q {
+                break;
+            }
+            beta /= q;
+        }
+        dir = normalize(to_world(bs.wi, x.frame));
+        origin = x.point + x.lift;
+    }
+}
+
+// One invocation per pixel of the tile. Samples run in order from the pixel's
+// `next_sample` to the pass's `sample_end`, or until the iteration budget is spent; the
+// host dispatches again until every pixel has finished the pass. Where a dispatch stops
+// does not change a bit of the result (the state carries over).
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = gid.x;
@@ -143,65 +535,37 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let pixel = params.tile_start + local;
     let stride = params.bins + 1u;
-    let base = local * stride;
-    var header: PixelHeader;
-    if params.sample_begin == 0u {
-        for (var b = 0u; b < stride; b++) {
-            histogram[base + b] = vec2<f32>(0.0);
-        }
-        header.origin_quanta = NO_ORIGIN;
-        header.truth_depth_m = -1.0;
-        header.overflow_samples = 0u;
-        header.lit_samples = 0u;
-        let centre_dir = pixel_ray_dir(pixel, vec2<f32>(0.5));
-        let centre = first_hit(centre_dir);
-        if centre.hit {
-            header.truth_depth_m = centre.t_m * dot(centre_dir, params.cam_fwd);
-        }
-        if params.origin_mode == 1u {
-            header.origin_quanta = params.fixed_origin_quanta;
-        } else if centre.hit && params.light_count > 0u {
-            // Two bins of headroom below the centre ray's shortest direct path.
-            var shortest = 3.0e38;
-            for (var l = 0u; l < params.light_count; l++) {
-                shortest = min(shortest, centre.t_m + distance(lights[l].position, centre.point));
-            }
-            header.origin_quanta = origin_quanta_below(shortest - 2.0 * params.bin_width_m);
-        }
+    hist_base = local * stride;
+    loop_iterations = 0u;
+    // The host clears the tile's histogram before its first dispatch.
+    if params.first_dispatch != 0u {
+        init_pixel(pixel);
     } else {
-        header = headers[local];
+        hdr = headers[local];
+        st = states[local];
     }
-    let inv_spp = 1.0 / f32(params.spp);
-    for (var s = params.sample_begin; s < params.sample_end; s++) {
-        let dir = pixel_ray_dir(pixel, sample_offset(pixel, s));
-        let path = first_hit(dir);
-        if !path.hit {
-            continue;
+    let rotation = random2(params.seed, pixel, 0u, DIM_PIXEL_ROTATION);
+    let xy = pixel_xy(pixel);
+    var s = st.next_sample;
+    while s < params.sample_end && loop_iterations < params.iteration_budget {
+        loop_iterations += 1u;
+        if MAX_BOUNCES == 1u && !HAS_EMITTERS {
+            trace_direct_sample(pixel, xy, s, rotation);
+        } else {
+            trace_path_sample(pixel, xy, s, rotation);
         }
-        let lift = path.normal * surface_offset(path.point);
-        for (var l = 0u; l < params.light_count; l++) {
-            let to_light = lights[l].position - path.point;
-            let dist = length(to_light);
-            let wi = to_light / dist;
-            let cos_i = dot(path.normal, wi);
-            if cos_i <= 0.0 {
-                continue;
-            }
-            let shadow = trace_ray(path.point + lift, wi, 0.0, dist * (1.0 - 1.0e-6), true);
-            if shadow.triangle != NO_HIT {
-                continue;
-            }
-            // Lambertian radiance toward the camera: ρ/π · I cos θ_i / d².
-            let weight = albedo[path.material] * INV_PI * lights[l].intensity_w_sr * cos_i / (dist * dist) * inv_spp;
-            let path_m = path.t_m + dist;
-            if header.origin_quanta == NO_ORIGIN {
-                header.origin_quanta = origin_quanta_below(path_m - 2.0 * params.bin_width_m);
-            }
-            if add_to_histogram(base, header.origin_quanta, path_m, weight) {
-                header.overflow_samples += 1u;
-            }
-            header.lit_samples += 1u;
-        }
+        s += 1u;
     }
-    headers[local] = header;
+    st.next_sample = s;
+    if s < params.sample_end {
+        atomicStore(&status[0], 1u);
+    }
+    if loop_iterations >= 2u * params.iteration_budget {
+        atomicStore(&status[1], 1u);
+    }
+    if s >= params.spp {
+        flush();
+    }
+    headers[local] = hdr;
+    states[local] = st;
 }

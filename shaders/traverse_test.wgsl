@@ -8,12 +8,11 @@ struct TestRay {
     pad: u32,
 }
 
-@group(0) @binding(0) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(0) @binding(1) var<storage, read> triangles: array<Triangle>;
-@group(0) @binding(2) var<storage, read> rays: array<TestRay>;
+@group(0) @binding(0) var bvh_tex: texture_2d<u32>;
+@group(0) @binding(1) var<storage, read> rays: array<TestRay>;
 // (t, source triangle index or NO_HIT as f32 bits)
-@group(0) @binding(3) var<storage, read_write> hits: array<vec2<u32>>;
-@group(0) @binding(4) var<uniform> node_count: vec4<u32>;
+@group(0) @binding(2) var<storage, read_write> hits: array<vec2<u32>>;
+@group(0) @binding(3) var<uniform> node_count: vec4<u32>;
 
 fn scene_node_count() -> u32 {
     return node_count.x;
@@ -29,7 +28,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let h = trace_ray(r.origin, r.dir, 0.0, r.t_max, false);
     var id = NO_HIT;
     if h.triangle != NO_HIT {
-        id = triangles[h.triangle].source_index;
+        id = fetch_triangle(h.triangle).source_index;
     }
     hits[i] = vec2<u32>(bitcast<u32>(h.t), id);
 }

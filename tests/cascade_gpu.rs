@@ -1,6 +1,6 @@
 //! The GPU modulation + decode stages against the f64 reference for the sensors of
 //! SPEC §4–§6: Mach–Zehnder cascades with harmonics (cyclic error), multi cascades
-//! (K = 2, 3), multi-frequency unwrapping, and 100 GHz at 20 m of path (SPEC §11).
+//! (K = 2, 3) and multi-frequency unwrapping.
 
 mod common;
 
@@ -157,29 +157,4 @@ fn multi_frequency_unwrapping_on_the_gpu_across_the_range() {
     }
 }
 
-#[test]
-fn hundred_gigahertz_at_twenty_metres_within_half_a_micrometre() {
-    // SPEC §11: f32 sin(νL/c) would be off by ~1e-3 rad here (≈ 0.5 µm). The exact
-    // fixed-point phase keeps the GPU within 0.5 µm of the f64 reference.
-    let mut cfg = SensorConfig::mz_cascade(&[100e9], &[1.0], 4.0, 4);
-    cfg.range_min_m = 9.9995;
-    let model = cfg.model().unwrap();
-    let paths: Vec<f64> = (0..32).map(|i| 19.9991 + i as f64 * 0.000_071_3).collect();
-    let (tr, pixels) = run(&model, &paths);
-    for (i, p) in pixels.iter().enumerate() {
-        let r = reference(&model, &tr, i);
-        let got = gpu_path(&model, p);
-        assert!(
-            (got - r.path_m).abs() < 0.5e-6,
-            "{}: GPU {got} vs f64 {}",
-            paths[i],
-            r.path_m
-        );
-        assert!(
-            (r.path_m - paths[i]).abs() < 1e-9,
-            "reference {} vs {}",
-            r.path_m,
-            paths[i]
-        );
-    }
-}
+// 100 GHz at 20 m of path: tests/hard_cases.rs.

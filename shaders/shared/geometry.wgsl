@@ -1,26 +1,85 @@
 // BVH2 traversal and watertight ray–triangle intersection.
 // CPU twin: crates/beatnote-bvh/src/lib.rs (same visiting order, same arithmetic).
+// The stage declares `bvh_tex: texture_2d<u32>` and `scene_node_count()` (records; 0
+// for an empty scene).
 
-// Keep in sync with beatnote_bvh::BvhNode.
-struct BvhNode {
-    min: vec3<f32>,
-    prim_count: u32,
-    max: vec3<f32>,
-    first_index: u32,
+// Keep in sync with beatnote_bvh::GPU_STACK_SIZE.
+const BVH_STACK_SIZE: u32 = 64u;
+
+// Loop iterations this invocation has run. lavapipe (llvmpipe) ends every loop of a
+// SIMD batch of 8 invocations once the batch has run 65535 loop iterations in one
+// dispatch, silently; the tracer counts its own iterations (every loop body adds one)
+// and stops starting new samples well before that (see trace.wgsl).
+var<private> loop_iterations: u32;
+
+// The GPU form of the BVH: one rgba32uint texture (`bvh_tex`, declared by the stage) of
+// 64-byte records, 4 texels each, GEOMETRY_TEXTURE_WIDTH texels a row (texture fetches
+// cost about half a storage-buffer load on lavapipe, whose buffer loads go lane by lane
+// with bounds checks). Record 0 is a virtual root whose child 0 is the real root. An
+// inner node is a NodeRecord holding both children's boxes and references, so a
+// traversal step costs exactly one record fetch whether it visits a node or tests a
+// triangle; a leaf's triangles are consecutive TriangleRecords, the last one flagged.
+// Built from the obvhs BVH2 by beatnote_gpu::geometry; the CPU twin
+// (beatnote_bvh::SceneBvh::traverse) visits in the same order.
+// Keep in sync with beatnote_gpu::geometry.
+const GEOMETRY_TEXTURE_SHIFT: u32 = 12u;
+const GEOMETRY_TEXTURE_WIDTH: u32 = 4096u;
+// A child reference with this bit starts a run of triangle records.
+const REF_TRIANGLES: u32 = 0x80000000u;
+// No child (the virtual root's second).
+const REF_NONE: u32 = 0x7fffffffu;
+// TriangleRecord.flags: the last triangle of its leaf.
+const TRIANGLE_LAST: u32 = 1u;
+
+// Keep in sync with beatnote_gpu::geometry::NodeRecord.
+struct NodeRecord {
+    c0_min: vec3<f32>,
+    c0_ref: u32,
+    c0_max: vec3<f32>,
+    c1_ref: u32,
+    c1_min: vec3<f32>,
+    pad0: u32,
+    c1_max: vec3<f32>,
+    pad1: u32,
 }
 
-// Keep in sync with beatnote_bvh::GpuTriangle.
-struct Triangle {
+// Keep in sync with beatnote_gpu::geometry::TriangleRecord.
+struct TriangleRecord {
     v0: vec3<f32>,
     material: u32,
     v1: vec3<f32>,
     source_index: u32,
     v2: vec3<f32>,
+    flags: u32,
+    // cross(v1 − v0, v2 − v0), computed once on the CPU (so both twins use the same bits).
+    n: vec3<f32>,
     pad: u32,
 }
 
-// Keep in sync with beatnote_bvh::GPU_STACK_SIZE.
-const BVH_STACK_SIZE: u32 = 64u;
+fn geometry_texel(i: u32) -> vec4<u32> {
+    return textureLoad(bvh_tex, vec2<u32>(i & (GEOMETRY_TEXTURE_WIDTH - 1u), i >> GEOMETRY_TEXTURE_SHIFT), 0);
+}
+
+struct Record {
+    a: vec4<u32>,
+    b: vec4<u32>,
+    c: vec4<u32>,
+    d: vec4<u32>,
+}
+
+fn fetch_record(r: u32) -> Record {
+    return Record(geometry_texel(4u * r), geometry_texel(4u * r + 1u), geometry_texel(4u * r + 2u), geometry_texel(4u * r + 3u));
+}
+
+fn fetch_triangle(r: u32) -> TriangleRecord {
+    let x = fetch_record(r);
+    return TriangleRecord(
+        bitcast<vec3<f32>>(x.a.xyz), x.a.w,
+        bitcast<vec3<f32>>(x.b.xyz), x.b.w,
+        bitcast<vec3<f32>>(x.c.xyz), x.c.w,
+        bitcast<vec3<f32>>(x.d.xyz), x.d.w,
+    );
+}
 
 struct Hit {
     t: f32,
@@ -39,22 +98,32 @@ fn safe_inverse(d: vec3<f32>) -> vec3<f32> {
     return select(inv, big, tiny);
 }
 
-// Slab test; the far distance is widened by 4 ulp so that rounding never culls a box
-// the watertight triangle test would hit.
-fn ray_box(origin: vec3<f32>, inv_dir: vec3<f32>, t_min: f32, t_max: f32, bmin: vec3<f32>, bmax: vec3<f32>) -> bool {
+// A box the ray misses.
+const BOX_MISS: f32 = 3.40282347e38;
+
+// Slab test: the entry distance (≥ t_min) when the ray meets the box within
+// (t_min, t_max), else BOX_MISS. The far distance is widened by 4 ulp so that rounding
+// never culls a box the watertight triangle test would hit.
+fn box_entry(origin: vec3<f32>, inv_dir: vec3<f32>, t_min: f32, t_max: f32, bmin: vec3<f32>, bmax: vec3<f32>) -> f32 {
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
     let lo = min(t0, t1);
     let hi = max(t0, t1);
     let near = max(max(max(lo.x, lo.y), lo.z), t_min);
     let far = min(min(hi.x, hi.y), hi.z) * (1.0 + 4.0 * 1.1920929e-7);
-    return near <= min(far, t_max);
+    return select(BOX_MISS, near, near <= min(far, t_max));
 }
 
-// Woop, Benthin, Wald (JCGT 2013): no ray slips between triangles sharing an edge.
-fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, tri: Triangle) -> Hit {
-    var miss: Hit;
-    miss.triangle = NO_HIT;
+// The watertight test's per-ray constants: the axis permutation and the shear.
+struct RayShear {
+    kx: u32,
+    ky: u32,
+    kz: u32,
+    sx: f32,
+    sy: f32,
+}
+
+fn ray_shear(dir: vec3<f32>) -> RayShear {
     let ad = abs(dir);
     var kz = 2u;
     if ad.x > ad.y {
@@ -70,17 +139,23 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32,
         ky = tmp;
     }
     let sz = 1.0 / dir[kz];
-    let sx = dir[kx] * sz;
-    let sy = dir[ky] * sz;
-    let a = tri.v0 - origin;
-    let b = tri.v1 - origin;
-    let c = tri.v2 - origin;
-    let ax = a[kx] - sx * a[kz];
-    let ay = a[ky] - sy * a[kz];
-    let bx = b[kx] - sx * b[kz];
-    let by = b[ky] - sy * b[kz];
-    let cx = c[kx] - sx * c[kz];
-    let cy = c[ky] - sy * c[kz];
+    return RayShear(kx, ky, kz, dir[kx] * sz, dir[ky] * sz);
+}
+
+// Woop, Benthin, Wald (JCGT 2013): no ray slips between triangles sharing an edge.
+// `n` = cross(v1 − v0, v2 − v0).
+fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32, t_max: f32, v0: vec3<f32>, v1: vec3<f32>, v2: vec3<f32>, n: vec3<f32>) -> Hit {
+    var miss: Hit;
+    miss.triangle = NO_HIT;
+    let a = v0 - origin;
+    let b = v1 - origin;
+    let c = v2 - origin;
+    let ax = a[k.kx] - k.sx * a[k.kz];
+    let ay = a[k.ky] - k.sy * a[k.kz];
+    let bx = b[k.kx] - k.sx * b[k.kz];
+    let by = b[k.ky] - k.sy * b[k.kz];
+    let cx = c[k.kx] - k.sx * c[k.kz];
+    let cy = c[k.ky] - k.sy * c[k.kz];
     let u = cx * by - cy * bx;
     let v = ax * cy - ay * cx;
     let w = bx * ay - by * ax;
@@ -95,7 +170,6 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32,
     let inv_det = 1.0 / det;
     // The edge tests above decide hit or miss (watertight); the distance comes from
     // the plane equation, whose rounding does not grow with the shear (grazing rays).
-    let n = cross(tri.v1 - tri.v0, tri.v2 - tri.v0);
     let t = dot(n, a) / dot(n, dir);
     if !(t > t_min && t < t_max) {
         return miss;
@@ -103,8 +177,13 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32,
     return Hit(t, v * inv_det, w * inv_det, 0u);
 }
 
-// Closest hit in (t_min, t_max); Hit.triangle == NO_HIT when nothing is hit.
-// `any_hit` stops at the first hit (shadow rays).
+// Closest hit in (t_min, t_max); Hit.triangle == NO_HIT when nothing is hit, else the
+// triangle's record. `any_hit` stops at the first hit (shadow rays).
+// Ordered traversal: a node record's two children are tested together, the nearer
+// (child 0 on a tie) is visited next and the farther pushed with its entry distance;
+// a popped entry beyond the closest hit so far is dropped. Every step fetches one
+// record: on lavapipe, where both sides of every branch run, that keeps a step cheap.
+// The stack never holds more than the tree depth (checked when the BVH is built).
 fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
     var best: Hit;
     best.triangle = NO_HIT;
@@ -113,30 +192,64 @@ fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit:
         return best;
     }
     let inv_dir = safe_inverse(dir);
-    var stack: array<u32, BVH_STACK_SIZE>;
-    stack[0] = 0u;
-    var sp = 1u;
-    while sp > 0u {
-        sp -= 1u;
-        let node = bvh_nodes[stack[sp]];
-        if !ray_box(origin, inv_dir, t_min, best.t, node.min, node.max) {
-            continue;
-        }
-        if node.prim_count > 0u {
-            for (var i = node.first_index; i < node.first_index + node.prim_count; i++) {
-                let h = intersect_triangle(origin, dir, t_min, best.t, triangles[i]);
-                if h.triangle != NO_HIT {
-                    best = Hit(h.t, h.u, h.v, i);
-                    if any_hit {
-                        return best;
-                    }
+    let shear = ray_shear(dir);
+    // (reference, entry distance bits)
+    var stack: array<vec2<u32>, BVH_STACK_SIZE>;
+    var sp = 0u;
+    var r = 0u;
+    var in_triangles = false;
+    loop {
+        loop_iterations += 1u;
+        let x = fetch_record(r);
+        var next = REF_NONE;
+        if in_triangles {
+            let h = intersect_triangle(origin, dir, shear, t_min, best.t,
+                bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz), bitcast<vec3<f32>>(x.c.xyz),
+                bitcast<vec3<f32>>(x.d.xyz));
+            if h.triangle != NO_HIT {
+                best = Hit(h.t, h.u, h.v, r);
+                if any_hit {
+                    return best;
                 }
             }
-        } else if sp + 2u <= BVH_STACK_SIZE {
-            stack[sp] = node.first_index + 1u;
-            stack[sp + 1u] = node.first_index;
-            sp += 2u;
+            if (x.c.w & TRIANGLE_LAST) == 0u {
+                next = (r + 1u) | REF_TRIANGLES;
+            }
+        } else {
+            let ref0 = x.a.w;
+            let ref1 = x.b.w;
+            var t0 = box_entry(origin, inv_dir, t_min, best.t, bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz));
+            var t1 = box_entry(origin, inv_dir, t_min, best.t, bitcast<vec3<f32>>(x.c.xyz), bitcast<vec3<f32>>(x.d.xyz));
+            if ref1 == REF_NONE {
+                t1 = BOX_MISS;
+            }
+            if t0 != BOX_MISS && t1 != BOX_MISS {
+                let near0 = t0 <= t1;
+                next = select(ref1, ref0, near0);
+                stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
+                sp = min(sp + 1u, BVH_STACK_SIZE - 1u);
+            } else if t0 != BOX_MISS {
+                next = ref0;
+            } else if t1 != BOX_MISS {
+                next = ref1;
+            }
         }
+        if next == REF_NONE {
+            while sp > 0u {
+                loop_iterations += 1u;
+                sp -= 1u;
+                let e = stack[sp];
+                if bitcast<f32>(e.y) <= best.t {
+                    next = e.x;
+                    break;
+                }
+            }
+            if next == REF_NONE {
+                break;
+            }
+        }
+        in_triangles = (next & REF_TRIANGLES) != 0u;
+        r = next & ~REF_TRIANGLES;
     }
     return best;
 }

@@ -27,3 +27,9 @@ fn random2(seed: vec2<u32>, pixel: u32, sample: u32, dim: u32) -> vec2<f32> {
     let h = pcg4d(vec4<u32>(pixel, sample, dim ^ seed.y, seed.x));
     return vec2<f32>(to_unit(h.x), to_unit(h.y));
 }
+
+// Four uniforms for (pixel, sample, dimension). Twin of `random4` in random.rs.
+fn random4(seed: vec2<u32>, pixel: u32, sample: u32, dim: u32) -> vec4<f32> {
+    let h = pcg4d(vec4<u32>(pixel, sample, dim ^ seed.y, seed.x));
+    return vec4<f32>(h >> vec4<u32>(8u)) * (1.0 / 16777216.0);
+}

@@ -43,7 +43,9 @@ pub fn plane_scene(d: f64, width: u32, height: u32, spp: u32, sampling: PixelSam
             height_px: height,
             spp,
             sampling,
+            lens: Lens::Pinhole,
         },
+        integrator: Integrator::default(),
         lights: vec![Light::Point {
             position_m: DVec3::ZERO,
             power_w: 1.0,
@@ -54,7 +56,7 @@ pub fn plane_scene(d: f64, width: u32, height: u32, spp: u32, sampling: PixelSam
             skipped_degenerate: 0,
             skipped_non_finite: 0,
         },
-        materials: vec![Material { albedo: 0.5 }],
+        materials: vec![Material::lambertian(0.5)],
         film: Film {
             bin_width_opl_m: 1e-3,
             temporal_bins: 64,

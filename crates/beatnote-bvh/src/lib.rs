@@ -54,6 +54,8 @@ pub struct SceneBvh {
     pub triangles: Vec<GpuTriangle>,
     /// Depth of the deepest leaf: the traversal stack must hold this many entries.
     pub max_depth: usize,
+    /// Exact duplicate triangles dropped before building (reported to the user).
+    pub duplicates_removed: usize,
 }
 
 /// Deepest tree the GPU traversal stack holds. Keep in sync with
@@ -88,17 +90,39 @@ impl SceneBvh {
         if triangles.is_empty() {
             return Ok(Self::default());
         }
-        let tris: Vec<Triangle> = triangles
+        // Exact duplicates (the same three vertices in any order, same material) add
+        // nothing but make the tree arbitrarily deep: identical boxes cannot be split
+        // (200 copies of one triangle gave depth 197). Keep the first of each.
+        let mut seen = std::collections::HashSet::with_capacity(triangles.len());
+        let kept: Vec<u32> = (0..triangles.len() as u32)
+            .filter(|&i| {
+                let mut key = triangles[i as usize].map(|v| v.to_array().map(f32::to_bits));
+                key.sort_unstable();
+                seen.insert((key, material_index[i as usize]))
+            })
+            .collect();
+        let duplicates_removed = triangles.len() - kept.len();
+        let tris: Vec<Triangle> = kept
             .iter()
-            .map(|t| Triangle {
-                v0: t[0].into(),
-                v1: t[1].into(),
-                v2: t[2].into(),
+            .map(|&i| {
+                let t = &triangles[i as usize];
+                Triangle {
+                    v0: t[0].into(),
+                    v1: t[1].into(),
+                    v2: t[2].into(),
+                }
             })
             .collect();
         let bvh = {
             let mut build_time = Duration::default();
-            build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut build_time)
+            // A traversal step costs the GPU about as much as a triangle test (every step
+            // fetches one record and runs both tests, see geometry.wgsl): collapse
+            // leaves with a node cost of 1 rather than obvhs's CPU-tuned 3.
+            let params = BvhBuildParams {
+                collapse_traversal_cost: 1.0,
+                ..BvhBuildParams::medium_build()
+            };
+            build_bvh2_from_tris(&tris, params, &mut build_time)
         };
         let nodes: Vec<BvhNode> = bvh
             .nodes
@@ -113,7 +137,8 @@ impl SceneBvh {
         let triangles: Vec<GpuTriangle> = bvh
             .primitive_indices
             .iter()
-            .map(|&src| {
+            .map(|&k| {
+                let src = kept[k as usize];
                 let t = &triangles[src as usize];
                 GpuTriangle {
                     v0: t[0].into(),
@@ -136,6 +161,7 @@ impl SceneBvh {
             nodes,
             triangles,
             max_depth,
+            duplicates_removed,
         })
     }
 
@@ -165,7 +191,10 @@ impl SceneBvh {
         blocked
     }
 
-    /// Stack traversal; `on_hit` returns true to stop.
+    /// Ordered stack traversal (twin of `trace_ray` in geometry.wgsl): an inner node
+    /// tests both children, descends into the nearer (left on a tie) and pushes the
+    /// farther with its entry distance; popped entries beyond the closest hit are
+    /// skipped. `on_hit` returns true to stop.
     fn traverse(
         &self,
         origin: Vec3,
@@ -178,21 +207,17 @@ impl SceneBvh {
             return;
         }
         let inv_dir = safe_inverse(dir);
-        let mut stack = [0u32; GPU_STACK_SIZE];
-        let mut sp = 1usize;
-        while sp > 0 {
-            sp -= 1;
-            let node = &self.nodes[stack[sp] as usize];
-            if !ray_box(
-                origin,
-                inv_dir,
-                t_min,
-                *t_far,
-                node.min.into(),
-                node.max.into(),
-            ) {
-                continue;
-            }
+        let entry = |n: &BvhNode, t_max: f32| {
+            box_entry(origin, inv_dir, t_min, t_max, n.min.into(), n.max.into())
+        };
+        let mut node = &self.nodes[0];
+        if entry(node, *t_far).is_none() {
+            return;
+        }
+        let mut stack = [(0u32, 0.0f32); GPU_STACK_SIZE];
+        let mut sp = 0usize;
+        loop {
+            let mut pop = true;
             if node.prim_count > 0 {
                 for i in node.first_index..node.first_index + node.prim_count {
                     if let Some(hit) = intersect_watertight(
@@ -209,9 +234,44 @@ impl SceneBvh {
                     }
                 }
             } else {
-                stack[sp] = node.first_index + 1;
-                stack[sp + 1] = node.first_index;
-                sp += 2;
+                let li = node.first_index;
+                let (left, right) = (&self.nodes[li as usize], &self.nodes[li as usize + 1]);
+                match (entry(left, *t_far), entry(right, *t_far)) {
+                    (Some(tl), Some(tr)) => {
+                        if tl <= tr {
+                            node = left;
+                            stack[sp] = (li + 1, tr);
+                        } else {
+                            node = right;
+                            stack[sp] = (li, tl);
+                        }
+                        sp = (sp + 1).min(GPU_STACK_SIZE - 1);
+                        pop = false;
+                    }
+                    (Some(_), None) => {
+                        node = left;
+                        pop = false;
+                    }
+                    (None, Some(_)) => {
+                        node = right;
+                        pop = false;
+                    }
+                    (None, None) => {}
+                }
+            }
+            if pop {
+                let mut found = false;
+                while sp > 0 {
+                    sp -= 1;
+                    if stack[sp].1 <= *t_far {
+                        node = &self.nodes[stack[sp].0 as usize];
+                        found = true;
+                        break;
+                    }
+                }
+                if !found {
+                    return;
+                }
             }
         }
     }
@@ -263,11 +323,24 @@ pub fn ray_box(
     bmin: Vec3,
     bmax: Vec3,
 ) -> bool {
+    box_entry(origin, inv_dir, t_min, t_max, bmin, bmax).is_some()
+}
+
+/// The slab test's entry distance (at least `t_min`) when the ray meets the box within
+/// (t_min, t_max). Twin of `box_entry` in geometry.wgsl.
+pub fn box_entry(
+    origin: Vec3,
+    inv_dir: Vec3,
+    t_min: f32,
+    t_max: f32,
+    bmin: Vec3,
+    bmax: Vec3,
+) -> Option<f32> {
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
     let near = t0.min(t1).max_element().max(t_min);
     let far = t0.max(t1).min_element() * (1.0 + 4.0 * f32::EPSILON);
-    near <= far.min(t_max)
+    (near <= far.min(t_max)).then_some(near)
 }
 
 /// Watertight ray–triangle intersection (Woop, Benthin, Wald, JCGT 2013): no ray

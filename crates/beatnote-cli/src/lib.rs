@@ -1,5 +1,12 @@
 //! The `beatnote` command line: argument parsing lives in `main.rs`, the work in
 //! [`pipeline`] so that tests drive exactly what users run.
 
+pub mod bench;
+pub mod budget;
+pub mod compare;
+pub mod experiments;
+pub mod faults;
 pub mod pipeline;
+pub mod shard;
 pub mod spectrum;
+pub mod transient;

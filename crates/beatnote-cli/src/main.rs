@@ -44,9 +44,62 @@ enum Command {
         /// Also write every frame the sensor records to <name>_frames.exr.
         #[arg(long)]
         save_frames: bool,
+        /// Also write the path-length histograms to <name>_transient.npy, float32
+        /// (height, width, bins + 1, 2) = (Σw, Σw·(L − L_b)), and each pixel's origin
+        /// (m) to <name>_transient_origin.npy (streamed: memory stays bounded).
+        #[arg(long)]
+        save_transient: bool,
+        /// Render only shard I of N (0-based; a contiguous range of pixels) to
+        /// <name>.part-I-of-N.bin in the output directory instead of the EXR and PNG;
+        /// join the parts with `beatnote merge`. Batch engines give the index in the
+        /// environment: --shard "$SLURM_ARRAY_TASK_ID/8" (Slurm job arrays),
+        /// --shard "$JOB_COMPLETION_INDEX/8" (Kubernetes Indexed Jobs).
+        #[arg(long, value_name = "I/N")]
+        shard: Option<beatnote_cli::shard::Shard>,
+        /// Host memory the render may use, MiB (default: what the machine has available).
+        /// A render estimated to need more is refused before it starts, with the estimate
+        /// and a resolution that would fit.
+        #[arg(long, value_name = "MIB", env = "BEATNOTE_MAX_MEMORY_MB")]
+        max_memory_mb: Option<u64>,
+    },
+    /// Join the part files of `render --shard I/N` (all N of them) into the depth EXR
+    /// and PNG preview, byte-identical to the unsharded render. Needs no GPU.
+    Merge {
+        /// The scene file the parts were rendered from (TOML).
+        #[arg(long)]
+        scene: PathBuf,
+        /// The part files (<name>.part-I-of-N.bin), in any order.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// The EXR to write; the PNG goes next to it (default: <name>.exr in the
+        /// directory of the first part, where `render --out DIR` would have written it).
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
     /// List the Vulkan adapters.
     Adapters,
+    /// What accuracy costs in time: sweep spp, bounces, bins, harmonics, frames,
+    /// resolution and noise from a scene; CSV + Markdown with the Pareto front.
+    Bench {
+        scene: PathBuf,
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+        /// Fewer spp steps (for tests and slow adapters).
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Reproduce the paper's precision experiments (Figs. 9–11) as CSV + Markdown.
+    Experiments {
+        /// Output directory.
+        #[arg(long, default_value = "out/experiments")]
+        out: PathBuf,
+        /// Decoded samples per point (the paper used 200).
+        #[arg(long, default_value_t = 200)]
+        samples: usize,
+    },
+    /// Compare two EXRs (B against A): RMSE, max and p99 |B − A| over pixels valid in
+    /// both, validity-mask disagreement; exits non-zero beyond the given tolerances.
+    Compare(beatnote_cli::compare::CompareArgs),
     /// Print the lines of a scene's sensor that reach the detector, the target line
     /// and the phase error every other line can cause: design a cascade before rendering.
     Spectrum {
@@ -70,6 +123,25 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Compare(args) => beatnote_cli::compare::run(&args),
+        Command::Merge { scene, parts, out } => {
+            let report = beatnote_cli::shard::merge_parts(&scene, &parts, out.as_deref())?;
+            for w in report.warnings() {
+                eprintln!("warning: {w}");
+            }
+            println!("{}: {}", scene.display(), report.summary());
+            Ok(())
+        }
+        Command::Bench { scene, out, quick } => {
+            let ctx = GpuContext::new(cli.adapter.as_deref())?;
+            let loaded = beatnote_scene::load_scene(&scene)?;
+            print!("{}", beatnote_cli::bench::run(&ctx, &loaded, &out, quick)?);
+            Ok(())
+        }
+        Command::Experiments { out, samples } => {
+            print!("{}", beatnote_cli::experiments::run(&out, samples)?);
+            Ok(())
+        }
         Command::Spectrum { scene } => {
             let loaded = beatnote_scene::load_scene(&scene)?;
             print!(
@@ -86,6 +158,9 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             tile_pixels,
             save_frames,
+            save_transient,
+            shard,
+            max_memory_mb,
         } => {
             let ctx = GpuContext::new(cli.adapter.as_deref())?;
             let bar = ProgressBar::new(1000);
@@ -100,8 +175,13 @@ fn run(cli: Cli) -> Result<()> {
                 seed,
                 tile_pixels,
                 save_frames,
+                save_transient,
+                shard,
+                max_memory_mb,
             };
             let report = render_scene(&ctx, &scene, &request, &mut |f| {
+                // Ctrl-C stops here, between GPU dispatches (faults.rs).
+                beatnote_cli::faults::check_interrupt();
                 bar.set_position((f * 1000.0) as u64)
             })?;
             bar.finish_and_clear();
@@ -115,11 +195,27 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+    let cli = Cli::parse();
+    if let Err(e) = beatnote_cli::faults::install_interrupt_handler() {
+        eprintln!("warning: cannot handle Ctrl-C ({e}); an interrupt ends the process at once");
+    }
+    // `check_interrupt` unwinds with `Interrupted` out of the render: every destructor
+    // has run (temporary files are gone), nothing new was written.
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(cli)));
+    match outcome {
+        Ok(Ok(())) if beatnote_cli::faults::interrupted() => {
+            eprintln!("interrupted after the outputs were written");
+            ExitCode::from(130)
+        }
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+        Err(payload) if payload.is::<beatnote_cli::faults::Interrupted>() => {
+            eprintln!("interrupted: nothing was written; the previous outputs are intact");
+            ExitCode::from(130)
+        }
+        Err(payload) => std::panic::resume_unwind(payload),
     }
 }

@@ -13,6 +13,8 @@ use beatnote_scene::Scene;
 use beatnote_sensor::frames::SensorModel;
 use beatnote_transport::TransportSetup;
 
+use crate::shard::{Part, Shard, scene_fingerprint};
+
 /// Overrides from the command line.
 #[derive(Debug, Clone, Default)]
 pub struct RenderRequest {
@@ -22,6 +24,14 @@ pub struct RenderRequest {
     pub tile_pixels: Option<u32>,
     /// Also write every frame to `<name>_frames.exr`.
     pub save_frames: bool,
+    /// Also write the path-length histograms to `<name>_transient.npy` and their
+    /// origins to `<name>_transient_origin.npy` ([`crate::transient`]).
+    pub save_transient: bool,
+    /// Render only this shard's pixels to `<name>.part-I-of-N.bin` (merged by
+    /// [`crate::shard::merge_parts`]) instead of the EXR and PNG.
+    pub shard: Option<Shard>,
+    /// Host memory the render may use, MiB (default: `MemAvailable`); see [`crate::budget`].
+    pub max_memory_mb: Option<u64>,
 }
 
 /// What a render produced, for the summary line and for tests.
@@ -32,7 +42,12 @@ pub struct RenderReport {
     pub valid: Vec<bool>,
     pub exr_path: PathBuf,
     pub png_path: PathBuf,
+    /// With [`RenderRequest::shard`]: the part file written (then no EXR or PNG was
+    /// written, `valid` is empty and `result.pixels` holds only the shard's pixels).
+    pub part_path: Option<PathBuf>,
     pub bvh_seconds: f64,
+    /// Exact duplicate triangles the BVH build dropped.
+    pub duplicates_removed: usize,
     pub write_seconds: f64,
     pub seconds: f64,
 }
@@ -65,14 +80,25 @@ pub fn sensor_model(scene: &Scene) -> Result<SensorModel> {
 /// `phase_rad` decoded phase with the system phase removed, `amplitude` (histogram
 /// weight units, W·m⁻²·sr⁻¹), `valid` (1 or 0).
 pub fn depth_image(scene: &Scene, result: &RenderResult, valid: &[bool]) -> ExrImage {
-    let px = &result.pixels;
+    depth_image_of(scene, result.width, result.height, &result.pixels, valid)
+}
+
+/// [`depth_image`] from the decoded pixels of a `width`×`height` image (a render or a
+/// merge of shards).
+pub fn depth_image_of(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    px: &[DecodedPixel],
+    valid: &[bool],
+) -> ExrImage {
     let masked = |f: &dyn Fn(&DecodedPixel) -> f32| -> Vec<f32> {
         px.iter()
             .zip(valid)
             .map(|(p, &v)| if v { f(p) } else { 0.0 })
             .collect()
     };
-    ExrImage::new(result.width as usize, result.height as usize)
+    ExrImage::new(width as usize, height as usize)
         .with_channel("Z", masked(&|p| p.depth_m))
         .with_channel(
             "Z_truth",
@@ -94,6 +120,40 @@ pub fn depth_image(scene: &Scene, result: &RenderResult, valid: &[bool]) -> ExrI
             "Z, Z_truth, path_m: metres (planar depth along the camera axis; path is optical); \
              phase_rad: radians; amplitude: W m^-2 sr^-1; valid: 1 valid, 0 invalid",
         )
+}
+
+/// The files of a finished image, shared by `render` and `merge` so that both write the
+/// same bytes: the validity mask (its amplitude floor is relative to the whole image's
+/// largest amplitude), the depth EXR and the PNG preview. Returns the mask.
+pub fn write_depth_outputs(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    pixels: &[DecodedPixel],
+    exr_path: &Path,
+    png_path: &Path,
+) -> Result<Vec<bool>> {
+    anyhow::ensure!(
+        pixels.len() == width as usize * height as usize,
+        "{} pixels for a {width}x{height} image",
+        pixels.len()
+    );
+    let valid = validity(pixels, scene.sensor.amplitude_floor);
+    write_exr(
+        exr_path,
+        &depth_image_of(scene, width, height, pixels, &valid),
+    )?;
+    let depth: Vec<f32> = pixels.iter().map(|p| p.depth_m).collect();
+    let valid_f: Vec<f32> = valid.iter().map(|&v| v as u8 as f32).collect();
+    write_depth_preview_png(
+        png_path,
+        width as usize,
+        height as usize,
+        &depth,
+        &valid_f,
+        &PreviewOptions::default(),
+    )?;
+    Ok(valid)
 }
 
 /// `<directory>/<name>_frames.exr`.
@@ -155,33 +215,106 @@ pub fn render_scene(
     if let Some(dir) = &request.out_dir {
         scene.output.directory = dir.clone();
     }
+    // Refuse what cannot fit before anything large is allocated (see budget.rs).
+    let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
+    crate::budget::check_render(
+        ctx,
+        &scene,
+        request.tile_pixels,
+        request
+            .shard
+            .filter(|_| pixels <= u32::MAX as u64)
+            .map(|s| s.range(pixels as u32)),
+        request.save_frames,
+        request.max_memory_mb,
+    )?;
     let t = Instant::now();
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
         .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
     let bvh_seconds = t.elapsed().as_secs_f64();
+    let duplicates_removed = bvh.duplicates_removed;
     let setup = TransportSetup::new(&scene);
     let sensor = sensor_model(&scene)?;
+    let total = scene.camera.width_px * scene.camera.height_px;
+    if let Some(shard) = request.shard {
+        anyhow::ensure!(
+            shard.count <= total,
+            "--shard {shard}: {} has only {total} pixels; use at most {total} shards",
+            scene_path.display()
+        );
+        anyhow::ensure!(
+            !request.save_frames,
+            "--save-frames is not supported with --shard (render the frames unsharded)"
+        );
+        anyhow::ensure!(
+            !request.save_transient,
+            "--save-transient is not supported with --shard (render the transient unsharded)"
+        );
+    }
+    let transient_files = request
+        .save_transient
+        .then(|| crate::transient::TransientFiles::create(&scene))
+        .transpose()?;
     let options = RenderOptions {
         tile_pixels: request.tile_pixels,
         keep_frames: request.save_frames,
+        pixel_range: request.shard.map(|s| s.range(total)),
+        transient_sink: transient_files.as_ref().map(|f| f.sink()),
         ..Default::default()
     };
-    let result = beatnote_gpu::render(ctx, &setup, &bvh, &sensor, &options, progress)
+    // Device loss and uncaptured device errors become this render's error (faults.rs).
+    let faults = crate::faults::FaultWatch::install(ctx);
+    faults.preflight(ctx)?;
+    let result = faults
+        .run(|| beatnote_gpu::render(ctx, &setup, &bvh, &sensor, &options, progress))
         .with_context(|| format!("rendering {}", scene_path.display()))?;
-    let valid = validity(&result.pixels, scene.sensor.amplitude_floor);
+    if let Some(files) = transient_files {
+        files.finish()?;
+    }
+    // A second Ctrl-C waits for the files to be written whole (faults.rs).
+    let _writing = crate::faults::writing();
     let t = Instant::now();
     let exr_path = scene.output.depth_exr();
     let png_path = scene.output.preview_png();
-    write_exr(&exr_path, &depth_image(&scene, &result, &valid))?;
-    let depth: Vec<f32> = result.pixels.iter().map(|p| p.depth_m).collect();
-    let valid_f: Vec<f32> = valid.iter().map(|&v| v as u8 as f32).collect();
-    write_depth_preview_png(
+    if let Some(shard) = request.shard {
+        let part_path = scene
+            .output
+            .directory
+            .join(shard.file_name(&scene.output.name));
+        Part {
+            fingerprint: scene_fingerprint(&scene),
+            seed: scene.seed,
+            spp: scene.camera.spp,
+            width: result.width,
+            height: result.height,
+            shard,
+            range: shard.range(total),
+            beatnote_version: env!("CARGO_PKG_VERSION").to_string(),
+            adapter: ctx.describe(),
+            pixels: result.pixels.clone(),
+        }
+        .write(&part_path)?;
+        let write_seconds = t.elapsed().as_secs_f64();
+        return Ok(RenderReport {
+            scene,
+            result,
+            valid: Vec::new(),
+            exr_path,
+            png_path,
+            part_path: Some(part_path),
+            bvh_seconds,
+            duplicates_removed,
+            write_seconds,
+            seconds: start.elapsed().as_secs_f64(),
+        });
+    }
+    let valid = write_depth_outputs(
+        &scene,
+        result.width,
+        result.height,
+        &result.pixels,
+        &exr_path,
         &png_path,
-        result.width as usize,
-        result.height as usize,
-        &depth,
-        &valid_f,
-        &PreviewOptions::default(),
     )?;
     if let Some(frames) = &result.frames {
         write_exr(
@@ -196,7 +329,9 @@ pub fn render_scene(
         valid,
         exr_path,
         png_path,
+        part_path: None,
         bvh_seconds,
+        duplicates_removed,
         write_seconds,
         seconds: start.elapsed().as_secs_f64(),
     })
@@ -216,9 +351,27 @@ impl RenderReport {
             .chain(std::iter::once(format!("write {:.3}s", self.write_seconds)))
             .collect();
         let valid = self.valid.iter().filter(|&&v| v).count();
+        let (shard, wrote) = match (&self.part_path, self.result.pixels.len()) {
+            (Some(part), n) => (
+                format!(" (this shard: {n} px)"),
+                format!(
+                    "validity at merge; wrote {} (merge the parts with `beatnote merge`)",
+                    part.display()
+                ),
+            ),
+            (None, _) => (
+                String::new(),
+                format!(
+                    "{valid}/{} px valid; wrote {} and {}",
+                    self.valid.len(),
+                    self.exr_path.display(),
+                    self.png_path.display()
+                ),
+            ),
+        };
         format!(
-            "{}x{} px × {} spp in {:.2}s ({:.3e} paths/s, ≤{:.3e} rays/s) on {adapter}; {} tile(s) of {} px; \
-             stages: {}; {valid}/{} px valid; wrote {} and {}",
+            "{}x{} px{shard} × {} spp in {:.2}s ({:.3e} paths/s, ≤{:.3e} rays/s) on {adapter}; {} tile(s) of {} px; \
+             stages: {}; {wrote}",
             cam.width_px,
             cam.height_px,
             cam.spp,
@@ -228,9 +381,6 @@ impl RenderReport {
             s.tiles,
             s.tile_pixels,
             stages.join(", "),
-            self.valid.len(),
-            self.exr_path.display(),
-            self.png_path.display()
         )
     }
 
@@ -243,6 +393,40 @@ impl RenderReport {
                 "skipped {} degenerate and {} non-finite triangles while loading",
                 g.skipped_degenerate, g.skipped_non_finite
             ));
+        }
+        if self.duplicates_removed > 0 {
+            w.push(format!(
+                "dropped {} exact duplicate triangles before building the BVH",
+                self.duplicates_removed
+            ));
+        }
+        if g.triangles.is_empty() {
+            w.push(
+                "the scene has no triangles: every pixel is \"no return\" (valid = 0); add a \
+                 [[mesh]] (or check that its file has faces)"
+                    .to_owned(),
+            );
+        } else {
+            // A [[mesh]] entry whose file gave nothing (empty, or all dropped).
+            let mut per_entry = vec![0usize; self.scene.materials.len()];
+            for &m in &g.material_index {
+                if let Some(n) = per_entry.get_mut(m as usize) {
+                    *n += 1;
+                }
+            }
+            for (i, _) in per_entry.iter().enumerate().filter(|(_, n)| **n == 0) {
+                w.push(format!(
+                    "mesh[{i}] has no triangles (its file is empty, or every triangle was \
+                     degenerate or non-finite)"
+                ));
+            }
+            if !self.valid.is_empty() && !self.valid.iter().any(|&v| v) {
+                w.push(
+                    "no pixel has a valid return: the geometry is outside the view, unlit, or \
+                     below sensor.amplitude_floor"
+                        .to_owned(),
+                );
+            }
         }
         if self.result.stats.overflow_samples > 0 {
             w.push(format!(

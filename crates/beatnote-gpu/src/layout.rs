@@ -16,6 +16,10 @@ pub struct TraceParams {
     pub spp: u32,
     pub cam_up: [f32; 3],
     pub sampling: u32,
+    pub lens_right: [f32; 3],
+    pub focus_distance_m: f32,
+    pub lens_up: [f32; 3],
+    pub emitter_power: f32,
     pub tile_start: u32,
     pub tile_pixels: u32,
     pub bins: u32,
@@ -27,14 +31,24 @@ pub struct TraceParams {
     pub seed: [u32; 2],
     pub sample_begin: u32,
     pub sample_end: u32,
+    pub emitter_count: u32,
+    pub rr_start_bounce: u32,
+    pub first_dispatch: u32,
+    pub iteration_budget: u32,
+    /// Always 1.0 (see `TraceParams::one` in trace.wgsl).
+    pub one: f32,
+    pub _pad: [u32; 3],
 }
 
-/// Keep in sync with `PointLight` in shaders/trace.wgsl.
+/// Keep in sync with `SampleParams` in shaders/sampling_test.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct GpuLight {
-    pub position: [f32; 3],
-    pub intensity_w_sr: f32,
+pub struct SampleParams {
+    pub wo: [f32; 3],
+    pub count: u32,
+    pub material: beatnote_transport::SurfaceMaterial,
+    pub seed: [u32; 2],
+    pub _pad: [u32; 2],
 }
 
 /// Keep in sync with `Line` in shaders/shared/phase.wgsl.
@@ -192,14 +206,31 @@ mod tests {
         let trace = shaders::TRACE.validate().unwrap();
         check!(&trace, "TraceParams", TraceParams, [cam_pos => "cam_pos", width => "width", cam_fwd => "cam_fwd",
             height => "height", cam_right => "cam_right", spp => "spp", cam_up => "cam_up", sampling => "sampling",
+            lens_right => "lens_right", focus_distance_m => "focus_distance_m", lens_up => "lens_up",
+            emitter_power => "emitter_power",
             tile_start => "tile_start", tile_pixels => "tile_pixels", bins => "bins", bin_width_m => "bin_width_m",
             origin_mode => "origin_mode", fixed_origin_quanta => "fixed_origin_quanta", light_count => "light_count",
-            node_count => "node_count", seed => "seed", sample_begin => "sample_begin", sample_end => "sample_end"]);
-        check!(&trace, "PointLight", GpuLight, [position => "position", intensity_w_sr => "intensity_w_sr"]);
-        check!(&trace, "BvhNode", beatnote_bvh::BvhNode, [min => "min", prim_count => "prim_count", max => "max",
-            first_index => "first_index"]);
-        check!(&trace, "Triangle", beatnote_bvh::GpuTriangle, [v0 => "v0", material => "material", v1 => "v1",
-            source_index => "source_index", v2 => "v2"]);
+            node_count => "node_count", seed => "seed", sample_begin => "sample_begin", sample_end => "sample_end",
+            emitter_count => "emitter_count", rr_start_bounce => "rr_start_bounce",
+            first_dispatch => "first_dispatch", iteration_budget => "iteration_budget", one => "one"]);
+        use beatnote_transport::{DeltaLight, Emitter, SurfaceMaterial, TraceState};
+        check!(&trace, "Light", DeltaLight, [position => "position", intensity_w_sr => "intensity_w_sr",
+            direction => "direction", cos_cutoff => "cos_cutoff", cos_beam => "cos_beam"]);
+        check!(&trace, "Material", SurfaceMaterial, [kind => "kind", albedo => "albedo", alpha => "alpha",
+            emission_w_m2_sr => "emission_w_m2_sr"]);
+        check!(&trace, "Emitter", Emitter, [v0 => "v0", cdf => "cdf", v1 => "v1", area_m2 => "area_m2",
+            v2 => "v2", radiance_w_m2_sr => "radiance_w_m2_sr"]);
+        check!(&trace, "TraceState", TraceState, [pending_bin => "pending_bin", pending_w => "pending_w",
+            pending_c => "pending_c", pending_m => "pending_m", steady_w => "steady_w", steady_c => "steady_c",
+            rays => "rays", next_sample => "next_sample"]);
+        let sampling_test = shaders::SAMPLING_TEST.validate().unwrap();
+        check!(&sampling_test, "SampleParams", SampleParams, [wo => "wo", count => "count", material => "material",
+            seed => "seed"]);
+        use crate::geometry::{NodeRecord, TriangleRecord};
+        check!(&trace, "NodeRecord", NodeRecord, [c0_min => "c0_min", c0_ref => "c0_ref", c0_max => "c0_max",
+            c1_ref => "c1_ref", c1_min => "c1_min", c1_max => "c1_max"]);
+        check!(&trace, "TriangleRecord", TriangleRecord, [v0 => "v0", material => "material", v1 => "v1",
+            source_index => "source_index", v2 => "v2", flags => "flags", n => "n"]);
         use beatnote_transport::PixelHeader;
         for stage in [
             &trace,

@@ -4,15 +4,19 @@
 //! the tests compare against.
 
 pub mod context;
+pub mod geometry;
 pub mod layout;
 pub mod noise;
 pub mod render;
+pub mod sampling;
 pub mod shaders;
+pub mod trace;
 pub mod traverse;
 
 pub use context::{GpuContext, list_adapters};
 pub use render::{
-    RenderOptions, RenderResult, RenderStats, StageStats, modulate_and_decode, render,
+    RenderOptions, RenderResult, RenderStats, StageStats, TransientSink, modulate_and_decode,
+    render,
 };
 
 /// Everything that can go wrong on the device side, with what to do about it.
@@ -30,4 +34,9 @@ pub enum GpuError {
     TooLarge(String),
     #[error("reading results back from the GPU: {0}")]
     Readback(String),
+    /// The transient sink (`--save-transient`) failed: its message.
+    #[error("{0}")]
+    Sink(String),
+    #[error("invalid render options: {0}")]
+    InvalidOptions(String),
 }

@@ -14,6 +14,7 @@ use wgpu::util::DeviceExt;
 
 use crate::layout::*;
 use crate::noise::NoiseStage;
+use crate::trace::{TRACE_BYTES_PER_PIXEL, TraceStage};
 use crate::{GpuContext, GpuError, shaders};
 
 const WORKGROUP: u32 = 64;
@@ -32,6 +33,35 @@ pub struct RenderOptions {
     pub keep_transient: bool,
     /// Return every pixel's frames.
     pub keep_frames: bool,
+    /// Render only these pixels (row-major indices, `start..end`, end ≤ width·height);
+    /// None renders all. Every pixel is independent (random streams keyed by absolute
+    /// pixel), so a range decodes bit for bit as it does in a full render: this is how
+    /// `--shard I/N` splits the work. [`RenderResult::pixels`] (and the transient,
+    /// steady and frames outputs) then hold only the range, in order.
+    pub pixel_range: Option<std::ops::Range<u32>>,
+    /// Receives every tile's histograms and steady values as soon as the tile is done
+    /// (`--save-transient` streams them to disk: memory stays bounded).
+    pub transient_sink: Option<TransientSink>,
+}
+
+/// The sink's function: a tile's [`Transient`] (`first_pixel` = the tile's first
+/// pixel) and its per-pixel steady values; an error message stops the render.
+pub type TransientSinkFn = dyn FnMut(&Transient, &[f32]) -> Result<(), String> + Send;
+
+/// A shared [`TransientSinkFn`] (cloneable, so [`RenderOptions`] stays `Clone`).
+#[derive(Clone)]
+pub struct TransientSink(pub std::sync::Arc<std::sync::Mutex<Box<TransientSinkFn>>>);
+
+impl TransientSink {
+    pub fn new(f: impl FnMut(&Transient, &[f32]) -> Result<(), String> + Send + 'static) -> Self {
+        Self(std::sync::Arc::new(std::sync::Mutex::new(Box::new(f))))
+    }
+}
+
+impl std::fmt::Debug for TransientSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("TransientSink")
+    }
 }
 
 /// Time spent in one pipeline stage over the whole render.
@@ -49,8 +79,13 @@ pub struct RenderStats {
     pub tile_pixels: u32,
     /// Camera paths traced (pixels × spp).
     pub paths: u64,
-    /// Rays cast: primary rays plus one shadow ray per light per hit.
+    /// Rays traced (counted on the device: camera, continuation and shadow rays).
+    pub rays: u64,
+    /// Same as `rays` (kept for callers of the direct-light tracer, which estimated it).
     pub rays_upper_bound: u64,
+    /// Bytes of every device buffer the trace stage allocated (scene, tile histograms,
+    /// headers, accumulator states).
+    pub trace_device_bytes: u64,
     /// Bytes of histogram storage on the device.
     pub histogram_bytes: u64,
     /// Sample–light pairs that fell past the last bin.
@@ -59,7 +94,7 @@ pub struct RenderStats {
 }
 
 impl RenderStats {
-    fn add(&mut self, name: &'static str, seconds: f64) {
+    pub(crate) fn add(&mut self, name: &'static str, seconds: f64) {
         match self.stages.iter_mut().find(|s| s.name == name) {
             Some(s) => {
                 s.seconds += seconds;
@@ -82,6 +117,9 @@ pub struct RenderResult {
     /// Row-major, top row first.
     pub pixels: Vec<DecodedPixel>,
     pub transient: Option<Transient>,
+    /// Per pixel, with `keep_transient`: the sum of every path weight, accumulated apart
+    /// from the histogram (steady-state radiance, W·m⁻²·sr⁻¹).
+    pub steady: Option<Vec<f32>>,
     /// [pixel][frame] when `keep_frames`.
     pub frames: Option<Vec<f32>>,
     pub frames_per_pixel: usize,
@@ -110,7 +148,7 @@ pub(crate) fn storage<T: Pod>(
         })
 }
 
-fn scratch(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
+pub(crate) fn scratch(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
         size: bytes.max(16),
@@ -173,7 +211,6 @@ pub(crate) fn wait(ctx: &GpuContext) -> Result<(), GpuError> {
 }
 
 pub(crate) struct Pipelines {
-    pub trace: wgpu::ComputePipeline,
     pub modulate: wgpu::ComputePipeline,
     pub decode: wgpu::ComputePipeline,
 }
@@ -217,7 +254,6 @@ pub(crate) fn pipeline_with_constants(
 impl Pipelines {
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         Ok(Self {
-            trace: pipeline(ctx, &shaders::TRACE)?,
             modulate: pipeline(ctx, &shaders::MODULATE)?,
             decode: pipeline(ctx, &shaders::DECODE)?,
         })
@@ -367,7 +403,7 @@ pub fn choose_tile_pixels(
     frames_per_pixel: u32,
 ) -> Result<u32, GpuError> {
     let hist_per_pixel = (bins as u64 + 1) * 8;
-    let per_pixel = hist_per_pixel + 16 + frames_per_pixel as u64 * 4;
+    let per_pixel = hist_per_pixel + TRACE_BYTES_PER_PIXEL + frames_per_pixel as u64 * 4;
     let by_binding = ctx.max_binding_bytes() / hist_per_pixel;
     let by_budget = TILE_BUDGET_BYTES / per_pixel;
     let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64;
@@ -399,10 +435,18 @@ pub fn render(
     let width = setup.camera.width;
     let height = setup.camera.height;
     let total = width * height;
+    let range = options.pixel_range.clone().unwrap_or(0..total);
+    if range.start >= range.end || range.end > total {
+        return Err(GpuError::InvalidOptions(format!(
+            "pixel range {}..{} is empty or outside the image's {total} pixels",
+            range.start, range.end
+        )));
+    }
+    let range_len = range.end - range.start;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
     let tile = match options.tile_pixels {
         Some(t) => t.max(1),
-        None => choose_tile_pixels(ctx, total, setup.bins, frames_per_pixel)?,
+        None => choose_tile_pixels(ctx, range_len, setup.bins, frames_per_pixel)?,
     };
     let stride = setup.bins as u64 + 1;
     let mut stats = RenderStats {
@@ -412,67 +456,22 @@ pub fn render(
     };
 
     let upload = Instant::now();
-    let nodes = storage(ctx, "bvh_nodes", &bvh.nodes, 1);
-    let triangles = storage(ctx, "triangles", &bvh.triangles, 1);
-    let albedo = storage(ctx, "albedo", &setup.albedo, 1);
-    let lights: Vec<GpuLight> = setup
-        .lights
-        .iter()
-        .map(|l| GpuLight {
-            position: l.position.into(),
-            intensity_w_sr: l.intensity_w_sr,
-        })
-        .collect();
-    let lights_buf = storage(ctx, "lights", &lights, 1);
-    let histogram = scratch(ctx, "histogram", tile as u64 * stride * 8);
-    let headers = scratch(ctx, "headers", tile as u64 * 16);
+    let mut trace = TraceStage::new(ctx, setup, bvh, tile)?;
+    stats.trace_device_bytes = trace.bytes;
+    let histogram = trace.histogram.clone();
+    let headers = trace.headers.clone();
     let frames = scratch(
         ctx,
         "frames",
         tile as u64 * frames_per_pixel.max(1) as u64 * 4,
     );
+    // Indexed by absolute pixel (the decode shader needs it for the pixel's ray).
     let decoded = scratch(
         ctx,
         "decoded",
-        total as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+        range.end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
     let measurements = measurement_buffers(ctx, sensor, setup.bin_width_m);
-    let cam = &setup.camera;
-    let mut trace_params = TraceParams {
-        cam_pos: cam.position.into(),
-        width,
-        cam_fwd: cam.forward.into(),
-        height,
-        cam_right: cam.right.into(),
-        spp: setup.spp,
-        cam_up: cam.up.into(),
-        sampling: if setup.center_sampling { 0 } else { 1 },
-        tile_start: 0,
-        tile_pixels: 0,
-        bins: setup.bins,
-        bin_width_m: setup.bin_width_m,
-        origin_mode: setup.fixed_origin_quanta.is_some() as u32,
-        fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
-        light_count: setup.lights.len() as u32,
-        node_count: bvh.nodes.len() as u32,
-        seed: setup.seed,
-        sample_begin: 0,
-        sample_end: 0,
-    };
-    let trace_uniform = uniform(ctx, "trace_params", &trace_params);
-    let trace_group = bind(
-        ctx,
-        &pipelines.trace,
-        &[
-            &trace_uniform,
-            &nodes,
-            &triangles,
-            &albedo,
-            &lights_buf,
-            &histogram,
-            &headers,
-        ],
-    );
     let mod_uniforms: Vec<(wgpu::Buffer, wgpu::BindGroup)> = measurements
         .iter()
         .map(|m| {
@@ -507,37 +506,40 @@ pub fn render(
         .unwrap_or_else(|| (PATHS_PER_DISPATCH / tile as u64).clamp(1, u32::MAX as u64) as u32)
         .max(1);
     let mut transient = options.keep_transient.then(|| Transient {
-        first_pixel: 0,
-        headers: Vec::with_capacity(total as usize),
-        histogram: Vec::with_capacity(total as usize * stride as usize),
+        first_pixel: range.start,
+        headers: Vec::with_capacity(range_len as usize),
+        histogram: Vec::with_capacity(range_len as usize * stride as usize),
         bins: setup.bins,
         bin_width_m: setup.bin_width_m,
     });
+    let mut steady = options
+        .keep_transient
+        .then(|| Vec::with_capacity(range_len as usize));
     let mut all_frames = options
         .keep_frames
-        .then(|| Vec::with_capacity(total as usize * frames_per_pixel as usize));
-    let work_total = total as f64 * setup.spp as f64;
-    let mut tile_start = 0;
-    while tile_start < total {
-        let count = tile.min(total - tile_start);
-        trace_params.tile_start = tile_start;
-        trace_params.tile_pixels = count;
-        let mut s = 0;
-        while s < setup.spp || s == 0 {
-            let t = Instant::now();
-            trace_params.sample_begin = s;
-            trace_params.sample_end = (s + samples_per_pass).min(setup.spp);
-            ctx.queue
-                .write_buffer(&trace_uniform, 0, bytemuck::bytes_of(&trace_params));
-            dispatch(ctx, &pipelines.trace, &trace_group, count);
-            wait(ctx)?;
-            stats.add("trace", t.elapsed().as_secs_f64());
-            progress(
-                (tile_start as f64 * setup.spp as f64
-                    + count as f64 * trace_params.sample_end as f64)
-                    / work_total,
-            );
-            s = trace_params.sample_end.max(1);
+        .then(|| Vec::with_capacity(range_len as usize * frames_per_pixel as usize));
+    let work_total = range_len as f64 * setup.spp as f64;
+    let mut tile_start = range.start;
+    while tile_start < range.end {
+        let count = tile.min(range.end - tile_start);
+        trace.run_tile(
+            ctx,
+            tile_start,
+            count,
+            samples_per_pass,
+            &mut stats,
+            &mut |done| {
+                progress(
+                    ((tile_start - range.start) as f64 * setup.spp as f64
+                        + count as f64 * done as f64)
+                        / work_total,
+                )
+            },
+        )?;
+        let states = trace.read_states(ctx, count)?;
+        stats.rays += states.iter().map(|st| st.rays as u64).sum::<u64>();
+        if let Some(st) = steady.as_mut() {
+            st.extend(states.iter().map(|st| st.steady_w - st.steady_c));
         }
         let t = Instant::now();
         for (m, (u, g)) in measurements.iter().zip(&mod_uniforms) {
@@ -572,19 +574,27 @@ pub fn render(
             wait(ctx)?;
             stats.add("decode", t.elapsed().as_secs_f64());
         }
-        if let Some(tr) = transient.as_mut() {
-            tr.headers.extend(read_back::<PixelHeader>(
-                ctx,
-                &headers,
-                0,
-                count as u64 * 16,
-            )?);
-            tr.histogram.extend(read_back::<[f32; 2]>(
-                ctx,
-                &histogram,
-                0,
-                count as u64 * stride * 8,
-            )?);
+        if transient.is_some() || options.transient_sink.is_some() {
+            let tile_transient = Transient {
+                first_pixel: tile_start,
+                headers: read_back::<PixelHeader>(ctx, &headers, 0, count as u64 * 16)?,
+                histogram: read_back::<[f32; 2]>(ctx, &histogram, 0, count as u64 * stride * 8)?,
+                bins: setup.bins,
+                bin_width_m: setup.bin_width_m,
+            };
+            if let Some(sink) = &options.transient_sink {
+                let tile_steady: Vec<f32> =
+                    states.iter().map(|st| st.steady_w - st.steady_c).collect();
+                let mut f = sink
+                    .0
+                    .lock()
+                    .map_err(|_| GpuError::Sink("transient sink poisoned".into()))?;
+                f(&tile_transient, &tile_steady).map_err(GpuError::Sink)?;
+            }
+            if let Some(tr) = transient.as_mut() {
+                tr.headers.extend(tile_transient.headers);
+                tr.histogram.extend(tile_transient.histogram);
+            }
         }
         if let Some(f) = all_frames.as_mut() {
             f.extend(read_back::<f32>(
@@ -601,15 +611,15 @@ pub fn render(
     let pixels: Vec<DecodedPixel> = read_back(
         ctx,
         &decoded,
-        0,
-        total as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+        range.start as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+        range_len as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     )?;
     stats.add("readback", t.elapsed().as_secs_f64());
     if let Some(e) = pollster::block_on(scope.pop()) {
         return Err(GpuError::Validation(e.to_string()));
     }
-    stats.paths = total as u64 * setup.spp as u64;
-    stats.rays_upper_bound = stats.paths * (1 + setup.lights.len() as u64);
+    stats.paths = range_len as u64 * setup.spp as u64;
+    stats.rays_upper_bound = stats.rays;
     stats.overflow_samples = pixels.iter().map(|p| p.overflow_samples as u64).sum();
     stats.seconds = start.elapsed().as_secs_f64();
     Ok(RenderResult {
@@ -617,6 +627,7 @@ pub fn render(
         height,
         pixels,
         transient,
+        steady,
         frames: all_frames,
         frames_per_pixel: frames_per_pixel as usize,
         stats,

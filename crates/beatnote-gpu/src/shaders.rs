@@ -26,6 +26,7 @@ pub const TRACE: StageSource = StageSource {
     parts: &[
         part!("shared/random.wgsl"),
         part!("shared/geometry.wgsl"),
+        part!("shared/sampling.wgsl"),
         part!("trace.wgsl"),
     ],
 };
@@ -46,6 +47,16 @@ pub const TRAVERSE_TEST: StageSource = StageSource {
     parts: &[part!("shared/geometry.wgsl"), part!("traverse_test.wgsl")],
 };
 
+/// Test-only stage: BSDF direction sampling on the GPU, for the χ² tests.
+pub const SAMPLING_TEST: StageSource = StageSource {
+    name: "sampling_test",
+    parts: &[
+        part!("shared/random.wgsl"),
+        part!("shared/sampling.wgsl"),
+        part!("sampling_test.wgsl"),
+    ],
+};
+
 pub const NOISE: StageSource = StageSource {
     name: "noise",
     parts: &[
@@ -55,7 +66,7 @@ pub const NOISE: StageSource = StageSource {
     ],
 };
 
-pub const ALL: &[StageSource] = &[TRACE, MODULATE, NOISE, DECODE, TRAVERSE_TEST];
+pub const ALL: &[StageSource] = &[TRACE, MODULATE, NOISE, DECODE, TRAVERSE_TEST, SAMPLING_TEST];
 
 impl StageSource {
     /// The stage's complete WGSL text.

@@ -3,6 +3,7 @@
 use beatnote_bvh::SceneBvh;
 use glam::Vec3;
 
+use crate::geometry::{Binding, GeometryTexture, bind_mixed};
 use crate::render::{dispatch, pipeline, read_back, wait};
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
@@ -23,18 +24,7 @@ pub fn closest_hits(
             })
     };
     let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
-    let pad = |mut v: Vec<u8>| {
-        if v.is_empty() {
-            v.resize(48, 0)
-        }
-        v
-    };
-    let nodes = init("nodes", &pad(bytemuck::cast_slice(&bvh.nodes).to_vec()), st);
-    let tris = init(
-        "tris",
-        &pad(bytemuck::cast_slice(&bvh.triangles).to_vec()),
-        st,
-    );
+    let geometry = GeometryTexture::new(ctx, bvh)?;
     let ray_data: Vec<[f32; 8]> = rays
         .iter()
         .map(|(o, d)| [o.x, o.y, o.z, f32::INFINITY, d.x, d.y, d.z, 0.0])
@@ -43,22 +33,20 @@ pub fn closest_hits(
     let hits = init("hits", &vec![0u8; rays.len() * 8], st);
     let count = init(
         "node_count",
-        bytemuck::cast_slice(&[bvh.nodes.len() as u32, 0, 0, 0]),
+        bytemuck::cast_slice(&[geometry.records, 0, 0, 0]),
         wgpu::BufferUsages::UNIFORM,
     );
-    let entries: Vec<wgpu::BindGroupEntry> = [&nodes, &tris, &ray_buf, &hits, &count]
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
-        .collect();
-    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: None,
-        layout: &p.get_bind_group_layout(0),
-        entries: &entries,
-    });
+    use Binding::{Buffer, Texture};
+    let group = bind_mixed(
+        ctx,
+        &p,
+        &[
+            Texture(&geometry.view),
+            Buffer(&ray_buf),
+            Buffer(&hits),
+            Buffer(&count),
+        ],
+    );
     dispatch(ctx, &p, &group, rays.len() as u32);
     wait(ctx)?;
     let out: Vec<[u32; 2]> = read_back(ctx, &hits, 0, rays.len() as u64 * 8)?;

@@ -73,6 +73,69 @@ where
     Ok(())
 }
 
+/// A file written in pieces and made visible atomically: the same temporary-sibling,
+/// fsync and rename as [`write_atomic`], for writers that cannot produce the whole file
+/// inside one closure (a render streaming its tiles). Dropped without
+/// [`commit`](Self::commit), it removes the temporary file and leaves `path` untouched.
+pub struct AtomicFile {
+    writer: BufWriter<File>,
+    guard: TempGuard,
+    path: PathBuf,
+    dir: PathBuf,
+}
+
+impl AtomicFile {
+    pub fn create(path: impl AsRef<Path>) -> Result<Self, OutputError> {
+        let path = path.as_ref();
+        let Some(file_name) = path.file_name() else {
+            return Err(OutputError::invalid(path, "the path does not name a file"));
+        };
+        let dir = match path.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() => dir,
+            _ => Path::new("."),
+        };
+        fs::create_dir_all(dir).map_err(io_err("creating the parent directory of", path))?;
+        let (file, temp) = create_temp(dir, file_name)?;
+        Ok(Self {
+            writer: BufWriter::new(file),
+            guard: TempGuard(Some(temp)),
+            path: path.to_path_buf(),
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// The final path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<(), OutputError> {
+        use std::io::Write;
+        self.writer
+            .write_all(bytes)
+            .map_err(io_err("writing", &self.path))
+    }
+
+    /// Flushes, syncs and renames over the final path.
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        use std::io::Write;
+        self.writer.flush().map_err(io_err("writing", &self.path))?;
+        self.writer
+            .get_ref()
+            .sync_all()
+            .map_err(io_err("syncing", &self.path))?;
+        let temp = self.guard.path().to_path_buf();
+        fs::rename(&temp, &self.path).map_err(|source| OutputError::Rename {
+            from: temp,
+            to: self.path.clone(),
+            source,
+        })?;
+        self.guard.disarm();
+        sync_dir(&self.dir);
+        Ok(())
+    }
+}
+
 /// Builds the `map_err` adapter for an I/O step on `path`.
 fn io_err(op: &'static str, path: &Path) -> impl FnOnce(io::Error) -> OutputError {
     move |source| OutputError::Io {

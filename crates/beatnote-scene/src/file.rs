@@ -23,12 +23,28 @@ use crate::types::*;
 /// Scene file schema versions this crate reads.
 pub const SUPPORTED_VERSIONS: &[i64] = &[1];
 
+/// Largest `integrator.max_bounces`.
+pub const MAX_BOUNCES: u32 = 64;
+
 /// Reads and resolves a scene file; mesh and output paths are relative to its directory.
 /// Messages name the file as `path` is written.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|error| SceneError::Read {
+    let bytes = std::fs::read(path).map_err(|error| SceneError::Read {
         path: path.to_owned(),
         error,
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        // Located at the first byte that is not UTF-8 (the text before it is).
+        let valid = e.utf8_error().valid_up_to();
+        let prefix = std::str::from_utf8(&e.as_bytes()[..valid]).unwrap_or_default();
+        SceneError::Syntax {
+            location: Location::at(&path.display().to_string(), prefix, valid),
+            field: crate::error::syntax_field(prefix, valid),
+            message: format!(
+                "byte 0x{:02x} is not UTF-8 text; save the file as UTF-8",
+                e.as_bytes()[valid]
+            ),
+        }
     })?;
     let scene_dir = path.parent().unwrap_or(Path::new(""));
     let mut scene = parse_scene_str(&text, scene_dir, &path.display().to_string())?;
@@ -55,12 +71,14 @@ pub fn parse_scene_str(
 }
 
 fn parse_syntax<'i>(text: &'i str, file: &str) -> Result<DeTable<'i>, SceneError> {
-    DeTable::parse(text)
-        .map(Spanned::into_inner)
-        .map_err(|e| SceneError::Syntax {
-            location: Location::at(file, text, e.span().map_or(0, |s| s.start)),
+    DeTable::parse(text).map(Spanned::into_inner).map_err(|e| {
+        let offset = e.span().map_or(0, |s| s.start);
+        SceneError::Syntax {
+            location: Location::at(file, text, offset),
+            field: crate::error::syntax_field(text, offset),
             message: e.message().to_owned(),
-        })
+        }
+    })
 }
 
 // ---------------------------------------------------------------------------------------
@@ -75,6 +93,8 @@ struct RawScene {
     #[serde(default)]
     seed: u64,
     camera: RawCamera,
+    #[serde(default)]
+    integrator: Option<RawIntegrator>,
     #[serde(default)]
     light: Vec<RawLight>,
     #[serde(default)]
@@ -95,6 +115,15 @@ struct RawCamera {
     resolution: Spanned<[u32; 2]>,
     spp: Option<Spanned<u32>>,
     sampling: Option<Spanned<RawSampling>>,
+    aperture_diameter_m: Option<Spanned<f64>>,
+    focus_distance_m: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawIntegrator {
+    max_bounces: Option<Spanned<u32>>,
+    rr_start_bounce: Option<Spanned<u32>>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq)]
@@ -108,25 +137,51 @@ enum RawSampling {
 #[serde(deny_unknown_fields)]
 struct RawLight {
     #[serde(rename = "type")]
-    kind: LightKind,
+    kind: Spanned<LightKind>,
     power_w: Spanned<f64>,
     position_m: Option<Spanned<[f64; 3]>>,
+    /// Spot only.
+    direction: Option<Spanned<[f64; 3]>>,
+    cutoff_angle_deg: Option<Spanned<f64>>,
+    beam_width_deg: Option<Spanned<f64>>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Clone, Copy, PartialEq)]
 #[serde(rename_all = "snake_case")]
 enum LightKind {
     Point,
+    Spot,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawMesh {
     file: Spanned<String>,
+    material: Option<Spanned<RawMaterialKind>>,
     albedo: Option<Spanned<f64>>,
+    roughness: Option<Spanned<f64>>,
+    emission_w_m2_sr: Option<Spanned<f64>>,
     translation_m: Option<Spanned<[f64; 3]>>,
     rotation_deg: Option<Spanned<[f64; 3]>>,
     scale: Option<Spanned<Scale>>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "snake_case")]
+enum RawMaterialKind {
+    Lambertian,
+    Mirror,
+    Ggx,
+}
+
+/// A `[[mesh]]` entry's validated fields (everything but the file).
+struct MeshEntry {
+    transform: DMat4,
+    /// None: the mesh file's albedo, else 0.5.
+    albedo: Option<f32>,
+    kind: MaterialKind,
+    roughness: f32,
+    emission_w_m2_sr: f32,
 }
 
 /// `scale = 2.0` or `scale = [sx, sy, sz]`. Hand-written (not `untagged`) so a wrong value
@@ -256,6 +311,19 @@ impl Context<'_> {
         }
         if let Some(suggestion) = suggestion(&message) {
             message.push_str(&format!("; did you mean `{suggestion}`?"));
+            // `fov_rad` for `fov_deg`: the value needs converting, not just the key.
+            let unknown_unit = unit_of(message.split('`').nth(1).unwrap_or(""));
+            if let (Some(want), Some(given)) = (unit_of(&suggestion), unknown_unit) {
+                if want != given {
+                    message.push_str(&format!(
+                        " (units are part of the key: `{suggestion}` is in {want}, not {given}; \
+                         convert the value)"
+                    ));
+                }
+            }
+        }
+        if let Some(hint) = type_hint(&field, &message) {
+            message.push_str(&hint);
         }
         if field.is_empty() {
             field.push_str("(file)");
@@ -274,32 +342,34 @@ impl Context<'_> {
 
     fn resolve(&self, raw: RawScene, scene_dir: &Path) -> Result<Scene, SceneError> {
         let camera = self.camera(&raw.camera)?;
-        if raw.light.is_empty() {
-            return Err(self.invalid(
-                0..0,
-                "light",
-                "the scene has no light; add a [[light]] table with type = \"point\" and power_w",
-            ));
-        }
+        let integrator = self.integrator(raw.integrator.as_ref())?;
         let lights = raw
             .light
             .iter()
             .enumerate()
-            .map(|(i, light)| self.light(light, i, camera.position_m))
+            .map(|(i, light)| self.light(light, i, &camera))
             .collect::<Result<Vec<_>, _>>()?;
         let film = self.film(&raw.film)?;
         let sensor = self.sensor(raw.sensor)?;
         let output = self.output(&raw.output, scene_dir)?;
         // Entry fields first, so a typo is reported before a slow mesh load.
-        let transforms = raw
+        let entries = raw
             .mesh
             .iter()
             .enumerate()
             .map(|(i, mesh)| self.mesh_entry(mesh, i))
             .collect::<Result<Vec<_>, _>>()?;
+        if lights.is_empty() && !entries.iter().any(|e| e.emission_w_m2_sr > 0.0) {
+            return Err(self.invalid(
+                0..0,
+                "light",
+                "the scene has no light; add a [[light]] table with type = \"point\" and power_w \
+                 (or a [[mesh]] with emission_w_m2_sr > 0)",
+            ));
+        }
         let mut geometry = Geometry::default();
         let mut materials = Vec::with_capacity(raw.mesh.len());
-        for (i, (entry, (transform, albedo))) in raw.mesh.iter().zip(transforms).enumerate() {
+        for (i, (entry, fields)) in raw.mesh.iter().zip(entries).enumerate() {
             let path = scene_dir.join(entry.file.get_ref());
             let mesh = load_mesh(&path).map_err(|error| SceneError::Mesh {
                 location: Location::at(self.file, self.text, entry.file.span().start),
@@ -309,14 +379,20 @@ impl Context<'_> {
             })?;
             // One material per [[mesh]] entry: its albedo, else the file's first material's,
             // else 0.5. Per-face materials inside a file are not distinguished.
-            let albedo = albedo.or(mesh.albedo).unwrap_or(0.5);
-            materials.push(Material { albedo });
-            append_triangles(&mut geometry, &mesh.triangles, &transform, i as u32);
+            let albedo = fields.albedo.or(mesh.albedo).unwrap_or(0.5);
+            materials.push(Material {
+                kind: fields.kind,
+                albedo,
+                roughness: fields.roughness,
+                emission_w_m2_sr: fields.emission_w_m2_sr,
+            });
+            append_triangles(&mut geometry, &mesh.triangles, &fields.transform, i as u32);
         }
         Ok(Scene {
             source: None,
             seed: raw.seed,
             camera,
+            integrator,
             lights,
             geometry,
             materials,
@@ -395,6 +471,7 @@ impl Context<'_> {
             }
             _ => PixelSampling::Jittered,
         };
+        let lens = self.lens(raw, sampling)?;
         Ok(Camera {
             position_m,
             look_at_m,
@@ -404,10 +481,95 @@ impl Context<'_> {
             height_px,
             spp,
             sampling,
+            lens,
         })
     }
 
-    fn light(&self, raw: &RawLight, i: usize, camera: DVec3) -> Result<Light, SceneError> {
+    /// `aperture_diameter_m` and `focus_distance_m` together make a thin lens.
+    fn lens(&self, raw: &RawCamera, sampling: PixelSampling) -> Result<Lens, SceneError> {
+        match (&raw.aperture_diameter_m, &raw.focus_distance_m) {
+            (None, None) => Ok(Lens::Pinhole),
+            (Some(a), None) => Err(self.invalid(
+                a.span(),
+                "camera.focus_distance_m",
+                "a thin lens (aperture_diameter_m) needs focus_distance_m, the distance (m) \
+                 along the view direction of the plane in focus",
+            )),
+            (None, Some(f)) => Err(self.invalid(
+                f.span(),
+                "camera.focus_distance_m",
+                "only used with aperture_diameter_m (a thin lens); remove it or add the aperture",
+            )),
+            (Some(a), Some(f)) => {
+                let aperture = *a.get_ref();
+                if !(aperture.is_finite() && aperture >= 0.0) {
+                    return Err(self.invalid(
+                        a.span(),
+                        "camera.aperture_diameter_m",
+                        format!("{aperture} m must be finite and at least 0 (0: pinhole)"),
+                    ));
+                }
+                let focus = *f.get_ref();
+                if !(focus.is_finite() && focus > 0.0) {
+                    return Err(self.invalid(
+                        f.span(),
+                        "camera.focus_distance_m",
+                        format!("{focus} m must be positive and finite"),
+                    ));
+                }
+                if aperture == 0.0 {
+                    return Ok(Lens::Pinhole);
+                }
+                if sampling == PixelSampling::Center {
+                    let span = raw.sampling.as_ref().map_or(a.span(), Spanned::span);
+                    return Err(self.invalid(
+                        span,
+                        "camera.sampling",
+                        "\"center\" traces only the lens centre; a thin lens needs \
+                         sampling = \"jittered\" (and spp > 1 to show its blur)",
+                    ));
+                }
+                Ok(Lens::ThinLens {
+                    aperture_diameter_m: aperture,
+                    focus_distance_m: focus,
+                })
+            }
+        }
+    }
+
+    fn integrator(&self, raw: Option<&RawIntegrator>) -> Result<Integrator, SceneError> {
+        let mut out = Integrator::default();
+        let Some(raw) = raw else {
+            return Ok(out);
+        };
+        if let Some(b) = &raw.max_bounces {
+            out.max_bounces = *b.get_ref();
+            if !(1..=MAX_BOUNCES).contains(&out.max_bounces) {
+                return Err(self.invalid(
+                    b.span(),
+                    "integrator.max_bounces",
+                    format!(
+                        "{} must be in 1..={MAX_BOUNCES} (1: direct light only)",
+                        out.max_bounces
+                    ),
+                ));
+            }
+        }
+        if let Some(r) = &raw.rr_start_bounce {
+            out.rr_start_bounce = *r.get_ref();
+            if out.rr_start_bounce == 0 {
+                return Err(self.invalid(
+                    r.span(),
+                    "integrator.rr_start_bounce",
+                    "0: Russian roulette can start after the first reflection at the earliest; \
+                     use at least 1 (or max_bounces or more to turn it off)",
+                ));
+            }
+        }
+        Ok(out)
+    }
+
+    fn light(&self, raw: &RawLight, i: usize, camera: &Camera) -> Result<Light, SceneError> {
         let power_w = *raw.power_w.get_ref();
         if !(power_w.is_finite() && power_w > 0.0) {
             return Err(self.invalid(
@@ -418,14 +580,88 @@ impl Context<'_> {
         }
         let position_m = match &raw.position_m {
             Some(p) => self.finite3(p, &format!("light[{i}].position_m"))?,
-            None => camera,
+            None => camera.position_m,
         };
-        Ok(match raw.kind {
-            LightKind::Point => Light::Point {
-                position_m,
-                power_w,
-            },
-        })
+        let field = |name: &str| format!("light[{i}].{name}");
+        match raw.kind.get_ref() {
+            LightKind::Point => {
+                let spot_only = [
+                    ("direction", raw.direction.as_ref().map(Spanned::span)),
+                    (
+                        "cutoff_angle_deg",
+                        raw.cutoff_angle_deg.as_ref().map(Spanned::span),
+                    ),
+                    (
+                        "beam_width_deg",
+                        raw.beam_width_deg.as_ref().map(Spanned::span),
+                    ),
+                ];
+                if let Some((name, Some(span))) = spot_only.into_iter().find(|(_, s)| s.is_some()) {
+                    return Err(self.invalid(
+                        span,
+                        field(name),
+                        "only used with type = \"spot\"; remove it or make the light a spot",
+                    ));
+                }
+                Ok(Light::Point {
+                    position_m,
+                    power_w,
+                })
+            }
+            LightKind::Spot => {
+                let direction = match &raw.direction {
+                    Some(d) => {
+                        let v = self.finite3(d, &field("direction"))?;
+                        if v.length_squared() == 0.0 {
+                            return Err(self.invalid(
+                                d.span(),
+                                field("direction"),
+                                "[0, 0, 0] has no direction",
+                            ));
+                        }
+                        v.normalize()
+                    }
+                    None => (camera.look_at_m - camera.position_m).normalize(),
+                };
+                let cutoff_angle_deg = match &raw.cutoff_angle_deg {
+                    Some(c) => {
+                        let v = *c.get_ref();
+                        if !(v > 0.0 && v < 180.0) {
+                            return Err(self.invalid(
+                                c.span(),
+                                field("cutoff_angle_deg"),
+                                format!("{v} must be in (0, 180) degrees (half-angle of the cone)"),
+                            ));
+                        }
+                        v
+                    }
+                    None => 20.0,
+                };
+                let beam_width_deg = match &raw.beam_width_deg {
+                    Some(b) => {
+                        let v = *b.get_ref();
+                        if !(v > 0.0 && v <= cutoff_angle_deg) {
+                            return Err(self.invalid(
+                                b.span(),
+                                field("beam_width_deg"),
+                                format!(
+                                    "{v} must be in (0, cutoff_angle_deg = {cutoff_angle_deg}] degrees"
+                                ),
+                            ));
+                        }
+                        v
+                    }
+                    None => 0.75 * cutoff_angle_deg,
+                };
+                Ok(Light::Spot {
+                    position_m,
+                    direction,
+                    power_w,
+                    cutoff_angle_deg,
+                    beam_width_deg,
+                })
+            }
+        }
     }
 
     fn film(&self, raw: &RawFilm) -> Result<Film, SceneError> {
@@ -540,8 +776,8 @@ impl Context<'_> {
         })
     }
 
-    /// The entry's transform and albedo, validated.
-    fn mesh_entry(&self, raw: &RawMesh, i: usize) -> Result<(DMat4, Option<f32>), SceneError> {
+    /// The entry's transform and material, validated.
+    fn mesh_entry(&self, raw: &RawMesh, i: usize) -> Result<MeshEntry, SceneError> {
         let field = |name: &str| format!("mesh[{i}].{name}");
         let albedo = match &raw.albedo {
             Some(a) => {
@@ -556,6 +792,54 @@ impl Context<'_> {
                 Some(v as f32)
             }
             None => None,
+        };
+        let kind = match raw.material.as_ref().map(Spanned::get_ref) {
+            None | Some(RawMaterialKind::Lambertian) => MaterialKind::Lambertian,
+            Some(RawMaterialKind::Mirror) => MaterialKind::Mirror,
+            Some(RawMaterialKind::Ggx) => MaterialKind::Ggx,
+        };
+        let roughness = match (&raw.roughness, kind) {
+            (Some(r), MaterialKind::Ggx) => {
+                let v = *r.get_ref();
+                if !(v > 0.0 && v <= 1.0) {
+                    return Err(self.invalid(
+                        r.span(),
+                        field("roughness"),
+                        format!("{v} must be in (0, 1] (α = roughness²; use material = \"mirror\" for 0)"),
+                    ));
+                }
+                v as f32
+            }
+            (Some(r), _) => {
+                return Err(self.invalid(
+                    r.span(),
+                    field("roughness"),
+                    "only used with material = \"ggx\"",
+                ));
+            }
+            (None, MaterialKind::Ggx) => {
+                let span = raw.material.as_ref().map_or(0..0, Spanned::span);
+                return Err(self.invalid(
+                    span,
+                    field("roughness"),
+                    "material = \"ggx\" needs roughness in (0, 1]",
+                ));
+            }
+            (None, _) => 1.0,
+        };
+        let emission_w_m2_sr = match &raw.emission_w_m2_sr {
+            Some(e) => {
+                let v = *e.get_ref();
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(self.invalid(
+                        e.span(),
+                        field("emission_w_m2_sr"),
+                        format!("{v} W/(m² sr) must be finite and at least 0"),
+                    ));
+                }
+                v as f32
+            }
+            None => 0.0,
         };
         let translation = match &raw.translation_m {
             Some(t) => self.finite3(t, &field("translation_m"))?,
@@ -579,7 +863,13 @@ impl Context<'_> {
             }
             None => DVec3::ONE,
         };
-        Ok((entry_transform(scale, rotation, translation), albedo))
+        Ok(MeshEntry {
+            transform: entry_transform(scale, rotation, translation),
+            albedo,
+            kind,
+            roughness,
+            emission_w_m2_sr,
+        })
     }
 }
 
@@ -697,17 +987,60 @@ fn suggestion(message: &str) -> Option<String> {
     // Back-quoted names are the odd pieces: the unknown one first, then the expected ones.
     let mut names = message.split('`').skip(1).step_by(2);
     let unknown = names.next()?;
-    // Close: a small edit, or one name a prefix of the other (`power` for `power_w`).
+    // Close: a small edit, or one name a prefix of the other (`power` for `power_w`), or
+    // the same name in other units (`fov_rad` for `fov_deg`).
+    let stem = |name: &str| name.rsplit_once('_').map(|(stem, _)| stem.to_owned());
     let close = |name: &str, distance: usize| {
         distance <= 2
             || distance * 3 <= name.len()
             || (!unknown.is_empty() && (name.starts_with(unknown) || unknown.starts_with(name)))
+            || (stem(unknown).is_some() && stem(unknown) == stem(name))
     };
     names
         .map(|name| (edit_distance(unknown, name), name))
         .filter(|&(distance, name)| close(name, distance))
         .min()
         .map(|(_, name)| name.to_owned())
+}
+
+/// The unit a key's suffix names (`fov_deg`: degrees), for hints.
+fn unit_of(key: &str) -> Option<&'static str> {
+    let (_, suffix) = key.rsplit_once('_')?;
+    Some(match suffix {
+        "m" => "metres",
+        "mm" => "millimetres",
+        "hz" => "hertz",
+        "mhz" => "megahertz",
+        "ghz" => "gigahertz",
+        "w" => "watts",
+        "mw" => "milliwatts",
+        "deg" => "degrees",
+        "rad" => "radians",
+        "s" => "seconds",
+        "ms" => "milliseconds",
+        "db" => "decibels",
+        _ => return None,
+    })
+}
+
+/// For serde's "invalid type/value ..., expected f64|u32|u64": what to write instead, in
+/// the unit the key names.
+fn type_hint(field: &str, message: &str) -> Option<String> {
+    if !(message.starts_with("invalid type") || message.starts_with("invalid value")) {
+        return None;
+    }
+    // `camera.resolution[0]` → `resolution`.
+    let key = field.rsplit('.').next()?.split('[').next()?;
+    let unit = unit_of(key).map_or(String::new(), |u| format!(" in {u}"));
+    if message.ends_with("expected f64") {
+        Some(format!(
+            "; `{key}` takes a plain number{unit} (the unit is in the key's name, not the value)"
+        ))
+    } else if message.ends_with("expected u32") || message.ends_with("expected u64") {
+        Some(format!("; `{key}` takes a whole number ≥ 0{unit}"))
+    } else {
+        None
+    }
 }
 
 /// Levenshtein distance over characters.
@@ -752,6 +1085,32 @@ mod tests {
         let msg = "unknown field `colour`, expected `file` or `albedo`";
         assert_eq!(suggestion(msg), None);
         assert_eq!(suggestion("invalid type: string \"x\", expected f64"), None);
+        // The same name in other units.
+        let msg = "unknown field `fov_rad`, expected one of `position_m`, `fov_deg`, `spp`";
+        assert_eq!(suggestion(msg).as_deref(), Some("fov_deg"));
+        let msg = "unknown field `bin_width_opl_mm`, expected `bin_width_opl_m` or `origin`";
+        assert_eq!(suggestion(msg).as_deref(), Some("bin_width_opl_m"));
+    }
+
+    #[test]
+    fn type_hints_name_the_unit_of_the_key() {
+        let hint = type_hint(
+            "film.bin_width_opl_m",
+            "invalid type: string \"1 mm\", expected f64",
+        );
+        assert!(
+            hint.unwrap()
+                .contains("`bin_width_opl_m` takes a plain number in metres")
+        );
+        let hint = type_hint(
+            "camera.resolution[0]",
+            "invalid value: integer `-1`, expected u32",
+        );
+        assert_eq!(
+            hint.as_deref(),
+            Some("; `resolution` takes a whole number ≥ 0")
+        );
+        assert_eq!(type_hint("camera", "missing field `fov_deg`"), None);
     }
 
     #[test]

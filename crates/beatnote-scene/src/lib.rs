@@ -7,6 +7,6 @@ pub mod mesh;
 pub mod types;
 
 pub use error::{Location, SceneError};
-pub use file::{SUPPORTED_VERSIONS, load_scene, parse_scene_str};
+pub use file::{MAX_BOUNCES, SUPPORTED_VERSIONS, load_scene, parse_scene_str};
 pub use mesh::{MeshData, MeshError, load_mesh};
 pub use types::*;

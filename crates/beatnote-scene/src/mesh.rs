@@ -6,10 +6,14 @@
 //! non-finite or degenerate triangles, so all of that happens once, in one place.
 //! Compressed glTF (Draco, meshopt) and remote URIs are refused before anything is read
 //! beyond the file itself: we never decode lossy geometry or touch the network.
+//!
+//! Malformed files are errors, never panics: every accessor range, stride and index type
+//! is checked before the glTF reader sees it, OBJ errors are located to their line, only
+//! regular files are read (not `/dev/zero` or a FIFO behind a URI or `mtllib`), and the
+//! third-party parsers run under `catch_unwind` as a last line of defence.
 
-use std::fs::File;
-use std::io::BufReader;
-use std::path::Path;
+use std::panic::AssertUnwindSafe;
+use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DQuat, DVec3, DVec4};
 use gltf::accessor::{DataType, Dimensions};
@@ -35,8 +39,18 @@ pub enum MeshError {
     UnsupportedFormat(String),
     #[error("invalid OBJ: {0}")]
     Obj(tobj::LoadError),
+    /// An OBJ error located to its line (1-based).
+    #[error("invalid OBJ: line {line} (`{text}`): {message}")]
+    ObjLine {
+        line: usize,
+        text: String,
+        message: String,
+    },
     #[error("{}", gltf_message(.0))]
     Gltf(gltf::Error),
+    /// The GLB container (header or chunk lengths) is broken.
+    #[error("invalid GLB: {0}")]
+    Glb(String),
     /// A buffer could not be read or decoded.
     #[error("buffer {index} (`{uri}`): {message}")]
     Buffer {
@@ -57,6 +71,47 @@ pub enum MeshError {
     /// Well-formed but unusable content (primitive mode, attribute type, bad index, ...).
     #[error("{0}")]
     Unsupported(String),
+    /// A third-party parser panicked on the file (caught): the file is malformed in a way
+    /// no check above anticipated.
+    #[error(
+        "the {parser} parser crashed on this file ({message}); the file is malformed: \
+         re-export it (and please report the file as a beatnote bug)"
+    )]
+    ParserPanic {
+        parser: &'static str,
+        message: String,
+    },
+}
+
+/// Runs `f`, turning a panic inside it into [`MeshError::ParserPanic`].
+fn guarded<T>(
+    parser: &'static str,
+    f: impl FnOnce() -> Result<T, MeshError>,
+) -> Result<T, MeshError> {
+    std::panic::catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|payload| {
+        let message = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        Err(MeshError::ParserPanic { parser, message })
+    })
+}
+
+/// Reads a whole file that must be a regular file (a device or FIFO would never end).
+fn read_regular_file(path: &Path) -> Result<Vec<u8>, std::io::Error> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            if meta.is_dir() {
+                "is a directory, not a mesh file"
+            } else {
+                "is not a regular file"
+            },
+        ));
+    }
+    std::fs::read(path)
 }
 
 fn gltf_message(error: &gltf::Error) -> String {
@@ -73,12 +128,118 @@ pub fn load_mesh(path: &Path) -> Result<MeshData, MeshError> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    match extension.as_deref() {
-        Some("obj") => load_obj(path),
-        Some("gltf" | "glb") => load_gltf(path),
-        Some(other) => Err(MeshError::UnsupportedFormat(format!("`.{other}`"))),
-        None => Err(MeshError::UnsupportedFormat("(no file extension)".into())),
+    let format = match extension.as_deref() {
+        Some("obj") => MeshFormat::Obj,
+        Some("gltf") => MeshFormat::Gltf,
+        Some("glb") => MeshFormat::Glb,
+        Some(other) => return Err(MeshError::UnsupportedFormat(format!("`.{other}`"))),
+        None => return Err(MeshError::UnsupportedFormat("(no file extension)".into())),
+    };
+    // Read here (not by the parsers) so a missing file reports the OS error.
+    let bytes = read_regular_file(path).map_err(MeshError::Io)?;
+    parse_mesh(&bytes, format, path.parent().unwrap_or(Path::new("")))
+}
+
+/// How [`parse_mesh`] reads its bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// Wavefront OBJ text.
+    Obj,
+    /// glTF 2.0 JSON (`.gltf`; a binary glTF is recognised by its magic too).
+    Gltf,
+    /// Binary glTF 2.0 (`.glb`): the container (header, chunk lengths) is checked first,
+    /// so a truncated or foreign file says so rather than failing as JSON.
+    Glb,
+}
+
+/// The triangles of a mesh file's contents; external files it names (`.mtl`, glTF
+/// buffers) are resolved against `dir`. What [`load_mesh`] does after reading the file
+/// (and what the fuzz targets drive).
+pub fn parse_mesh(bytes: &[u8], format: MeshFormat, dir: &Path) -> Result<MeshData, MeshError> {
+    match format {
+        MeshFormat::Obj => guarded("OBJ (tobj)", || load_obj(bytes, dir)),
+        MeshFormat::Gltf => guarded("glTF", || load_gltf(bytes, dir)),
+        MeshFormat::Glb => {
+            check_glb_container(bytes)?;
+            guarded("glTF", || load_gltf(bytes, dir))
+        }
     }
+}
+
+/// The GLB container around the JSON and BIN chunks: 12-byte header (`glTF`, version 2,
+/// total length), then chunks of (length, type, data). Only the lengths and types are
+/// checked here; the contents are the glTF parser's. A `.glb` that is JSON text is let
+/// through (the parser reads both).
+fn check_glb_container(bytes: &[u8]) -> Result<(), MeshError> {
+    let bad = |message: String| Err(MeshError::Glb(message));
+    if bytes.first() == Some(&b'{') {
+        return Ok(());
+    }
+    let u32_at = |at: usize| {
+        bytes
+            .get(at..at + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+    };
+    if bytes.len() < 12 {
+        return bad(format!(
+            "the file is {} bytes, shorter than the 12-byte GLB header (empty or truncated)",
+            bytes.len()
+        ));
+    }
+    if &bytes[..4] != b"glTF" {
+        return bad(format!(
+            "the file does not start with the GLB magic `glTF` (it starts with {:?}); is it \
+             another format renamed to .glb?",
+            String::from_utf8_lossy(&bytes[..4])
+        ));
+    }
+    let version = u32_at(4).unwrap_or(0);
+    if version != 2 {
+        return bad(format!(
+            "container version {version}; only GLB version 2 is read"
+        ));
+    }
+    let declared = u32_at(8).unwrap_or(0);
+    if declared != bytes.len() {
+        return bad(format!(
+            "the header says the file is {declared} bytes, but it is {} bytes ({})",
+            bytes.len(),
+            if declared > bytes.len() {
+                "truncated"
+            } else {
+                "trailing data"
+            }
+        ));
+    }
+    let mut at = 12;
+    let mut index = 0;
+    while at < bytes.len() {
+        let (Some(length), Some(kind)) = (u32_at(at), bytes.get(at + 4..at + 8)) else {
+            return bad(format!(
+                "chunk {index} at byte {at} has no complete 8-byte header"
+            ));
+        };
+        let kind = String::from_utf8_lossy(kind)
+            .trim_end_matches('\0')
+            .to_owned();
+        if index == 0 && kind != "JSON" {
+            return bad(format!("the first chunk is `{kind}`, not `JSON`"));
+        }
+        let end = at + 8 + length;
+        if end > bytes.len() {
+            return bad(format!(
+                "chunk {index} (`{kind}`) claims {length} bytes, past the end of the file \
+                 ({} bytes after its header)",
+                bytes.len() - at - 8
+            ));
+        }
+        at = end;
+        index += 1;
+    }
+    if index == 0 {
+        return bad("the file has no JSON chunk".into());
+    }
+    Ok(())
 }
 
 fn mean_rgb(rgb: [f32; 3]) -> Option<f32> {
@@ -86,10 +247,33 @@ fn mean_rgb(rgb: [f32; 3]) -> Option<f32> {
     mean.is_finite().then(|| mean.clamp(0.0, 1.0))
 }
 
-fn load_obj(path: &Path) -> Result<MeshData, MeshError> {
-    // Opened here (not by tobj) so a missing file reports the OS error, not "open failed".
-    let file = File::open(path).map_err(MeshError::Io)?;
-    let dir = path.parent().unwrap_or(Path::new(""));
+fn load_obj(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
+    let text = String::from_utf8(bytes.to_vec()).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let before = &e.as_bytes()[..valid];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let start = before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1);
+        MeshError::ObjLine {
+            line,
+            text: excerpt(&String::from_utf8_lossy(&before[start..])),
+            message: format!(
+                "byte 0x{:02x} is not UTF-8 text (is this a binary file?)",
+                e.as_bytes()[valid]
+            ),
+        }
+    })?;
+    // Texture coordinates and normals are never used: blank their lines (keeping the line
+    // count) so tobj never indexes them (its unchecked `vt * 2 + 1` overflows on index 0).
+    let geometry: String = text
+        .split_inclusive('\n')
+        .map(|line| match line.split_whitespace().next() {
+            Some("vt" | "vn") => "#\n",
+            _ => line,
+        })
+        .collect();
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -98,10 +282,14 @@ fn load_obj(path: &Path) -> Result<MeshData, MeshError> {
     };
     // A missing or broken .mtl only costs the default albedo: tobj keeps parsing and
     // reports it in the materials result, which we then treat as "no material".
-    let (models, materials) = tobj::load_obj_buf(&mut BufReader::new(file), &options, |mtl| {
-        tobj::load_mtl(dir.join(mtl))
+    let (models, materials) = tobj::load_obj_buf(&mut geometry.as_bytes(), &options, |mtl| {
+        let mtl = dir.join(mtl);
+        if !mtl.is_file() {
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
+        tobj::load_mtl(mtl)
     })
-    .map_err(MeshError::Obj)?;
+    .map_err(|e| locate_obj_error(&text, &e).unwrap_or(MeshError::Obj(e)))?;
 
     let mut triangles = Vec::new();
     for model in &models {
@@ -130,6 +318,117 @@ fn load_obj(path: &Path) -> Result<MeshData, MeshError> {
     Ok(MeshData { triangles, albedo })
 }
 
+/// At most 60 characters of an OBJ line, for messages.
+fn excerpt(line: &str) -> String {
+    let line = line.trim();
+    match line.char_indices().nth(60) {
+        Some((i, _)) => format!("{}…", &line[..i]),
+        None => line.to_owned(),
+    }
+}
+
+/// The line of `text` that made tobj fail with `error`, and what is wrong with it: tobj's
+/// errors carry no position, so the file is scanned again with tobj's own rules.
+fn locate_obj_error(text: &str, error: &tobj::LoadError) -> Option<MeshError> {
+    use tobj::LoadError as E;
+    let total_vertices = text
+        .lines()
+        .filter(|l| l.split_whitespace().next() == Some("v"))
+        .count();
+    let mut vertices = 0usize;
+    for (number, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let at = |message: String| {
+            Some(MeshError::ObjLine {
+                line: number + 1,
+                text: excerpt(line),
+                message,
+            })
+        };
+        match words.next() {
+            Some("v") => {
+                vertices += 1;
+                let values: Vec<&str> = words.collect();
+                let bad = values.iter().take(3).find(|w| w.parse::<f32>().is_err());
+                if matches!(error, E::PositionParseError) {
+                    if let Some(bad) = bad {
+                        return at(format!(
+                            "`{bad}` is not a number; a vertex is `v x y z` (optionally w, or r g b)"
+                        ));
+                    }
+                    if values.len() < 3 {
+                        return at(format!(
+                            "a vertex needs three coordinates `v x y z`, this one has {}",
+                            values.len()
+                        ));
+                    }
+                    if values.len() == 4 && values[3].parse::<f32>().is_err() {
+                        return at(format!("the weight w `{}` is not a number", values[3]));
+                    }
+                }
+                if matches!(error, E::ScalingByZeroError)
+                    && values.len() == 4
+                    && values[3].parse::<f32>() == Ok(0.0)
+                {
+                    return at("the vertex weight w is 0 (x/w, y/w, z/w are undefined)".into());
+                }
+                if matches!(error, E::ColorParseError) && (values.len() == 5 || values.len() > 6) {
+                    return at(format!(
+                        "{} values: a vertex is `v x y z`, `v x y z w` or `v x y z r g b`",
+                        values.len()
+                    ));
+                }
+            }
+            Some("f" | "l") => {
+                for word in words {
+                    let parts: Vec<&str> = word.split('/').collect();
+                    let syntax_ok = parts.len() <= 3
+                        && parts
+                            .iter()
+                            .all(|p| p.is_empty() || p.parse::<isize>().is_ok());
+                    if !syntax_ok {
+                        if matches!(error, E::FaceParseError) {
+                            return at(format!(
+                                "`{word}` is not a vertex reference (`v`, `v/vt`, `v//vn` or \
+                                 `v/vt/vn`, 1-based indices)"
+                            ));
+                        }
+                        continue;
+                    }
+                    if !matches!(error, E::FaceVertexOutOfBounds) {
+                        continue;
+                    }
+                    let Ok(index) = parts[0].parse::<i64>() else {
+                        return at(format!("`{word}` has no vertex index"));
+                    };
+                    let problem = if index == 0 {
+                        Some(
+                            ": OBJ indices start at 1 (negative ones count back from the last \
+                             vertex)"
+                                .to_owned(),
+                        )
+                    } else if index < 0 && index.unsigned_abs() > vertices as u64 {
+                        Some(format!(
+                            " counts back past the first vertex ({vertices} defined before this line)"
+                        ))
+                    } else if index > 0 && index as u64 > total_vertices as u64 {
+                        Some(format!(
+                            " is out of range: the file has {total_vertices} vertices"
+                        ))
+                    } else {
+                        None
+                    };
+                    if let Some(problem) = problem {
+                        return at(format!("vertex index {index}{problem}"));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
 /// Extensions whose geometry we cannot decode.
 const COMPRESSION_EXTENSIONS: [&str; 3] = [
     "KHR_draco_mesh_compression",
@@ -139,6 +438,18 @@ const COMPRESSION_EXTENSIONS: [&str; 3] = [
 
 /// Refusals checked on the raw JSON, before validation and before any buffer is read.
 fn check_supported(root: &gltf::json::Root) -> Result<(), MeshError> {
+    let major = |v: &str| v.split('.').next().map(str::trim).map(str::to_owned);
+    let version = &root.asset.version;
+    let min_version = root.asset.min_version.as_deref();
+    if major(version).as_deref() != Some("2")
+        || min_version.is_some_and(|v| major(v).as_deref() != Some("2"))
+    {
+        return Err(MeshError::Unsupported(format!(
+            "asset.version is \"{version}\"{}; only glTF 2.x is read: convert the file to glTF 2.0 \
+             (e.g. re-export it from Blender)",
+            min_version.map_or(String::new(), |m| format!(" (minVersion \"{m}\")"))
+        )));
+    }
     for extension in root.extensions_required.iter().chain(&root.extensions_used) {
         if COMPRESSION_EXTENSIONS.contains(&extension.as_str()) {
             return Err(MeshError::UnsupportedExtension {
@@ -154,6 +465,26 @@ fn check_supported(root: &gltf::json::Root) -> Result<(), MeshError> {
                 extension: extension.clone(),
                 hint: "it is listed in extensionsRequired; re-export the file without it",
             });
+        }
+    }
+    // gltf-json's own validation indexes the POSITION accessor unchecked (and panics on a
+    // dangling index): check every primitive's accessor indices first.
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let attributes = primitive
+                .attributes
+                .values()
+                .map(|i| ("attributes", i.value()));
+            let indices = primitive.indices.iter().map(|i| ("indices", i.value()));
+            for (what, index) in attributes.chain(indices) {
+                if index >= root.accessors.len() {
+                    return Err(MeshError::Unsupported(format!(
+                        "meshes[{m}].primitives[{p}].{what}: accessor {index} does not exist \
+                         (the file has {} accessors)",
+                        root.accessors.len()
+                    )));
+                }
+            }
         }
     }
     let uris = root.buffers.iter().filter_map(|b| b.uri.as_deref());
@@ -173,6 +504,15 @@ fn check_supported(root: &gltf::json::Root) -> Result<(), MeshError> {
 fn local_transform(node: &gltf::Node) -> Result<DMat4, MeshError> {
     Ok(match node.transform() {
         gltf::scene::Transform::Matrix { matrix } => {
+            // Column-major: the bottom row is element 3 of every column.
+            let bottom = matrix.map(|column| column[3]);
+            if bottom != [0.0, 0.0, 0.0, 1.0] {
+                return Err(MeshError::Unsupported(format!(
+                    "node {}: matrix has bottom row {bottom:?}; a glTF node matrix is an affine \
+                     transform with bottom row [0, 0, 0, 1]",
+                    node.index()
+                )));
+            }
             DMat4::from_cols_array_2d(&matrix.map(|column| column.map(f64::from)))
         }
         gltf::scene::Transform::Decomposed {
@@ -198,13 +538,12 @@ fn local_transform(node: &gltf::Node) -> Result<DMat4, MeshError> {
     })
 }
 
-fn load_gltf(path: &Path) -> Result<MeshData, MeshError> {
-    let bytes = std::fs::read(path).map_err(MeshError::Io)?;
+fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
     let gltf::Gltf { document, blob } =
-        gltf::Gltf::from_slice_without_validation(&bytes).map_err(MeshError::Gltf)?;
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(MeshError::Gltf)?;
     check_supported(document.as_json())?;
     let document = gltf::Document::from_json(document.into_json()).map_err(MeshError::Gltf)?;
-    let buffers = read_buffers(&document, path.parent(), blob)?;
+    let buffers = read_buffers(&document, Some(dir), blob)?;
 
     let roots: Vec<gltf::Node> = match document.default_scene() {
         Some(scene) => scene.nodes().collect(),
@@ -259,8 +598,28 @@ fn read_buffers(
                 },
                 message,
             };
-            let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob)
-                .map_err(|e| error(e.to_string()))?;
+            let data = match buffer.source() {
+                // External files are resolved and read here: gltf's own reader panics on
+                // bad percent-encoding and would read a device or FIFO forever.
+                gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
+                    let path = resolve_uri(base, uri).map_err(&error)?;
+                    let mut bytes = read_regular_file(&path)
+                        .map_err(|e| error(format!("{}: {e}", path.display())))?;
+                    while !bytes.len().is_multiple_of(4) {
+                        bytes.push(0);
+                    }
+                    gltf::buffer::Data(bytes)
+                }
+                source => gltf::buffer::Data::from_source_and_blob(source, base, &mut blob)
+                    .map_err(|e| match e {
+                        gltf::Error::Base64(e) => error(format!("the data: URI is not valid base64 ({e})")),
+                        gltf::Error::MissingBlob => error(
+                            "the buffer has no uri, so it is the GLB BIN chunk, but the file has none"
+                                .into(),
+                        ),
+                        e => error(e.to_string()),
+                    })?,
+            };
             if data.len() < buffer.length() {
                 return Err(error(format!(
                     "{} bytes, but the file declares byteLength {}",
@@ -271,6 +630,133 @@ fn read_buffers(
             Ok(data)
         })
         .collect()
+}
+
+/// The file an external (non-`data:`) URI names: `file:` URIs as they are, relative
+/// references percent-decoded against `base`. Other schemes are refused.
+fn resolve_uri(base: Option<&Path>, uri: &str) -> Result<PathBuf, String> {
+    if let Some(rest) = uri
+        .strip_prefix("file://")
+        .or_else(|| uri.strip_prefix("file:"))
+    {
+        return Ok(PathBuf::from(rest));
+    }
+    if uri.contains(':') {
+        return Err(
+            "unsupported URI scheme: only relative paths, file: and data: URIs are read".into(),
+        );
+    }
+    let mut bytes = Vec::with_capacity(uri.len());
+    let mut rest = uri.as_bytes();
+    while let Some((&b, tail)) = rest.split_first() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        match tail {
+            [h, l, tail @ ..] if b == b'%' && hex(*h).is_some() && hex(*l).is_some() => {
+                bytes.push((hex(*h).unwrap_or(0) * 16 + hex(*l).unwrap_or(0)) as u8);
+                rest = tail;
+            }
+            _ => {
+                bytes.push(b);
+                rest = tail;
+            }
+        }
+    }
+    let decoded = String::from_utf8(bytes)
+        .map_err(|_| "the percent-decoded URI is not UTF-8; fix its %xx escapes".to_owned())?;
+    Ok(base.unwrap_or(Path::new("")).join(decoded))
+}
+
+/// Checks that `count` elements of `size` bytes at `offset` of `view` (every `stride`
+/// bytes, default `size`) lie inside the view, and the view inside its buffer, so the
+/// reader never slices out of range. `what` names the data in messages.
+fn check_range(
+    what: &str,
+    view: &gltf::buffer::View,
+    offset: usize,
+    count: usize,
+    size: usize,
+    buffers: &[gltf::buffer::Data],
+) -> Result<(), String> {
+    let buffer_len = buffers.get(view.buffer().index()).map_or(0, |d| d.len());
+    let view_end = view.offset().checked_add(view.length());
+    if view_end.is_none_or(|end| end > buffer_len) {
+        return Err(format!(
+            "{what}: bufferView {} (bytes {}..+{}) runs past the end of buffer {} ({buffer_len} bytes)",
+            view.index(),
+            view.offset(),
+            view.length(),
+            view.buffer().index()
+        ));
+    }
+    let stride = view.stride().unwrap_or(size);
+    if stride < size {
+        return Err(format!(
+            "{what}: bufferView {} has byteStride {stride}, less than one element ({size} bytes)",
+            view.index()
+        ));
+    }
+    let need = count
+        .checked_sub(1)
+        .and_then(|n| n.checked_mul(stride))
+        .and_then(|n| n.checked_add(size))
+        .and_then(|n| n.checked_add(offset));
+    match need {
+        Some(need) if need <= view.length() => Ok(()),
+        _ => Err(format!(
+            "{what}: {count} elements of {size} bytes (stride {stride}) from byte {offset} do not fit \
+             in bufferView {} ({} bytes); fix the accessor's count or byteOffset",
+            view.index(),
+            view.length()
+        )),
+    }
+}
+
+/// Every byte range `accessor` (and its sparse part) reads, checked (see [`check_range`]).
+fn check_accessor(
+    what: &str,
+    accessor: &gltf::Accessor,
+    buffers: &[gltf::buffer::Data],
+) -> Result<(), String> {
+    let what = format!("{what} (accessor {})", accessor.index());
+    let size = accessor.size();
+    if let Some(view) = accessor.view() {
+        check_range(
+            &what,
+            &view,
+            accessor.offset(),
+            accessor.count(),
+            size,
+            buffers,
+        )?;
+    }
+    if let Some(sparse) = accessor.sparse() {
+        let count = sparse.count();
+        if count == 0 || count > accessor.count() {
+            return Err(format!(
+                "{what}: sparse.count is {count}; it must be in 1..={}",
+                accessor.count()
+            ));
+        }
+        let indices = sparse.indices();
+        check_range(
+            &format!("{what} sparse indices"),
+            &indices.view(),
+            indices.offset(),
+            count,
+            indices.index_type().size(),
+            buffers,
+        )?;
+        let values = sparse.values();
+        check_range(
+            &format!("{what} sparse values"),
+            &values.view(),
+            values.offset(),
+            count,
+            size,
+            buffers,
+        )?;
+    }
+    Ok(())
 }
 
 fn append_mesh(
@@ -305,6 +791,25 @@ fn append_mesh(
         }
         if accessor.count() == 0 {
             continue;
+        }
+        check_accessor("POSITION", &accessor, buffers).map_err(&unsupported)?;
+        if let Some(indices) = primitive.indices() {
+            let unsigned = matches!(
+                indices.data_type(),
+                DataType::U8 | DataType::U16 | DataType::U32
+            );
+            if !unsigned || indices.dimensions() != Dimensions::Scalar {
+                return Err(unsupported(format!(
+                    "indices (accessor {}) are {:?} {:?}; indices must be unsigned integer SCALARs",
+                    indices.index(),
+                    indices.data_type(),
+                    indices.dimensions()
+                )));
+            }
+            if indices.count() == 0 {
+                continue;
+            }
+            check_accessor("indices", &indices, buffers).map_err(&unsupported)?;
         }
         let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
         let positions: Vec<DVec3> = reader

@@ -246,10 +246,12 @@ fn corrupt_gltf_reports_the_parser_error() {
         mesh_err(&dir.path().join("c.gltf")),
         MeshError::Gltf(_)
     ));
+    // A GLB whose header declares 255 bytes in a 12-byte file: the container is checked
+    // before the parser runs.
     write(dir.path(), "c.glb", b"glTF\x02\x00\x00\x00\xff\x00\x00\x00");
     assert!(matches!(
         mesh_err(&dir.path().join("c.glb")),
-        MeshError::Gltf(_)
+        MeshError::Glb(_)
     ));
 }
 
@@ -316,7 +318,10 @@ fn corrupt_obj_is_an_error_with_the_scene_location() {
         "{msg}"
     );
     assert!(
-        msg.contains("bad.obj`: invalid OBJ: face vertex index out of bounds"),
+        msg.contains(
+            "bad.obj`: invalid OBJ: line 3 (`f 1 2 9`): vertex index 9 is out of range: \
+             the file has 2 vertices"
+        ),
         "{msg}"
     );
 }
@@ -413,8 +418,13 @@ fn gltf_missing_external_buffer_names_the_buffer() {
     );
     write(dir.path(), "g.gltf", bin.json(Some("gone.bin"), &rest));
     let msg = mesh_err(&dir.path().join("g.gltf")).to_string();
+    // The message names the resolved path: relative URIs are relative to the glTF file.
+    let resolved = dir.path().join("gone.bin");
     assert!(
-        msg.starts_with("buffer 0 (`gone.bin`): No such file or directory"),
+        msg.starts_with(&format!(
+            "buffer 0 (`gone.bin`): {}: No such file or directory",
+            resolved.display()
+        )),
         "{msg}"
     );
     // A short buffer is corrupt, not silently truncated.

@@ -96,6 +96,7 @@ name = "quad"
             height_px: 24,
             spp: 16,
             sampling: PixelSampling::Jittered,
+            lens: Lens::Pinhole,
         }
     );
     assert_eq!(
@@ -135,7 +136,7 @@ name = "quad"
         ),
         (0, 0)
     );
-    assert_eq!(scene.materials, vec![Material { albedo: 0.8 }]);
+    assert_eq!(scene.materials, vec![Material::lambertian(0.8)]);
     assert_eq!(
         scene.film,
         Film {
@@ -282,8 +283,8 @@ fn unknown_variants_suggest_the_nearest_value() {
         "scene.toml:10:12: camera.sampling: unknown variant `jitered`, expected `center` or `jittered`; did you mean `jittered`?",
     );
     assert_error(
-        &base_with("type = \"point\"", "type = \"spot\""),
-        "scene.toml:13:8: light[0].type: unknown variant `spot`, expected `point`",
+        &base_with("type = \"point\"", "type = \"spto\""),
+        "scene.toml:13:8: light[0].type: unknown variant `spto`, expected `point` or `spot`; did you mean `spot`?",
     );
     assert_error(
         &base_with("waveform = \"sine\"", "waveform = \"sin\""),

@@ -143,6 +143,54 @@ pub struct SensorConfig {
     pub photon: Option<PhotonConfig>,
     /// Noise effects, each off unless given.
     pub noise: Option<NoiseConfig>,
+    /// Frequency drift and phase jitter of every modulating element.
+    pub drift: Option<DriftConfig>,
+    /// Vibration of the target along the line of sight.
+    pub vibration: Option<VibrationConfig>,
+}
+
+/// `[sensor.drift]`: applied independently to every element (emit and demod).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriftConfig {
+    /// White phase jitter, rad rms per frame.
+    #[serde(default)]
+    pub phase_jitter_rad: f64,
+    /// Frequency random walk: the frequency's variance grows by this much per second, Hz²/s.
+    #[serde(default)]
+    pub frequency_random_walk_hz2_per_s: f64,
+    /// Slow sinusoidal frequency wander: amplitude, Hz ...
+    #[serde(default)]
+    pub frequency_wander_hz: f64,
+    /// ... and its period, s (default 600).
+    #[serde(default = "default_wander_period")]
+    pub frequency_wander_period_s: f64,
+}
+
+fn default_wander_period() -> f64 {
+    600.0
+}
+
+impl Default for DriftConfig {
+    fn default() -> Self {
+        Self {
+            phase_jitter_rad: 0.0,
+            frequency_random_walk_hz2_per_s: 0.0,
+            frequency_wander_hz: 0.0,
+            frequency_wander_period_s: default_wander_period(),
+        }
+    }
+}
+
+/// `[sensor.vibration]`: sinusoidal displacement of the target along the view, given
+/// as an amplitude, an rms velocity, or an ISO 2372 zone ("A" … "D", machine class I).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VibrationConfig {
+    pub frequency_hz: f64,
+    pub amplitude_m: Option<f64>,
+    pub velocity_rms_m_s: Option<f64>,
+    pub iso2372_zone: Option<String>,
 }
 
 /// `[sensor.photon]`: how much of the pixel's radiance becomes electrons.
@@ -254,6 +302,8 @@ impl SensorConfig {
             unwrap: Unwrap::CoarseToFine,
             photon: None,
             noise: None,
+            drift: None,
+            vibration: None,
         }
     }
 
@@ -372,6 +422,57 @@ impl SensorConfig {
         for m in &out {
             m.check()?;
         }
+        if let Some(d) = &self.drift {
+            for (field, v) in [
+                ("drift.phase_jitter_rad", d.phase_jitter_rad),
+                (
+                    "drift.frequency_random_walk_hz2_per_s",
+                    d.frequency_random_walk_hz2_per_s,
+                ),
+                ("drift.frequency_wander_hz", d.frequency_wander_hz),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(err(field, format!("{v} must be ≥ 0")));
+                }
+            }
+            positive(
+                "drift.frequency_wander_period_s",
+                d.frequency_wander_period_s,
+                "s",
+            )?;
+        }
+        if let Some(v) = &self.vibration {
+            positive("vibration.frequency_hz", v.frequency_hz, "Hz")?;
+            let given = [
+                v.amplitude_m.is_some(),
+                v.velocity_rms_m_s.is_some(),
+                v.iso2372_zone.is_some(),
+            ];
+            if given.iter().filter(|g| **g).count() != 1 {
+                return Err(err(
+                    "vibration",
+                    "give exactly one of amplitude_m, velocity_rms_m_s, iso2372_zone",
+                ));
+            }
+            if let Some(z) = &v.iso2372_zone
+                && crate::perturb::iso2372_velocity_rms_m_s(z).is_none()
+            {
+                return Err(err(
+                    "vibration.iso2372_zone",
+                    format!("`{z}` is not one of \"A\", \"B\", \"C\", \"D\""),
+                ));
+            }
+            for (field, x) in [
+                ("vibration.amplitude_m", v.amplitude_m),
+                ("vibration.velocity_rms_m_s", v.velocity_rms_m_s),
+            ] {
+                if let Some(x) = x
+                    && !(x.is_finite() && x >= 0.0)
+                {
+                    return Err(err(field, format!("{x} must be ≥ 0")));
+                }
+            }
+        }
         Ok(out)
     }
 
@@ -461,6 +562,8 @@ impl SensorConfig {
                         }],
                         start_s: self.start_s + k as f64 * exposure_s,
                         exposure_s,
+                        emit_phase_rad: Vec::new(),
+                        vibration: None,
                     })
                     .collect(),
                 target_emit_hz: f,
@@ -563,6 +666,8 @@ impl SensorConfig {
                     demod: demod.clone(),
                     start_s: self.start_s + k as f64 * period,
                     exposure_s,
+                    emit_phase_rad: Vec::new(),
+                    vibration: None,
                 })
                 .collect(),
             target_emit_hz,
@@ -576,10 +681,42 @@ impl SensorConfig {
 
     /// The frame tables of every measurement, the unwrapping mode and the noise.
     pub fn model(&self) -> Result<crate::frames::SensorModel, SensorConfigError> {
+        self.model_seeded(0)
+    }
+
+    /// As [`model`](Self::model), with drift and vibration realised from `seed`: the
+    /// tables' frame coefficients are those actually recorded, their decode weights
+    /// the nominal ones.
+    pub fn model_seeded(&self, seed: u64) -> Result<crate::frames::SensorModel, SensorConfigError> {
         let measurements = self.measurements()?;
         let noise = self.noise_models(&measurements)?;
+        let elements: usize = measurements
+            .iter()
+            .map(|m| m.emit.len() + m.frames[0].demod.len())
+            .max()
+            .unwrap_or(0);
+        let mut drift = self
+            .drift
+            .as_ref()
+            .map(|d| crate::perturb::DriftProcess::new(d, elements, seed));
         Ok(crate::frames::SensorModel {
-            tables: measurements.iter().map(Measurement::frame_table).collect(),
+            tables: measurements
+                .iter()
+                .map(|m| {
+                    let nominal = m.frame_table();
+                    if drift.is_none() && self.vibration.is_none() {
+                        return nominal;
+                    }
+                    let actual = crate::perturb::perturbed(
+                        m,
+                        drift.as_mut(),
+                        self.vibration.as_ref(),
+                        0.0,
+                        0.0,
+                    );
+                    nominal.with_actual_frames(&actual.frame_table())
+                })
+                .collect(),
             unwrap: self.unwrap,
             noise,
         })

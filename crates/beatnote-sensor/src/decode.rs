@@ -79,14 +79,28 @@ pub struct Decoded {
 /// N-bucket lock-in decode: Z = Σ_k w_k I_k, φ = arg(Z / response), then the path
 /// in [window_start, window_start + λ) (SPEC §6).
 pub fn decode(table: &FrameTable, frames: &[f64]) -> Decoded {
+    // Frames near the ends of f64 (|I| > 1e150 or < 1e-150) are scaled by a power of two
+    // first, so the weighted sum cannot overflow to ∞ − ∞ = NaN (or flush to 0); the
+    // phase does not depend on the scale and the scaling is exact. Ordinary frames are
+    // not touched.
+    let largest = frames.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    let scale = if largest.is_finite() && largest > 0.0 && !(1e-150..=1e150).contains(&largest) {
+        2f64.powi(largest.log2().floor() as i32)
+    } else {
+        1.0
+    };
     let z: Complex64 = frames
         .iter()
         .zip(&table.decode_weight)
-        .map(|(i, w)| w * i)
+        .map(|(i, w)| w * (i / scale))
         .sum();
     let ratio = z / table.response;
-    let amplitude = ratio.norm();
+    let amplitude = ratio.norm() * scale;
     let mut cycles = ratio.arg() / TAU;
+    if !cycles.is_finite() {
+        // Non-finite input: no phase to speak of (has_return is false below).
+        cycles = 0.0;
+    }
     if cycles < 0.0 {
         cycles += 1.0;
     }

@@ -17,6 +17,18 @@ pub struct FrameSpec {
     pub demod: Vec<Element>,
     pub start_s: f64,
     pub exposure_s: f64,
+    /// Extra phase of each emit element during this frame (drift, jitter); empty = 0.
+    pub emit_phase_rad: Vec<f64>,
+    /// Path change during this frame (vibration), if any.
+    pub vibration: Option<Vibration>,
+}
+
+/// Sinusoidal change of every optical path, Δp(t) = amplitude·sin(2π f t + phase).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vibration {
+    pub path_amplitude_m: f64,
+    pub frequency_hz: f64,
+    pub phase_rad: f64,
 }
 
 /// One measurement: a set of frames decoded together at one target line.
@@ -96,6 +108,27 @@ pub fn exposure_integral(beat_hz: f64, start_s: f64, exposure_s: f64) -> Complex
     exposure_s
         * sinc(w * exposure_s / 2.0)
         * Complex64::from_polar(1.0, w * (start_s + exposure_s / 2.0))
+}
+
+/// ∫ e^{i2π beat t} · e^{−i2π ν Δp(t)/c} dt over the exposure: a vibrating path shifts
+/// the phase of line ν during the exposure (Gauss–Legendre is overkill; 256 midpoints
+/// resolve vibrations up to ~50 periods per exposure).
+pub fn vibrating_exposure_integral(
+    beat_hz: f64,
+    line_hz: f64,
+    start_s: f64,
+    exposure_s: f64,
+    v: &Vibration,
+) -> Complex64 {
+    let n = 256;
+    let dt = exposure_s / n as f64;
+    (0..n)
+        .map(|i| {
+            let t = start_s + (i as f64 + 0.5) * dt;
+            let shift = v.path_amplitude_m * (2.0 * PI * v.frequency_hz * t + v.phase_rad).sin();
+            Complex64::from_polar(dt, 2.0 * PI * (beat_hz * t - line_hz * shift / C_M_PER_S))
+        })
+        .sum()
 }
 
 impl Measurement {
@@ -209,7 +242,7 @@ impl Measurement {
     /// Builds the frame table: every (emit line, demod line) pair within the detector
     /// band, integrated over each exposure (SPEC §5).
     pub fn frame_table(&self) -> FrameTable {
-        let emit = chain_lines(&self.emit, self.harmonics);
+        let nominal_emit = chain_lines(&self.emit, self.harmonics);
         let mut line_hz: Vec<f64> = Vec::new();
         let mut rows: Vec<Vec<(usize, Complex64)>> = Vec::new();
         let mut target_pair = Vec::new();
@@ -217,11 +250,30 @@ impl Measurement {
         for frame in &self.frames {
             let mut row = Vec::new();
             let mut target_c = Complex64::new(0.0, 0.0);
-            for (nu, mu) in self.detected(&emit, frame) {
+            let perturbed_emit;
+            let emit = if frame.emit_phase_rad.is_empty() {
+                &nominal_emit
+            } else {
+                let mut chain = self.emit.clone();
+                for (e, d) in chain.iter_mut().zip(&frame.emit_phase_rad) {
+                    e.phase_rad += d;
+                }
+                perturbed_emit = chain_lines(&chain, self.harmonics);
+                &perturbed_emit
+            };
+            for (nu, mu) in self.detected(emit, frame) {
                 let beat_hz = nu.frequency_hz + mu.frequency_hz;
-                let mut c = nu.coeff
-                    * mu.coeff
-                    * exposure_integral(beat_hz, frame.start_s, frame.exposure_s);
+                let integral = match frame.vibration {
+                    None => exposure_integral(beat_hz, frame.start_s, frame.exposure_s),
+                    Some(v) => vibrating_exposure_integral(
+                        beat_hz,
+                        nu.frequency_hz,
+                        frame.start_s,
+                        frame.exposure_s,
+                        &v,
+                    ),
+                };
+                let mut c = nu.coeff * mu.coeff * integral;
                 if (nu.frequency_hz - self.target_emit_hz).abs() <= LINE_MERGE_HZ
                     && (beat_hz - self.target_beat_hz).abs() <= LINE_MERGE_HZ
                 {
@@ -296,6 +348,17 @@ impl Measurement {
 }
 
 impl FrameTable {
+    /// The frames of `actual` (the same measurement with drift, jitter or vibration)
+    /// decoded as the sensor would: with this nominal table's weights and response —
+    /// a real camera does not know its drift.
+    pub fn with_actual_frames(&self, actual: &FrameTable) -> FrameTable {
+        let mut out = self.clone();
+        out.line_hz = actual.line_hz.clone();
+        out.coeff = actual.coeff.clone();
+        out.target = actual.target;
+        out
+    }
+
     pub fn lines(&self) -> usize {
         self.line_hz.len()
     }

@@ -13,6 +13,7 @@ pub mod decode;
 pub mod element;
 pub mod frames;
 pub mod noise;
+pub mod perturb;
 pub mod phase;
 pub mod random;
 

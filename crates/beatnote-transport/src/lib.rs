@@ -1,16 +1,19 @@
-//! Light transport: the camera model, counter-based random numbers, the histogram
-//! layout the tracer writes, and the plain-Rust reference tracer (twin of
-//! shaders/trace.wgsl). The GPU crate uploads [`TransportSetup`] as it is.
+//! Light transport: the camera model, counter-based random numbers, direction sampling
+//! and BSDFs, the histogram layout the tracer writes, and the plain-Rust reference tracer
+//! (twin of shaders/trace.wgsl). The GPU crate uploads [`TransportSetup`] as it is.
 
 pub mod camera;
+pub mod chi2;
 pub mod random;
 pub mod reference;
+pub mod sampling;
+pub mod test_scenes;
 
-use beatnote_scene::{FilmOrigin, Light, PixelSampling, Scene};
+use beatnote_scene::{FilmOrigin, Light, MaterialKind, PixelSampling, Scene};
 use bytemuck::{Pod, Zeroable};
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
-pub use camera::CameraBasis;
+pub use camera::{CameraBasis, CameraRay};
 
 /// Path quanta per metre (2²⁰): histogram origins are whole quanta.
 /// Keep in sync with `PATH_QUANTA_PER_M` in shaders/trace.wgsl and
@@ -45,13 +48,94 @@ pub struct PixelHeader {
     pub lit_samples: u32,
 }
 
-/// A point light as the tracer sees it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PointLight {
-    pub position: Vec3,
-    /// power / 4π, W/sr.
+/// A point or spot light as the tracer sees it. Keep in sync with `Light` in
+/// shaders/trace.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct DeltaLight {
+    pub position: [f32; 3],
+    /// On-axis radiant intensity, W/sr (power / 4π for a point light).
     pub intensity_w_sr: f32,
+    /// Spot axis (unit); zero for a point light.
+    pub direction: [f32; 3],
+    /// Spot: cos of the cutoff half-angle (dark beyond). Point: [`NO_CONE`].
+    pub cos_cutoff: f32,
+    /// Spot: cos of the beam-width half-angle (full intensity within).
+    pub cos_beam: f32,
+    pub _pad: [u32; 3],
 }
+
+/// `cos_cutoff` of a point light: no cone.
+pub const NO_CONE: f32 = -2.0;
+
+impl DeltaLight {
+    pub fn position(&self) -> Vec3 {
+        self.position.into()
+    }
+
+    pub fn is_spot(&self) -> bool {
+        self.cos_cutoff > -1.5
+    }
+
+    /// Spot falloff toward direction `to_surface` (unit, light → surface).
+    pub fn falloff(&self, to_surface: Vec3) -> f32 {
+        let cos = Vec3::from(self.direction).dot(to_surface);
+        sampling::falloff_step(self.cos_cutoff, self.cos_beam, cos)
+    }
+}
+
+/// A surface as the tracer sees it. Keep in sync with `Material` in shaders/trace.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SurfaceMaterial {
+    /// `sampling::KIND_*`.
+    pub kind: u32,
+    pub albedo: f32,
+    /// GGX α = roughness² (at least `sampling::MIN_GGX_ALPHA`).
+    pub alpha: f32,
+    /// Emitted radiance (both faces), W·m⁻²·sr⁻¹.
+    pub emission_w_m2_sr: f32,
+}
+
+/// An emissive triangle for light sampling. Keep in sync with `Emitter` in
+/// shaders/trace.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Emitter {
+    pub v0: [f32; 3],
+    /// Probability of choosing an emitter up to and including this one (by power).
+    pub cdf: f32,
+    pub v1: [f32; 3],
+    pub area_m2: f32,
+    pub v2: [f32; 3],
+    pub radiance_w_m2_sr: f32,
+}
+
+/// Per-pixel accumulator state of the tracer, kept between sample passes so that the
+/// output does not depend on how samples are batched. Keep in sync with `TraceState`
+/// in shaders/trace.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct TraceState {
+    /// Two slots of pending (not yet written) contributions, slot = bin parity, so a
+    /// pixel straddling two bins never writes before its last sample. Their bins
+    /// ([`NO_BIN`] if empty):
+    pub pending_bin: [u32; 2],
+    /// Σ weight pending, with its Kahan compensation.
+    pub pending_w: [f32; 2],
+    pub pending_c: [f32; 2],
+    /// Σ weight·(L − L_b) pending.
+    pub pending_m: [f32; 2],
+    /// Σ of every weight of the pixel (the steady-state value), Kahan-compensated.
+    pub steady_w: f32,
+    pub steady_c: f32,
+    /// Rays traced for this pixel (camera, continuation and shadow rays).
+    pub rays: u32,
+    /// The next sample to trace (the GPU splits a pass where its loop budget runs out).
+    pub next_sample: u32,
+}
+
+pub const NO_BIN: u32 = u32::MAX;
 
 /// Everything the tracer needs besides the BVH, in the precision it runs at.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,8 +148,18 @@ pub struct TransportSetup {
     pub bin_width_m: f32,
     /// Some(q) for a fixed origin, None for "first hit".
     pub fixed_origin_quanta: Option<u32>,
-    pub lights: Vec<PointLight>,
-    pub albedo: Vec<f32>,
+    /// Point and spot lights: every one is sampled at every path vertex.
+    pub lights: Vec<DeltaLight>,
+    /// Indexed by a triangle's material.
+    pub materials: Vec<SurfaceMaterial>,
+    /// Emissive triangles (area lights), one sampled per vertex by power.
+    pub emitters: Vec<Emitter>,
+    /// Σ area · radiance over the emitters, m²·W·m⁻²·sr⁻¹ (light-selection normaliser).
+    pub emitter_power: f32,
+    /// Most reflections per path (1: direct light only).
+    pub max_bounces: u32,
+    /// Russian roulette from this many reflections on.
+    pub rr_start_bounce: u32,
 }
 
 impl TransportSetup {
@@ -81,21 +175,77 @@ impl TransportSetup {
                 FilmOrigin::FirstHit => None,
                 FilmOrigin::Fixed { start_opl_m } => Some(origin_quanta_below(start_opl_m as f32)),
             },
-            lights: scene
-                .lights
+            lights: scene.lights.iter().map(delta_light).collect(),
+            materials: scene
+                .materials
                 .iter()
-                .map(|l| match l {
-                    Light::Point {
-                        position_m,
-                        power_w,
-                    } => PointLight {
-                        position: position_m.as_vec3(),
-                        intensity_w_sr: (*power_w / (4.0 * std::f64::consts::PI)) as f32,
+                .map(|m| SurfaceMaterial {
+                    kind: match m.kind {
+                        MaterialKind::Lambertian => sampling::KIND_LAMBERTIAN,
+                        MaterialKind::Mirror => sampling::KIND_MIRROR,
+                        MaterialKind::Ggx => sampling::KIND_GGX,
                     },
+                    albedo: m.albedo,
+                    alpha: (m.roughness * m.roughness).max(sampling::MIN_GGX_ALPHA),
+                    emission_w_m2_sr: m.emission_w_m2_sr,
                 })
                 .collect(),
-            albedo: scene.materials.iter().map(|m| m.albedo).collect(),
+            emitters: Vec::new(),
+            emitter_power: 0.0,
+            max_bounces: scene.integrator.max_bounces.max(1),
+            rr_start_bounce: scene.integrator.rr_start_bounce.max(1),
         }
+        .with_emitters(scene)
+    }
+
+    /// Collects the emissive triangles and their power CDF (f64, then f32).
+    fn with_emitters(mut self, scene: &Scene) -> Self {
+        let mut total = 0.0f64;
+        let mut emitters = Vec::new();
+        let mut cumulative = Vec::new();
+        let g = &scene.geometry;
+        for (tri, &m) in g.triangles.iter().zip(&g.material_index) {
+            let radiance = scene.materials[m as usize].emission_w_m2_sr;
+            if radiance <= 0.0 {
+                continue;
+            }
+            let [a, b, c] = tri.map(|v| v.as_dvec3());
+            let area = 0.5 * (b - a).cross(c - a).length();
+            total += area * radiance as f64;
+            cumulative.push(total);
+            emitters.push(Emitter {
+                v0: tri[0].into(),
+                cdf: 0.0,
+                v1: tri[1].into(),
+                area_m2: area as f32,
+                v2: tri[2].into(),
+                radiance_w_m2_sr: radiance,
+            });
+        }
+        for (e, c) in emitters.iter_mut().zip(cumulative) {
+            e.cdf = (c / total) as f32;
+        }
+        if let Some(last) = emitters.last_mut() {
+            last.cdf = 1.0;
+        }
+        self.emitters = emitters;
+        self.emitter_power = total as f32;
+        self
+    }
+
+    /// Light 0 sits at a pinhole camera's position: the camera ray's own hit is visible
+    /// from it by construction, so that shadow ray is not traced.
+    pub fn light0_at_camera(&self) -> bool {
+        !self.camera.thin_lens
+            && self
+                .lights
+                .first()
+                .is_some_and(|l| l.position() == self.camera.position)
+    }
+
+    /// True when some surface emits (area lights are sampled and can be hit).
+    pub fn has_emitters(&self) -> bool {
+        !self.emitters.is_empty()
     }
 
     /// The light's offset from the camera (for radial distance from path length).
@@ -103,7 +253,38 @@ impl TransportSetup {
     pub fn decode_light_offset(&self) -> Vec3 {
         self.lights
             .first()
-            .map_or(Vec3::ZERO, |l| l.position - self.camera.position)
+            .map_or(Vec3::ZERO, |l| l.position() - self.camera.position)
+    }
+}
+
+fn delta_light(light: &Light) -> DeltaLight {
+    let intensity_w_sr = light.peak_intensity_w_sr() as f32;
+    let position = light.position_m().as_vec3().into();
+    match light {
+        Light::Point { .. } => DeltaLight {
+            position,
+            intensity_w_sr,
+            direction: [0.0; 3],
+            cos_cutoff: NO_CONE,
+            cos_beam: NO_CONE,
+            _pad: [0; 3],
+        },
+        Light::Spot {
+            direction,
+            cutoff_angle_deg,
+            beam_width_deg,
+            ..
+        } => {
+            let d: DVec3 = direction.normalize();
+            DeltaLight {
+                position,
+                intensity_w_sr,
+                direction: d.as_vec3().into(),
+                cos_cutoff: cutoff_angle_deg.to_radians().cos() as f32,
+                cos_beam: beam_width_deg.to_radians().cos() as f32,
+                _pad: [0; 3],
+            }
+        }
     }
 }
 
@@ -113,6 +294,11 @@ mod tests {
 
     #[test]
     fn header_layout_matches_wgsl() {
+        // The other structs are checked against naga in beatnote-gpu's layout test.
+        assert_eq!(std::mem::size_of::<DeltaLight>(), 48);
+        assert_eq!(std::mem::size_of::<SurfaceMaterial>(), 16);
+        assert_eq!(std::mem::size_of::<Emitter>(), 48);
+        assert_eq!(std::mem::size_of::<TraceState>(), 48);
         assert_eq!(std::mem::size_of::<PixelHeader>(), 16);
         assert_eq!(std::mem::offset_of!(PixelHeader, truth_depth_m), 4);
         assert_eq!(std::mem::offset_of!(PixelHeader, overflow_samples), 8);

@@ -31,6 +31,28 @@ pub fn random2(seed: [u32; 2], pixel: u32, sample: u32, dim: u32) -> [f32; 2] {
     [to_unit(h[0]), to_unit(h[1])]
 }
 
+/// Four uniforms for (pixel, sample, dimension). Twin of `random4` in random.wgsl.
+pub fn random4(seed: [u32; 2], pixel: u32, sample: u32, dim: u32) -> [f32; 4] {
+    pcg4d([pixel, sample, dim ^ seed[1], seed[0]]).map(to_unit)
+}
+
+/// Dimensions of a sample's random numbers. Keep in sync with shaders/trace.wgsl.
+/// Dimension 0 (sample 0) rotates the pixel's R2 sequence.
+pub const DIM_PIXEL_ROTATION: u32 = 0;
+/// Thin-lens position (first two of four).
+pub const DIM_LENS: u32 = 1;
+
+/// Light sampling at path vertex `vertex` (0: the camera ray's hit): emitter choice
+/// and the point on it.
+pub const fn dim_light(vertex: u32) -> u32 {
+    2 + 2 * vertex
+}
+
+/// BSDF sampling (two numbers) and Russian roulette (third) at `vertex`.
+pub const fn dim_bsdf(vertex: u32) -> u32 {
+    3 + 2 * vertex
+}
+
 /// R2 low-discrepancy sequence (Roberts 2018), rotated per pixel.
 pub const R2: [f32; 2] = [0.754_877_7, 0.569_840_3];
 

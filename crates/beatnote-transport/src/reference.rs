@@ -1,11 +1,28 @@
-//! Plain-Rust twin of shaders/trace.wgsl: the same rays, the same f32 arithmetic, the
-//! same histogram layout. GPU tests compare against it; it is not meant to be fast.
+//! Plain-Rust twin of shaders/trace.wgsl: the same rays, the same random numbers, the
+//! same f32 arithmetic in the same order, the same histogram layout and accumulation.
+//! GPU tests compare against it; it is not meant to be fast.
+//!
+//! The estimator (both twins): unidirectional path tracing. At every vertex but a
+//! mirror's, next-event estimation to every point/spot light and to one emissive triangle
+//! chosen by power (MIS, power heuristic, against BSDF sampling, which also finds
+//! emitters). A path has at most `max_bounces` reflections; Russian roulette (survival
+//! probability = throughput) from `rr_start_bounce` reflections on. Path length is kept
+//! relative to the pixel's histogram origin L₀ (SPEC §3): ((t₀ + ℓ_last) − L₀) + Σ middle
+//! segments, t₀ the camera segment and ℓ_last the one to the light, so the large parts
+//! cancel before the middle of an indirect path is added, and a direct path is computed
+//! exactly as the direct-light tracer did.
 
 use beatnote_bvh::SceneBvh;
 use glam::Vec3;
 
-use crate::random::jittered_offset;
-use crate::{NO_ORIGIN, PixelHeader, TransportSetup, origin_quanta_below, quanta_to_m};
+use crate::random::{DIM_LENS, DIM_PIXEL_ROTATION, R2, dim_bsdf, dim_light, random2, random4};
+use crate::sampling::{
+    self, KIND_MIRROR, basis, power_heuristic, to_local, to_world, triangle_barycentrics,
+};
+use crate::{
+    Emitter, NO_BIN, NO_ORIGIN, PixelHeader, TraceState, TransportSetup, origin_quanta_below,
+    quanta_to_m,
+};
 
 /// Histograms of a range of pixels: `bins + 1` entries each (the last is overflow).
 #[derive(Debug, Clone, PartialEq)]
@@ -24,6 +41,16 @@ impl Transient {
     }
 }
 
+/// What the reference tracer returns besides the histograms.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Traced {
+    pub transient: Transient,
+    /// Per pixel: the sum of every weight, accumulated apart from the bins (Kahan).
+    pub steady: Vec<f32>,
+    /// Rays traced (camera, continuation, shadow and the centre ray of each pixel).
+    pub rays: u64,
+}
+
 struct SurfaceHit {
     t: f32,
     point: Vec3,
@@ -31,8 +58,8 @@ struct SurfaceHit {
     material: u32,
 }
 
-fn first_hit(bvh: &SceneBvh, setup: &TransportSetup, dir: Vec3) -> Option<SurfaceHit> {
-    let h = bvh.closest_hit(setup.camera.position, dir, 0.0, 3.0e38)?;
+fn closest(bvh: &SceneBvh, origin: Vec3, dir: Vec3) -> Option<SurfaceHit> {
+    let h = bvh.closest_hit(origin, dir, 0.0, 3.0e38)?;
     let tri = &bvh.triangles[h.triangle as usize];
     let [v0, v1, v2] = tri.vertices();
     let point = (1.0 - h.u - h.v) * v0 + h.u * v1 + h.v * v2;
@@ -46,100 +73,357 @@ fn first_hit(bvh: &SceneBvh, setup: &TransportSetup, dir: Vec3) -> Option<Surfac
     })
 }
 
-fn surface_offset(p: Vec3) -> f32 {
+/// Lift off a surface, relative to the coordinates' magnitude (scale-invariant).
+pub fn surface_offset(p: Vec3) -> f32 {
     p.abs().max_element().max(1e-30) * 3.0e-6
 }
 
+fn kahan_add(sum: &mut f32, comp: &mut f32, x: f32) {
+    let y = x - *comp;
+    let t = *sum + y;
+    *comp = (t - *sum) - y;
+    *sum = t;
+}
+
+/// Index of the emitter whose CDF interval holds `u` (binary search, as the shader).
+pub fn pick_emitter(emitters: &[Emitter], u: f32) -> usize {
+    let (mut lo, mut hi) = (0usize, emitters.len() - 1);
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if u < emitters[mid].cdf {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    lo
+}
+
+/// One pixel's accumulators (twin of the shader's `header`/`state` and its histogram).
+struct Pixel<'a> {
+    header: PixelHeader,
+    state: TraceState,
+    hist: &'a mut [[f32; 2]],
+    bins: u32,
+    bin_width_m: f32,
+}
+
+impl Pixel<'_> {
+    fn flush_slot(&mut self, k: usize) {
+        let st = &mut self.state;
+        if st.pending_bin[k] != NO_BIN {
+            let h = &mut self.hist[st.pending_bin[k] as usize];
+            h[0] += st.pending_w[k] - st.pending_c[k];
+            h[1] += st.pending_m[k];
+        }
+        st.pending_bin[k] = NO_BIN;
+        st.pending_w[k] = 0.0;
+        st.pending_c[k] = 0.0;
+        st.pending_m[k] = 0.0;
+    }
+
+    fn flush(&mut self) {
+        self.flush_slot(0);
+        self.flush_slot(1);
+    }
+
+    /// Adds `weight` at path length t0 + tail + last (see the module docs).
+    fn contribute(&mut self, t0: f32, tail: f32, last: f32, weight: f32) {
+        if self.header.origin_quanta == NO_ORIGIN {
+            self.header.origin_quanta =
+                origin_quanta_below((t0 + last) + tail - 2.0 * self.bin_width_m);
+        }
+        let rel = ((t0 + last) - quanta_to_m(self.header.origin_quanta)) + tail;
+        let bin = if rel > 0.0 {
+            (rel / self.bin_width_m).floor().min(self.bins as f32) as u32
+        } else {
+            0
+        };
+        let moment = rel - bin as f32 * self.bin_width_m;
+        let k = (bin & 1) as usize;
+        if bin != self.state.pending_bin[k] {
+            self.flush_slot(k);
+            self.state.pending_bin[k] = bin;
+        }
+        let st = &mut self.state;
+        kahan_add(&mut st.pending_w[k], &mut st.pending_c[k], weight);
+        st.pending_m[k] += weight * moment;
+        kahan_add(&mut st.steady_w, &mut st.steady_c, weight);
+        if bin == self.bins {
+            self.header.overflow_samples += 1;
+        }
+        self.header.lit_samples += 1;
+    }
+}
+
 /// Traces pixels `first_pixel .. first_pixel + count` with all their samples.
+pub fn trace(bvh: &SceneBvh, setup: &TransportSetup, first_pixel: u32, count: u32) -> Traced {
+    let stride = setup.bins as usize + 1;
+    let mut headers = Vec::with_capacity(count as usize);
+    let mut steady = Vec::with_capacity(count as usize);
+    let mut histogram = vec![[0.0f32; 2]; stride * count as usize];
+    let mut rays = 0u64;
+    for (local, hist) in histogram.chunks_mut(stride).enumerate() {
+        let pixel = first_pixel + local as u32;
+        let mut px = Pixel {
+            header: PixelHeader {
+                origin_quanta: NO_ORIGIN,
+                truth_depth_m: -1.0,
+                overflow_samples: 0,
+                lit_samples: 0,
+            },
+            state: TraceState {
+                pending_bin: [NO_BIN; 2],
+                ..Default::default()
+            },
+            hist,
+            bins: setup.bins,
+            bin_width_m: setup.bin_width_m,
+        };
+        init_pixel(bvh, setup, pixel, &mut px);
+        for s in 0..setup.spp {
+            trace_sample(bvh, setup, pixel, s, &mut px);
+        }
+        px.flush();
+        rays += px.state.rays as u64;
+        steady.push(px.state.steady_w - px.state.steady_c);
+        headers.push(px.header);
+    }
+    Traced {
+        transient: Transient {
+            first_pixel,
+            headers,
+            histogram,
+            bins: setup.bins,
+            bin_width_m: setup.bin_width_m,
+        },
+        steady,
+        rays,
+    }
+}
+
+/// Direct light only (one reflection), whatever `setup.max_bounces` says.
 pub fn trace_direct(
     bvh: &SceneBvh,
     setup: &TransportSetup,
     first_pixel: u32,
     count: u32,
 ) -> Transient {
-    let stride = setup.bins as usize + 1;
-    let mut headers = Vec::with_capacity(count as usize);
-    let mut histogram = vec![[0.0f32; 2]; stride * count as usize];
+    let direct = TransportSetup {
+        max_bounces: 1,
+        ..setup.clone()
+    };
+    trace(bvh, &direct, first_pixel, count).transient
+}
+
+/// Truth depth and histogram origin from the pixel-centre ray (twin of the shader's
+/// first pass).
+fn init_pixel(bvh: &SceneBvh, setup: &TransportSetup, pixel: u32, px: &mut Pixel) {
     let cam = &setup.camera;
-    for local in 0..count as usize {
-        let pixel = first_pixel + local as u32;
-        let hist = &mut histogram[local * stride..(local + 1) * stride];
-        let mut header = PixelHeader {
-            origin_quanta: NO_ORIGIN,
-            truth_depth_m: -1.0,
-            overflow_samples: 0,
-            lit_samples: 0,
-        };
-        let centre_dir = cam.ray_dir(pixel, [0.5, 0.5]);
-        let centre = first_hit(bvh, setup, centre_dir);
-        if let Some(c) = &centre {
-            header.truth_depth_m = c.t * centre_dir.dot(cam.forward);
-        }
-        match setup.fixed_origin_quanta {
-            Some(q) => header.origin_quanta = q,
-            None => {
-                if let (Some(c), false) = (&centre, setup.lights.is_empty()) {
-                    let shortest = setup
-                        .lights
-                        .iter()
-                        .map(|l| c.t + l.position.distance(c.point))
-                        .fold(f32::MAX, f32::min);
-                    header.origin_quanta = origin_quanta_below(shortest - 2.0 * setup.bin_width_m);
+    let centre_dir = cam.ray_dir(pixel, [0.5, 0.5]);
+    px.state.rays += 1;
+    let centre = closest(bvh, cam.position, centre_dir);
+    if let Some(c) = &centre {
+        px.header.truth_depth_m = c.t * centre_dir.dot(cam.forward);
+    }
+    match setup.fixed_origin_quanta {
+        Some(q) => px.header.origin_quanta = q,
+        None => {
+            if let Some(c) = &centre {
+                // Two bins of headroom below the centre ray's shortest direct path.
+                let mut shortest = 3.0e38f32;
+                for l in &setup.lights {
+                    shortest = shortest.min(c.t + l.position().distance(c.point));
+                }
+                if setup.has_emitters()
+                    && setup.materials[c.material as usize].emission_w_m2_sr > 0.0
+                {
+                    shortest = shortest.min(c.t);
+                }
+                if shortest < 3.0e38 {
+                    px.header.origin_quanta =
+                        origin_quanta_below(shortest - 2.0 * setup.bin_width_m);
                 }
             }
         }
-        let inv_spp = 1.0 / setup.spp as f32;
-        for s in 0..setup.spp {
-            let offset = if setup.center_sampling {
-                [0.5, 0.5]
-            } else {
-                jittered_offset(setup.seed, pixel, s)
-            };
-            let dir = cam.ray_dir(pixel, offset);
-            let Some(hit) = first_hit(bvh, setup, dir) else {
-                continue;
-            };
-            let lift = hit.normal * surface_offset(hit.point);
-            for light in &setup.lights {
-                let to_light = light.position - hit.point;
+    }
+}
+
+fn trace_sample(bvh: &SceneBvh, setup: &TransportSetup, pixel: u32, s: u32, px: &mut Pixel) {
+    let cam = &setup.camera;
+    let seed = setup.seed;
+    let offset = if setup.center_sampling {
+        [0.5, 0.5]
+    } else {
+        let r = random2(seed, pixel, 0, DIM_PIXEL_ROTATION);
+        let f = |x: f32| x - x.floor();
+        [f(r[0] + s as f32 * R2[0]), f(r[1] + s as f32 * R2[1])]
+    };
+    let lens_u = if cam.thin_lens {
+        let u = random4(seed, pixel, s, DIM_LENS);
+        [u[0], u[1]]
+    } else {
+        [0.0, 0.0]
+    };
+    let ray = cam.ray(pixel, offset, lens_u);
+    let inv_spp = 1.0 / setup.spp as f32;
+    let has_emitters = setup.has_emitters();
+    let mut origin = ray.origin;
+    let mut dir = ray.dir;
+    let mut beta = 1.0f32;
+    let mut t0 = 0.0f32;
+    let mut tail = 0.0f32;
+    let mut prev_pdf = 0.0f32;
+    let mut prev_specular = true;
+    for v in 0..=setup.max_bounces {
+        px.state.rays += 1;
+        let Some(hit) = closest(bvh, origin, dir) else {
+            break;
+        };
+        if v == 0 {
+            t0 = hit.t + ray.path_offset_m;
+        } else {
+            tail += hit.t;
+        }
+        let mat = setup.materials[hit.material as usize];
+        let n = hit.normal;
+        if has_emitters && mat.emission_w_m2_sr > 0.0 {
+            let mut w = beta * mat.emission_w_m2_sr;
+            if !prev_specular {
+                let cos_l = -n.dot(dir);
+                let light_pdf =
+                    mat.emission_w_m2_sr / setup.emitter_power * (hit.t * hit.t) / cos_l;
+                w *= power_heuristic(prev_pdf, light_pdf);
+            }
+            px.contribute(t0, tail, 0.0, w * inv_spp);
+        }
+        if v == setup.max_bounces {
+            break;
+        }
+        let (bt, bb) = basis(n);
+        let wo = to_local(-dir, bt, bb, n);
+        let lift = n * surface_offset(hit.point);
+        if mat.kind != KIND_MIRROR {
+            for (l, light) in setup.lights.iter().enumerate() {
+                let to_light = light.position() - hit.point;
                 let dist = to_light.length();
                 let wi = to_light / dist;
-                let cos_i = hit.normal.dot(wi);
-                if cos_i <= 0.0 || bvh.occluded(hit.point + lift, wi, 0.0, dist * (1.0 - 1.0e-6)) {
+                let cos_i = n.dot(wi);
+                if cos_i <= 0.0 {
                     continue;
                 }
-                let weight = setup.albedo[hit.material as usize]
-                    * std::f32::consts::FRAC_1_PI
-                    * light.intensity_w_sr
-                    * cos_i
-                    / (dist * dist)
-                    * inv_spp;
-                let path_m = hit.t + dist;
-                if header.origin_quanta == NO_ORIGIN {
-                    header.origin_quanta = origin_quanta_below(path_m - 2.0 * setup.bin_width_m);
+                let mut fall = 1.0f32;
+                if light.is_spot() {
+                    fall = light.falloff(-wi);
+                    if fall <= 0.0 {
+                        continue;
+                    }
                 }
-                let rel = path_m - quanta_to_m(header.origin_quanta);
-                let bin = if rel > 0.0 {
-                    (rel / setup.bin_width_m).floor().min(setup.bins as f32) as u32
-                } else {
-                    0
-                };
-                let moment = rel - bin as f32 * setup.bin_width_m;
-                hist[bin as usize][0] += weight;
-                hist[bin as usize][1] += weight * moment;
-                if bin == setup.bins {
-                    header.overflow_samples += 1;
+                // Light 0 at a pinhole camera sees the camera ray's hit by construction.
+                let seen = v == 0 && l == 0 && setup.light0_at_camera();
+                if !seen {
+                    px.state.rays += 1;
+                    if bvh.occluded(hit.point + lift, wi, 0.0, dist * (1.0 - 1.0e-6)) {
+                        continue;
+                    }
                 }
-                header.lit_samples += 1;
+                let (f, _) = sampling::eval(&mat, wo, to_local(wi, bt, bb, n));
+                let mut weight = f * light.intensity_w_sr * cos_i / (dist * dist);
+                if light.is_spot() {
+                    weight *= fall;
+                }
+                px.contribute(t0, tail, dist, weight * (beta * inv_spp));
+            }
+            if has_emitters {
+                let u = random4(seed, pixel, s, dim_light(v));
+                let e = &setup.emitters[pick_emitter(&setup.emitters, u[0])];
+                let [b0, b1] = triangle_barycentrics([u[1], u[2]]);
+                let (v0, v1, v2) = (Vec3::from(e.v0), Vec3::from(e.v1), Vec3::from(e.v2));
+                let y = b0 * v0 + b1 * v1 + (1.0 - b0 - b1) * v2;
+                let to = y - hit.point;
+                let dist2 = to.dot(to);
+                let dist = dist2.sqrt();
+                let wi = to / dist;
+                let cos_i = n.dot(wi);
+                let cos_l = (v1 - v0).cross(v2 - v0).normalize().dot(wi).abs();
+                if cos_i > 0.0 && cos_l > 0.0 {
+                    let (f, bsdf_pdf) = sampling::eval(&mat, wo, to_local(wi, bt, bb, n));
+                    let t_max = dist * (1.0 - 1.0e-6) - surface_offset(y) / cos_l;
+                    if f > 0.0 && t_max > 0.0 {
+                        px.state.rays += 1;
+                        if !bvh.occluded(hit.point + lift, wi, 0.0, t_max) {
+                            let light_pdf =
+                                e.radiance_w_m2_sr / setup.emitter_power * dist2 / cos_l;
+                            let w = f * cos_i * e.radiance_w_m2_sr / light_pdf
+                                * power_heuristic(light_pdf, bsdf_pdf);
+                            px.contribute(t0, tail, dist, w * (beta * inv_spp));
+                        }
+                    }
+                }
             }
         }
-        headers.push(header);
+        if v + 1 == setup.max_bounces && !has_emitters {
+            break;
+        }
+        let u = random4(seed, pixel, s, dim_bsdf(v));
+        let Some(bs) = sampling::sample(&mat, wo, [u[0], u[1]]) else {
+            break;
+        };
+        beta *= bs.weight;
+        if !(beta > 0.0) {
+            break;
+        }
+        prev_pdf = bs.pdf;
+        prev_specular = mat.kind == KIND_MIRROR;
+        if v + 1 >= setup.rr_start_bounce && v + 1 < setup.max_bounces {
+            let q = beta.min(1.0);
+            if u[2] >= q {
+                break;
+            }
+            beta /= q;
+        }
+        dir = to_world(bs.wi, bt, bb, n).normalize();
+        origin = hit.point + lift;
     }
-    Transient {
-        first_pixel,
-        headers,
-        histogram,
-        bins: setup.bins,
-        bin_width_m: setup.bin_width_m,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn emitters(cdf: &[f32]) -> Vec<Emitter> {
+        cdf.iter()
+            .map(|&c| Emitter {
+                cdf: c,
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn emitter_choice_follows_the_cdf() {
+        let e = emitters(&[0.25, 0.5, 0.5, 1.0]);
+        assert_eq!(pick_emitter(&e, 0.0), 0);
+        assert_eq!(pick_emitter(&e, 0.249), 0);
+        assert_eq!(pick_emitter(&e, 0.25), 1);
+        // An empty interval (a zero-power emitter) is never chosen.
+        assert_eq!(pick_emitter(&e, 0.5), 3);
+        assert_eq!(pick_emitter(&e, 0.999_999), 3);
+        assert_eq!(pick_emitter(&emitters(&[1.0]), 0.7), 0);
+    }
+
+    #[test]
+    fn kahan_sum_of_a_million_equal_weights_is_exact_to_f32() {
+        let (mut s, mut c) = (0.0f32, 0.0f32);
+        let mut naive = 0.0f32;
+        let x = 1.0f32 / 3.0;
+        for _ in 0..1_000_000 {
+            kahan_add(&mut s, &mut c, x);
+            naive += x;
+        }
+        let exact = 1e6 * x as f64;
+        assert!(((s - c) as f64 - exact).abs() <= 1e-7 * exact);
+        // Why it is needed: the plain f32 sum is far off.
+        assert!((naive as f64 - exact).abs() > 1e-5 * exact);
     }
 }

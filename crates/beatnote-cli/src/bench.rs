@@ -1,0 +1,245 @@
+//! `beatnote bench SCENE`: what accuracy costs in time. Sweeps one setting at a time
+//! from the scene's own values (spp, bounces, bins, bin width, harmonics, frames,
+//! resolution, noise), renders in memory, and measures the time of every stage and the
+//! depth error against the noise-free first-hit depth. Writes CSV and a Markdown table
+//! with the Pareto front (no other run is both faster and more accurate) marked.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Result;
+use beatnote_bvh::SceneBvh;
+use beatnote_gpu::{GpuContext, RenderOptions};
+use beatnote_scene::{PixelSampling, Scene};
+use beatnote_sensor::SensorKind;
+use beatnote_sensor::config::{NoiseConfig, PhotonConfig};
+use beatnote_transport::TransportSetup;
+
+use crate::pipeline::{sensor_model, validity};
+
+/// One run of the sweep.
+#[derive(Debug, Clone)]
+pub struct BenchRow {
+    pub setting: String,
+    pub value: String,
+    pub seconds: f64,
+    /// Stage name → seconds.
+    pub stages: Vec<(String, f64)>,
+    pub rmse_m: f64,
+    pub p95_m: f64,
+    /// Valid pixels among those whose centre ray hits the scene.
+    pub valid_fraction: f64,
+    pub pareto: bool,
+}
+
+fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Result<BenchRow> {
+    let start = Instant::now();
+    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let bvh_s = start.elapsed().as_secs_f64();
+    let model = sensor_model(scene)?;
+    let out = beatnote_gpu::render(
+        ctx,
+        &TransportSetup::new(scene),
+        &bvh,
+        &model,
+        &RenderOptions::default(),
+        &mut |_| {},
+    )?;
+    let valid = validity(&out.pixels, scene.sensor.amplitude_floor);
+    let mut errors: Vec<f64> = Vec::new();
+    let mut hits = 0usize;
+    for (p, v) in out.pixels.iter().zip(&valid) {
+        if p.truth_depth_m > 0.0 {
+            hits += 1;
+            if *v {
+                errors.push((p.depth_m as f64 - p.truth_depth_m as f64).abs());
+            }
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    let rmse = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len().max(1) as f64).sqrt();
+    let p95 = errors
+        .get(((errors.len() as f64 * 0.95) as usize).min(errors.len().saturating_sub(1)))
+        .copied()
+        .unwrap_or(f64::NAN);
+    let mut stages = vec![("bvh".to_string(), bvh_s)];
+    stages.extend(
+        out.stats
+            .stages
+            .iter()
+            .map(|s| (s.name.to_string(), s.seconds)),
+    );
+    Ok(BenchRow {
+        setting: setting.into(),
+        value,
+        seconds: start.elapsed().as_secs_f64(),
+        stages,
+        rmse_m: rmse,
+        p95_m: p95,
+        valid_fraction: errors.len() as f64 / hits.max(1) as f64,
+        pareto: false,
+    })
+}
+
+/// The sweep's variants of `base`: (setting, value label, scene).
+fn variants(base: &Scene, quick: bool) -> Vec<(&'static str, String, Scene)> {
+    let mut v = Vec::new();
+    v.push(("base", "scene as given".to_string(), base.clone()));
+    let spps: &[u32] = if quick { &[1, 4] } else { &[1, 4, 16, 64] };
+    for &spp in spps {
+        let mut s = base.clone();
+        s.camera.spp = spp;
+        s.camera.sampling = if spp == 1 {
+            PixelSampling::Center
+        } else {
+            PixelSampling::Jittered
+        };
+        v.push(("spp", spp.to_string(), s));
+    }
+    for b in [1u32, 2, 4] {
+        let mut s = base.clone();
+        s.integrator.max_bounces = b;
+        v.push(("max_bounces", b.to_string(), s));
+    }
+    for bins in [16u32, 64, 256, 1024] {
+        let mut s = base.clone();
+        s.film.temporal_bins = bins;
+        v.push(("temporal_bins", bins.to_string(), s));
+    }
+    for w in [1e-4, 1e-3, 1e-2] {
+        let mut s = base.clone();
+        s.film.bin_width_opl_m = w;
+        v.push(("bin_width_opl_m", format!("{w:e}"), s));
+    }
+    for h in [1u32, 3, 7] {
+        let mut s = base.clone();
+        s.sensor.harmonics = h;
+        v.push(("harmonics", h.to_string(), s));
+    }
+    for n in [3usize, 4, 8] {
+        let mut s = base.clone();
+        match s.sensor.kind {
+            SensorKind::Homodyne => {
+                s.sensor.phase_steps_deg = (0..n).map(|k| 360.0 * k as f64 / n as f64).collect()
+            }
+            SensorKind::Cascade => {
+                let rate = s.sensor.frame_rate_hz.unwrap_or(40.0);
+                s.sensor.frames = Some(n as u32);
+                // Keep the beat below Nyquist: frames sample at least one beat period.
+                s.sensor.frame_rate_hz = Some(rate);
+            }
+        }
+        if s.sensor.validate().is_ok() {
+            v.push(("frames", n.to_string(), s));
+        }
+    }
+    for scale in [0.5f64, 1.0, 2.0] {
+        let mut s = base.clone();
+        s.camera.width_px = ((s.camera.width_px as f64 * scale) as u32).max(1);
+        s.camera.height_px = ((s.camera.height_px as f64 * scale) as u32).max(1);
+        v.push((
+            "resolution",
+            format!("{}x{}", s.camera.width_px, s.camera.height_px),
+            s,
+        ));
+    }
+    let mut s = base.clone();
+    s.sensor.photon = Some(PhotonConfig {
+        wavelength_m: 850e-9,
+        quantum_efficiency: 0.5,
+        pixel_pitch_m: Some(10e-6),
+        f_number: Some(1.4),
+        collection_factor_m2_sr: None,
+        attenuation_db: 0.0,
+    });
+    s.sensor.noise = Some(NoiseConfig {
+        shot: true,
+        read_noise_e: 3.0,
+        ..Default::default()
+    });
+    v.push(("noise", "shot + 3 e⁻ read".to_string(), s));
+    v.retain(|(_, _, s)| s.sensor.validate().is_ok());
+    v
+}
+
+/// Marks the runs no other run beats in both time and RMSE.
+pub fn mark_pareto(rows: &mut [BenchRow]) {
+    let snapshot: Vec<(f64, f64)> = rows.iter().map(|r| (r.seconds, r.rmse_m)).collect();
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.pareto = r.rmse_m.is_finite()
+            && !snapshot.iter().enumerate().any(|(j, &(t, e))| {
+                j != i
+                    && t <= snapshot[i].0
+                    && e <= snapshot[i].1
+                    && (t < snapshot[i].0 || e < snapshot[i].1)
+            });
+    }
+}
+
+/// Runs the sweep, writes `bench.csv` and `bench.md` into `dir`, returns the table.
+pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<String> {
+    let mut rows = Vec::new();
+    // The first render pays the shader compilation: warm up so it is not billed to a setting.
+    measure(ctx, scene, "warm-up", String::new())?;
+    for (setting, value, s) in variants(scene, quick) {
+        rows.push(measure(ctx, &s, setting, value)?);
+    }
+    mark_pareto(&mut rows);
+    let stage_names = [
+        "bvh", "upload", "trace", "modulate", "noise", "decode", "readback",
+    ];
+    let mut csv = format!(
+        "setting,value,total_s,{},rmse_m,p95_m,valid_fraction,pareto\n",
+        stage_names.map(|n| format!("{n}_s")).join(",")
+    );
+    let mut md = format!(
+        "Machine: {}; scene {}x{} px, {} spp.\n\n| setting | value | total s | trace s | modulate+noise+decode s | RMSE | p95 | valid | Pareto |\n|---|---|---|---|---|---|---|---|---|\n",
+        ctx.describe(),
+        scene.camera.width_px,
+        scene.camera.height_px,
+        scene.camera.spp
+    );
+    for r in &rows {
+        let stage = |n: &str| {
+            r.stages
+                .iter()
+                .filter(|(s, _)| s == n)
+                .map(|(_, t)| t)
+                .sum::<f64>()
+        };
+        let _ = writeln!(
+            csv,
+            "{},{},{:.6},{},{:.6e},{:.6e},{:.4},{}",
+            r.setting,
+            r.value,
+            r.seconds,
+            stage_names.map(|n| format!("{:.6}", stage(n))).join(","),
+            r.rmse_m,
+            r.p95_m,
+            r.valid_fraction,
+            r.pareto
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.2e} m | {:.2e} m | {:.1} % | {} |",
+            r.setting,
+            r.value,
+            r.seconds,
+            stage("trace"),
+            stage("modulate") + stage("noise") + stage("decode"),
+            r.rmse_m,
+            r.p95_m,
+            100.0 * r.valid_fraction,
+            if r.pareto { "★" } else { "" }
+        );
+    }
+    beatnote_output::write_atomic(dir.join("bench.csv"), |w| {
+        std::io::Write::write_all(w, csv.as_bytes())
+    })?;
+    beatnote_output::write_atomic(dir.join("bench.md"), |w| {
+        std::io::Write::write_all(w, md.as_bytes())
+    })?;
+    Ok(md)
+}

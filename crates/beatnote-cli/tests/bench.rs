@@ -1,0 +1,64 @@
+//! The accuracy-versus-time sweep runs end to end and marks a sensible Pareto front.
+
+use beatnote_cli::bench::{BenchRow, mark_pareto, run};
+
+fn row(seconds: f64, rmse_m: f64) -> BenchRow {
+    BenchRow {
+        setting: "x".into(),
+        value: String::new(),
+        seconds,
+        stages: Vec::new(),
+        rmse_m,
+        p95_m: rmse_m,
+        valid_fraction: 1.0,
+        pareto: false,
+    }
+}
+
+#[test]
+fn pareto_front_keeps_only_undominated_runs() {
+    let mut rows = vec![
+        row(1.0, 3.0),
+        row(2.0, 1.0),
+        row(3.0, 2.0),
+        row(0.5, 5.0),
+        row(2.0, 1.0),
+    ];
+    mark_pareto(&mut rows);
+    let front: Vec<bool> = rows.iter().map(|r| r.pareto).collect();
+    assert_eq!(front, vec![true, true, false, true, true]);
+}
+
+#[test]
+fn bench_sweeps_the_plane() {
+    let ctx = beatnote_gpu::GpuContext::new(None)
+        .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"));
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane/scene.toml");
+    let mut scene = beatnote_scene::load_scene(&path).unwrap();
+    scene.camera.width_px = 32;
+    scene.camera.height_px = 24;
+    let dir = tempfile::tempdir().unwrap();
+    let md = run(&ctx, &scene, dir.path(), true).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("bench.csv")).unwrap();
+    for setting in [
+        "spp",
+        "max_bounces",
+        "temporal_bins",
+        "bin_width_opl_m",
+        "harmonics",
+        "frames",
+        "resolution",
+        "noise",
+    ] {
+        assert!(
+            csv.lines().any(|l| l.starts_with(&format!("{setting},"))),
+            "{setting} missing:\n{csv}"
+        );
+    }
+    assert!(md.contains('★'), "a Pareto front is marked");
+    // Noise-free rows of the analytic plane decode within the SPEC §10.2 bound.
+    let base = csv.lines().find(|l| l.starts_with("base,")).unwrap();
+    let rmse: f64 = base.split(',').nth(10).unwrap().parse().unwrap();
+    assert!(rmse < 2e-6, "{base}");
+}

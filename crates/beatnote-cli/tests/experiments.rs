@@ -1,0 +1,33 @@
+//! The paper's precision experiments run and keep their physics: Fig. 11's phases are
+//! exact, shot noise takes over under strong attenuation, the precision scales with
+//! the jitter floor, and drift over minutes costs precision.
+
+use beatnote_cli::experiments::{decoded_series, prototype, range_precision_m, run};
+
+#[test]
+fn experiments_reproduce_the_trends() {
+    let dir = tempfile::tempdir().unwrap();
+    let summary = run(dir.path(), 40).unwrap();
+    assert!(summary.contains("27.32°"), "{summary}");
+    for f in [
+        "fig9_left_samples.csv",
+        "fig9_middle_drift.csv",
+        "fig10_left_attenuation.csv",
+        "fig10_middle_vibration.csv",
+        "fig10_right_beat.csv",
+        "fig11_phase_of_delay.csv",
+        "experiments.md",
+    ] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    let p0 = range_precision_m(&decoded_series(&prototype(10.0, 0.0), 200, 7).unwrap());
+    let p50 = range_precision_m(&decoded_series(&prototype(10.0, 50.0), 200, 7).unwrap());
+    assert!(p0 > 1e-6 && p0 < 6e-6, "prototype precision {p0}");
+    // 50 dB costs signal: shot noise must dominate there (≈ ×2 at these settings).
+    assert!(p50 > 1.5 * p0, "{p50} vs {p0}");
+    // Drift: a slow wander over 10 minutes is worse than the short-term precision.
+    let mut cfg = prototype(10.0, 0.0);
+    cfg.drift.as_mut().unwrap().frequency_wander_hz = 2e-5;
+    let long = range_precision_m(&decoded_series(&cfg, 600, 8).unwrap());
+    assert!(long > 2.0 * p0, "drift {long} vs {p0}");
+}

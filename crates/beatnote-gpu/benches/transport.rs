@@ -1,0 +1,212 @@
+//! Transport benchmark (a bench binary, not a timed test): paths/s, rays/s, peak memory
+//! and the adapter for the two reference scenes of issue 3, and the scaling of time with
+//! triangles, pixels, samples and bins.
+//!
+//! ```sh
+//! cargo bench -p beatnote-gpu --bench transport              # full (1024 spp)
+//! cargo bench -p beatnote-gpu --bench transport -- --quick   # 64 spp, smaller sweeps
+//! cargo bench -p beatnote-gpu --bench transport -- --only a  # one case: a, b, tris, px, spp, bins
+//! ```
+//!
+//! Peak memory is the process's peak resident set (VmHWM, reset before each case via
+//! /proc/self/clear_refs): with lavapipe the "device" buffers live in host memory, so it
+//! covers them; the device bytes the tracer allocated are printed too.
+
+use std::time::Instant;
+
+use beatnote_bvh::SceneBvh;
+use beatnote_gpu::{GpuContext, RenderOptions, render};
+use beatnote_scene::Scene;
+use beatnote_transport::{TransportSetup, test_scenes};
+
+struct Case {
+    name: String,
+    scene: Scene,
+}
+
+fn vm_hwm_bytes() -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// CPU seconds of this process (all threads: lavapipe's workers run in it), which is
+/// steadier than wall time on a shared machine.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name: utime is the 14th, stime the 15th (clock ticks).
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let field = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+    (field(11) + field(12)) / 100.0
+}
+
+fn reset_peak() {
+    // "5" resets the peak RSS (Linux ≥ 4.0); harmless where unsupported.
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+fn run(ctx: &GpuContext, case: &Case) {
+    let scene = &case.scene;
+    reset_peak();
+    let t = Instant::now();
+    let bvh =
+        SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).expect("bvh");
+    let bvh_s = t.elapsed().as_secs_f64();
+    let setup = TransportSetup::new(scene);
+    let sensor = scene.sensor.model().expect("sensor");
+    // Warm-up on a tiny copy compiles the pipelines (Mesa caches them) outside the timing.
+    {
+        let mut warm = setup.clone();
+        warm.camera.width = 8;
+        warm.camera.height = 8;
+        warm.spp = 1;
+        render(
+            ctx,
+            &warm,
+            &bvh,
+            &sensor,
+            &RenderOptions::default(),
+            &mut |_| {},
+        )
+        .expect("warm-up");
+    }
+    let t = Instant::now();
+    let cpu0 = cpu_seconds();
+    let out = render(
+        ctx,
+        &setup,
+        &bvh,
+        &sensor,
+        &RenderOptions::default(),
+        &mut |_| {},
+    )
+    .expect("render");
+    let total_s = t.elapsed().as_secs_f64();
+    let cpu_s = cpu_seconds() - cpu0;
+    let st = &out.stats;
+    let trace_s: f64 = st
+        .stages
+        .iter()
+        .filter(|s| s.name == "trace")
+        .map(|s| s.seconds)
+        .sum();
+    let stages: Vec<String> = st
+        .stages
+        .iter()
+        .map(|s| format!("{} {:.3}s", s.name, s.seconds))
+        .collect();
+    println!(
+        "{:<28} {:>4}x{:<4} {:>5} spp {:>2} bnc {:>5} bins {:>8} tris | trace {:>7.3}s {:>9.3e} paths/s {:>9.3e} rays/s | \
+         total {:>7.3}s {:>9.3e} paths/s, {:.2} CPU-s | peak RSS {:>7.1} MiB, trace buffers {:>7.1} MiB, {} tile(s) of {} px | bvh {:.3}s, {}",
+        case.name,
+        setup.camera.width,
+        setup.camera.height,
+        setup.spp,
+        setup.max_bounces,
+        setup.bins,
+        scene.geometry.triangles.len(),
+        trace_s,
+        st.paths as f64 / trace_s,
+        st.rays as f64 / trace_s,
+        total_s,
+        st.paths as f64 / total_s,
+        cpu_s,
+        vm_hwm_bytes() as f64 / (1 << 20) as f64,
+        st.trace_device_bytes as f64 / (1 << 20) as f64,
+        st.tiles,
+        st.tile_pixels,
+        bvh_s,
+        stages.join(", "),
+    );
+}
+
+fn with(mut scene: Scene, bins: u32) -> Scene {
+    scene.film.temporal_bins = bins;
+    scene
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let ctx = GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref()).expect("GPU");
+    println!(
+        "adapter: {} | driver: {} | host: {} CPUs, {}",
+        ctx.describe(),
+        ctx.adapter_info.driver_info,
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        std::env::consts::ARCH
+    );
+    let spp: u32 = args
+        .iter()
+        .position(|a| a == "--spp")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|b| b.parse().ok())
+        .unwrap_or(if quick { 64 } else { 1024 });
+    let bins_override: Option<u32> = args
+        .iter()
+        .position(|a| a == "--bins")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|b| b.parse().ok());
+    let with = |scene: Scene, bins: u32| with(scene, bins_override.unwrap_or(bins));
+    let mut cases: Vec<(&str, Case)> = Vec::new();
+    let mut push =
+        |group: &'static str, name: String, scene: Scene| cases.push((group, Case { name, scene }));
+    push(
+        "a",
+        "(a) blocks plane, direct".into(),
+        with(test_scenes::blocks_plane(128, 128, spp, 2), 2048),
+    );
+    push(
+        "b",
+        "(b) cornell box, 4 bounces".into(),
+        with(test_scenes::cornell_box(128, 128, spp, 4), 8192),
+    );
+    let sweep_spp = if quick { 16 } else { 64 };
+    let tris: &[usize] = if quick {
+        &[1_000, 10_000, 100_000]
+    } else {
+        &[1_000, 10_000, 100_000, 1_000_000]
+    };
+    for &n in tris {
+        push(
+            "tris",
+            format!("triangles {n}"),
+            with(test_scenes::blocks_plane(128, 128, sweep_spp, n), 2048),
+        );
+    }
+    for &w in &[64u32, 128, 256] {
+        push(
+            "px",
+            format!("pixels {w}x{w}"),
+            with(test_scenes::blocks_plane(w, w, sweep_spp, 2), 2048),
+        );
+    }
+    for &s in &[16u32, 64, 256] {
+        push(
+            "spp",
+            format!("spp {s}"),
+            with(test_scenes::blocks_plane(128, 128, s, 2), 2048),
+        );
+    }
+    for &b in &[256u32, 2048, 8192] {
+        push(
+            "bins",
+            format!("bins {b}"),
+            with(test_scenes::blocks_plane(128, 128, sweep_spp, 2), b),
+        );
+    }
+    for (group, case) in &cases {
+        if only.as_deref().is_none_or(|o| o == *group) {
+            run(&ctx, case);
+        }
+    }
+}

@@ -1,0 +1,225 @@
+//! The trace stage on the device: scene upload, the pipeline specialised for the
+//! scene's effects (override constants: bounces, emitters, thin lens), the per-tile
+//! histogram/header/state buffers, and the sample passes of one tile.
+
+use std::time::Instant;
+
+use beatnote_bvh::SceneBvh;
+use beatnote_transport::{TraceState, TransportSetup, sampling};
+
+use crate::geometry::{Binding, GeometryTexture, bind_mixed};
+use crate::layout::TraceParams;
+use crate::render::uniform;
+use crate::render::{RenderStats, pipeline_with_constants, read_back, scratch, storage};
+use crate::{GpuContext, GpuError, shaders};
+
+/// Keep in sync with `@workgroup_size` of `main` in shaders/trace.wgsl.
+pub const TRACE_WORKGROUP: u32 = 64;
+
+/// Bytes of per-pixel trace memory besides the histogram: header + accumulator state.
+pub const TRACE_BYTES_PER_PIXEL: u64 = 16 + std::mem::size_of::<TraceState>() as u64;
+
+pub(crate) struct TraceStage {
+    pipeline: wgpu::ComputePipeline,
+    params: TraceParams,
+    uniform: wgpu::Buffer,
+    group: wgpu::BindGroup,
+    pub histogram: wgpu::Buffer,
+    pub headers: wgpu::Buffer,
+    pub states: wgpu::Buffer,
+    status: wgpu::Buffer,
+    /// Bytes of every buffer this stage allocated.
+    pub bytes: u64,
+    spp: u32,
+}
+
+/// Loop iterations an invocation may start new samples within. lavapipe (llvmpipe)
+/// silently ends the loops of a SIMD batch of 8 invocations after 65535 iterations per
+/// dispatch: with every invocation under 2 × 4096 the batch stays under 65535 whatever
+/// its lanes do. Other drivers have no such limit.
+pub fn iteration_budget(ctx: &GpuContext) -> u32 {
+    if is_llvmpipe(ctx) { 4096 } else { 1 << 30 }
+}
+
+fn is_llvmpipe(ctx: &GpuContext) -> bool {
+    ctx.adapter_info.name.to_lowercase().contains("llvmpipe")
+}
+
+/// The override constants of the trace pipeline for `setup` (SPEC §8: what the scene
+/// does not ask for is compiled out).
+pub fn trace_constants(setup: &TransportSetup) -> Vec<(&'static str, f64)> {
+    let has = |kind| setup.materials.iter().any(|m| m.kind == kind) as u32 as f64;
+    vec![
+        ("MAX_BOUNCES", setup.max_bounces as f64),
+        ("HAS_EMITTERS", setup.has_emitters() as u32 as f64),
+        ("THIN_LENS", setup.camera.thin_lens as u32 as f64),
+        ("LIGHT_COUNT", setup.lights.len() as f64),
+        ("LIGHT0_AT_CAMERA", setup.light0_at_camera() as u32 as f64),
+        (
+            "HAS_SPOT",
+            setup.lights.iter().any(|l| l.is_spot()) as u32 as f64,
+        ),
+        ("HAS_GGX", has(sampling::KIND_GGX)),
+        ("HAS_MIRROR", has(sampling::KIND_MIRROR)),
+    ]
+}
+
+impl TraceStage {
+    pub fn new(
+        ctx: &GpuContext,
+        setup: &TransportSetup,
+        bvh: &SceneBvh,
+        tile: u32,
+    ) -> Result<Self, GpuError> {
+        let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &trace_constants(setup))?;
+        let stride = setup.bins as u64 + 1;
+        let geometry = GeometryTexture::new(ctx, bvh)?;
+        let materials = storage(ctx, "materials", &setup.materials, 1);
+        let lights = storage(ctx, "lights", &setup.lights, 1);
+        let emitters = storage(ctx, "emitters", &setup.emitters, 1);
+        let histogram = scratch(ctx, "histogram", tile as u64 * stride * 8);
+        let headers = scratch(ctx, "headers", tile as u64 * 16);
+        let states = scratch(
+            ctx,
+            "trace_states",
+            tile as u64 * std::mem::size_of::<TraceState>() as u64,
+        );
+        let status = scratch(ctx, "trace_status", 8);
+        let cam = &setup.camera;
+        let params = TraceParams {
+            cam_pos: cam.position.into(),
+            width: cam.width,
+            cam_fwd: cam.forward.into(),
+            height: cam.height,
+            cam_right: cam.right.into(),
+            spp: setup.spp,
+            cam_up: cam.up.into(),
+            sampling: if setup.center_sampling { 0 } else { 1 },
+            lens_right: cam.lens_right.into(),
+            focus_distance_m: cam.focus_distance_m,
+            lens_up: cam.lens_up.into(),
+            emitter_power: setup.emitter_power,
+            tile_start: 0,
+            tile_pixels: 0,
+            bins: setup.bins,
+            bin_width_m: setup.bin_width_m,
+            origin_mode: setup.fixed_origin_quanta.is_some() as u32,
+            fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
+            light_count: setup.lights.len() as u32,
+            node_count: geometry.records,
+            seed: setup.seed,
+            sample_begin: 0,
+            sample_end: 0,
+            emitter_count: setup.emitters.len() as u32,
+            rr_start_bounce: setup.rr_start_bounce,
+            first_dispatch: 0,
+            iteration_budget: iteration_budget(ctx),
+            one: 1.0,
+            _pad: [0; 3],
+        };
+        let uniform = uniform(ctx, "trace_params", &params);
+        use Binding::{Buffer, Texture};
+        let group = bind_mixed(
+            ctx,
+            &pipeline,
+            &[
+                Buffer(&uniform),
+                Texture(&geometry.view),
+                Buffer(&materials),
+                Buffer(&lights),
+                Buffer(&emitters),
+                Buffer(&histogram),
+                Buffer(&headers),
+                Buffer(&states),
+                Buffer(&status),
+            ],
+        );
+        let bytes = geometry.bytes
+            + [
+                &uniform, &materials, &lights, &emitters, &histogram, &headers, &states, &status,
+            ]
+            .iter()
+            .map(|b| b.size())
+            .sum::<u64>();
+        Ok(Self {
+            pipeline,
+            params,
+            uniform,
+            group,
+            histogram,
+            headers,
+            states,
+            status,
+            bytes,
+            spp: setup.spp,
+        })
+    }
+
+    /// Traces every sample of pixels `tile_start .. tile_start + count`, in passes of
+    /// `samples_per_pass` samples; a pass is dispatched again until every pixel has
+    /// finished it (the shader stops early when its loop budget runs out).
+    /// `progress` receives the samples done in this tile.
+    pub fn run_tile(
+        &mut self,
+        ctx: &GpuContext,
+        tile_start: u32,
+        count: u32,
+        samples_per_pass: u32,
+        stats: &mut RenderStats,
+        progress: &mut dyn FnMut(u32),
+    ) -> Result<(), GpuError> {
+        self.params.tile_start = tile_start;
+        self.params.tile_pixels = count;
+        self.params.first_dispatch = 1;
+        let stride = self.params.bins as u64 + 1;
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        enc.clear_buffer(&self.histogram, 0, Some(count as u64 * stride * 8));
+        ctx.queue.submit([enc.finish()]);
+        let mut s = 0;
+        while s < self.spp || s == 0 {
+            self.params.sample_begin = s;
+            self.params.sample_end = (s + samples_per_pass).min(self.spp);
+            loop {
+                let t = Instant::now();
+                ctx.queue
+                    .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&self.params));
+                let mut enc = ctx.device.create_command_encoder(&Default::default());
+                enc.clear_buffer(&self.status, 0, None);
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_pipeline(&self.pipeline);
+                    pass.set_bind_group(0, &self.group, &[]);
+                    pass.dispatch_workgroups(count.div_ceil(TRACE_WORKGROUP), 1, 1);
+                }
+                ctx.queue.submit([enc.finish()]);
+                let status: Vec<u32> = read_back(ctx, &self.status, 0, 8)?;
+                stats.add("trace", t.elapsed().as_secs_f64());
+                self.params.first_dispatch = 0;
+                if status[1] != 0 {
+                    return Err(GpuError::TooLarge(format!(
+                        "a path needed more than {} loop iterations in one dispatch (BVH traversal \
+                         and bounces); lavapipe ends loops after 65535 iterations per 8 pixels, so \
+                         the result could be wrong. Reduce integrator.max_bounces or simplify the scene",
+                        self.params.iteration_budget
+                    )));
+                }
+                if status[0] == 0 {
+                    break;
+                }
+            }
+            progress(self.params.sample_end);
+            s = self.params.sample_end.max(1);
+        }
+        Ok(())
+    }
+
+    /// The accumulator states of the first `count` pixels of the tile.
+    pub fn read_states(&self, ctx: &GpuContext, count: u32) -> Result<Vec<TraceState>, GpuError> {
+        read_back(
+            ctx,
+            &self.states,
+            0,
+            count as u64 * std::mem::size_of::<TraceState>() as u64,
+        )
+    }
+}

@@ -1,0 +1,60 @@
+//! Helpers of the transport tests: run a scene on the GPU and on the CPU twin, and
+//! read histograms as energy and path-length moments.
+#![allow(dead_code)]
+
+use beatnote_bvh::SceneBvh;
+use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, render};
+use beatnote_scene::Scene;
+use beatnote_transport::TransportSetup;
+use beatnote_transport::reference::{Traced, Transient, trace};
+
+pub fn prepare(scene: &Scene) -> (TransportSetup, SceneBvh) {
+    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
+    (TransportSetup::new(scene), bvh)
+}
+
+/// GPU render keeping the histograms (default tiling unless given).
+pub fn gpu_render(ctx: &GpuContext, scene: &Scene, options: RenderOptions) -> RenderResult {
+    let (setup, bvh) = prepare(scene);
+    let sensor = scene.sensor.model().unwrap();
+    let options = RenderOptions {
+        keep_transient: true,
+        ..options
+    };
+    render(ctx, &setup, &bvh, &sensor, &options, &mut |_| {}).unwrap()
+}
+
+pub fn cpu_trace(scene: &Scene) -> Traced {
+    let (setup, bvh) = prepare(scene);
+    let n = setup.camera.width * setup.camera.height;
+    trace(&bvh, &setup, 0, n)
+}
+
+/// Σw and Σw·L (absolute path, f64) of one pixel's histogram.
+pub fn moments(tr: &Transient, local: usize) -> (f64, f64, f64) {
+    let h = tr.pixel_bins(local);
+    let o = tr.headers[local].origin_quanta as f64 / 1_048_576.0;
+    let (mut w, mut wl, mut wl2) = (0.0, 0.0, 0.0);
+    for (b, &[bw, bm]) in h.iter().enumerate() {
+        if bw == 0.0 {
+            continue;
+        }
+        let l = o + b as f64 * tr.bin_width_m as f64 + bm as f64 / bw as f64;
+        w += bw as f64;
+        wl += bw as f64 * l;
+        wl2 += bw as f64 * l * l;
+    }
+    (w, wl, wl2)
+}
+
+/// Σ over all pixels of (Σw, Σw·L, Σw·L²).
+pub fn image_moments(tr: &Transient) -> (f64, f64, f64) {
+    let mut acc = (0.0, 0.0, 0.0);
+    for i in 0..tr.headers.len() {
+        let (w, wl, wl2) = moments(tr, i);
+        acc.0 += w;
+        acc.1 += wl;
+        acc.2 += wl2;
+    }
+    acc
+}

@@ -1,0 +1,90 @@
+//! Counter-based randomness keyed by (seed, pixel, sample, bounce): a global-illumination
+//! render does not change a bit with the tile size, the samples per pass or where the
+//! device splits a pass; the same seed gives the same histograms, another seed others.
+
+mod common;
+mod transport_common;
+
+use beatnote_gpu::RenderOptions;
+use beatnote_scene::{Lens, Material, MaterialKind, Scene};
+use beatnote_transport::test_scenes;
+use transport_common::*;
+
+/// Cornell box with a glossy floor, a mirror block, an emissive patch and a thin lens:
+/// every code path of the path tracer.
+fn gi_scene() -> Scene {
+    let mut s = test_scenes::cornell_box(12, 10, 7, 4);
+    s.materials[0] = Material {
+        kind: MaterialKind::Ggx,
+        roughness: 0.5,
+        ..Material::lambertian(0.8)
+    };
+    s.materials[3].kind = MaterialKind::Mirror;
+    let v = glam::Vec3::new;
+    test_scenes::add_mesh(
+        &mut s,
+        test_scenes::quad(
+            v(-0.3, 0.99, -3.3),
+            v(0.3, 0.99, -3.3),
+            v(0.3, 0.99, -3.9),
+            v(-0.3, 0.99, -3.9),
+        ),
+        Material {
+            emission_w_m2_sr: 5.0,
+            ..Material::lambertian(0.0)
+        },
+    );
+    s.camera.lens = Lens::ThinLens {
+        aperture_diameter_m: 0.05,
+        focus_distance_m: 3.5,
+    };
+    s.integrator.rr_start_bounce = 2;
+    s.film.temporal_bins = 700;
+    s
+}
+
+fn bits(out: &beatnote_gpu::RenderResult) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+    let tr = out.transient.as_ref().unwrap();
+    (
+        bytemuck::cast_slice(&tr.histogram).to_vec(),
+        bytemuck::cast_slice(&tr.headers).to_vec(),
+        bytemuck::cast_slice(&out.pixels).to_vec(),
+    )
+}
+
+#[test]
+fn gi_render_is_independent_of_tiling_and_batching() {
+    let ctx = common::gpu();
+    let scene = gi_scene();
+    let whole = gpu_render(&ctx, &scene, RenderOptions::default());
+    let reference = bits(&whole);
+    for (tile, pass) in [(64, 1), (64 * 3, 2), (128, 5)] {
+        let split = gpu_render(
+            &ctx,
+            &scene,
+            RenderOptions {
+                tile_pixels: Some(tile),
+                samples_per_pass: Some(pass),
+                ..Default::default()
+            },
+        );
+        assert!(split.stats.tiles > 1 || tile >= 120);
+        assert!(
+            bits(&split) == reference,
+            "tile {tile}, pass {pass} changed the output"
+        );
+        assert_eq!(split.steady, whole.steady);
+    }
+}
+
+#[test]
+fn same_seed_same_bits_other_seed_other_paths() {
+    let ctx = common::gpu();
+    let mut scene = gi_scene();
+    let a = bits(&gpu_render(&ctx, &scene, RenderOptions::default()));
+    let b = bits(&gpu_render(&ctx, &scene, RenderOptions::default()));
+    assert!(a == b, "the same seed must reproduce the render exactly");
+    scene.seed = 2;
+    let c = bits(&gpu_render(&ctx, &scene, RenderOptions::default()));
+    assert!(a.0 != c.0, "another seed must draw other paths");
+}

@@ -1,0 +1,112 @@
+//! The GPU tracer against its CPU twin (beatnote_transport::reference) on scenes that
+//! exercise every part of the transport: global illumination with Lambertian, mirror and
+//! GGX surfaces, a spot light, an emissive area light (MIS), Russian roulette and a thin
+//! lens. Both twins draw the same random numbers and do the same f32 arithmetic, so
+//! their paths coincide; where rounding sends a GPU path elsewhere (rare), the pixel
+//! differs, so the image totals are compared tightly and pixels loosely.
+
+mod common;
+mod transport_common;
+
+use beatnote_gpu::RenderOptions;
+use beatnote_scene::{Lens, Light, Material, MaterialKind, Scene};
+use beatnote_transport::test_scenes;
+use glam::DVec3;
+use transport_common::*;
+
+fn compare(scene: &Scene, label: &str) {
+    let ctx = common::gpu();
+    let gpu = gpu_render(&ctx, scene, RenderOptions::default());
+    let cpu = cpu_trace(scene);
+    let g = gpu.transient.as_ref().unwrap();
+    let c = &cpu.transient;
+    let (gw, gl, _) = image_moments(g);
+    let (cw, cl, _) = image_moments(c);
+    eprintln!(
+        "{label}: energy GPU {gw:.6e} CPU {cw:.6e}; mean path {:.6} vs {:.6}; rays {} vs {}",
+        gl / gw,
+        cl / cw,
+        gpu.stats.rays,
+        cpu.rays
+    );
+    assert!(gw > 0.0);
+    assert!((gw - cw).abs() <= 1e-4 * cw, "{label}: energy {gw} vs {cw}");
+    assert!(
+        (gl / gw - cl / cw).abs() <= 1e-5 * (cl / cw),
+        "{label}: mean path"
+    );
+    let rays = (gpu.stats.rays as f64 - cpu.rays as f64).abs() / cpu.rays as f64;
+    assert!(
+        rays < 1e-3,
+        "{label}: rays {} vs {}",
+        gpu.stats.rays,
+        cpu.rays
+    );
+    let n = g.headers.len();
+    let mut differ = 0;
+    for i in 0..n {
+        let (a, la, _) = moments(g, i);
+        let (b, lb, _) = moments(c, i);
+        assert_eq!(
+            a == 0.0,
+            b == 0.0,
+            "{label}: pixel {i} lit on one twin only"
+        );
+        if b > 0.0 && ((a - b).abs() > 1e-4 * b || (la / a - lb / b).abs() > 1e-5 * (lb / b)) {
+            differ += 1;
+        }
+        // The steady accumulators agree as well as the histograms do.
+        let (sg, sc) = (gpu.steady.as_ref().unwrap()[i] as f64, cpu.steady[i] as f64);
+        assert!((sg - a).abs() <= 1e-5 * a.max(1e-30) && (sc - b).abs() <= 1e-5 * b.max(1e-30));
+    }
+    assert!(differ * 50 <= n, "{label}: {differ} of {n} pixels differ");
+}
+
+#[test]
+fn direct_light_cornell_box_matches_the_twin() {
+    compare(&test_scenes::cornell_box(16, 16, 8, 1), "direct");
+}
+
+#[test]
+fn path_traced_cornell_box_matches_the_twin() {
+    let mut s = test_scenes::cornell_box(16, 16, 8, 4);
+    s.integrator.rr_start_bounce = 2;
+    compare(&s, "4 bounces, roulette");
+}
+
+#[test]
+fn every_material_light_and_lens_matches_the_twin() {
+    let mut s = test_scenes::cornell_box(16, 12, 6, 3);
+    s.materials[0] = Material {
+        kind: MaterialKind::Ggx,
+        roughness: 0.35,
+        ..Material::lambertian(0.9)
+    };
+    s.materials[3].kind = MaterialKind::Mirror;
+    let v = glam::Vec3::new;
+    test_scenes::add_mesh(
+        &mut s,
+        test_scenes::quad(
+            v(-0.3, 0.99, -3.3),
+            v(0.3, 0.99, -3.3),
+            v(0.3, 0.99, -3.9),
+            v(-0.3, 0.99, -3.9),
+        ),
+        Material {
+            emission_w_m2_sr: 4.0,
+            ..Material::lambertian(0.2)
+        },
+    );
+    s.lights.push(Light::Spot {
+        position_m: DVec3::new(0.5, 0.5, -2.6),
+        direction: DVec3::new(-0.3, -1.0, -0.6).normalize(),
+        power_w: 2.0,
+        cutoff_angle_deg: 35.0,
+        beam_width_deg: 20.0,
+    });
+    s.camera.lens = Lens::ThinLens {
+        aperture_diameter_m: 0.08,
+        focus_distance_m: 3.2,
+    };
+    compare(&s, "ggx + mirror + spot + area light + thin lens");
+}
