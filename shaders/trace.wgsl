@@ -461,66 +461,90 @@ fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) {
     next_event(pixel, s, 0u, make_vertex(hit, ray.dir), t0, 0.0, 1.0 / f32(params.spp));
 }
 
-fn trace_path_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) {
+// The path in flight (path tracing): one vertex per step of main's loop, and a new
+// sample starts as soon as the previous path ends, so the lanes of a SIMD batch stay
+// busy whatever the lengths of their paths (path regeneration). Per pixel, samples and
+// their vertices still run in order: the results are those of a loop per sample.
+struct Path {
+    alive: bool,
+    s: u32,
+    v: u32,
+    origin: vec3<f32>,
+    dir: vec3<f32>,
+    path_offset_m: f32,
+    beta: f32,
+    t0: f32,
+    tail: f32,
+    prev_pdf: f32,
+    prev_specular: bool,
+}
+
+var<private> path: Path;
+
+fn path_start(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) {
     let ray = camera_sample(pixel, xy, s, rotation);
+    path = Path(true, s, 0u, ray.origin, ray.dir, ray.path_offset_m, 1.0, 0.0, 0.0, 0.0, true);
+}
+
+// Vertex `path.v` of the path in flight; clears `path.alive` when the path ends.
+fn path_step(pixel: u32) {
     let inv_spp = 1.0 / f32(params.spp);
-    var origin = ray.origin;
-    var dir = ray.dir;
-    var beta = 1.0;
-    var t0 = 0.0;
-    var tail = 0.0;
-    var prev_pdf = 0.0;
-    var prev_specular = true;
-    for (var v = 0u; v <= MAX_BOUNCES; v++) {
-        loop_iterations += 1u;
-        st.rays += 1u;
-        let hit = closest_surface(origin, dir);
-        if !hit.hit {
-            break;
-        }
-        if v == 0u {
-            t0 = hit.t_m + ray.path_offset_m;
-        } else {
-            tail += hit.t_m;
-        }
-        let x = make_vertex(hit, dir);
-        if HAS_EMITTERS && x.mat.emission_w_m2_sr > 0.0 {
-            var w = beta * x.mat.emission_w_m2_sr;
-            if !prev_specular {
-                let cos_l = -dot(x.n, dir);
-                let light_pdf = x.mat.emission_w_m2_sr / params.emitter_power * (hit.t_m * hit.t_m) / cos_l;
-                w *= power_heuristic(prev_pdf, light_pdf);
-            }
-            contribute(t0, tail, 0.0, w * inv_spp);
-        }
-        if v == MAX_BOUNCES {
-            break;
-        }
-        next_event(pixel, s, v, x, t0, tail, beta * inv_spp);
-        if v + 1u == MAX_BOUNCES && !HAS_EMITTERS {
-            break;
-        }
-        let u = random4(params.seed, pixel, s, dim_bsdf(v));
-        let bs = bsdf_sample(x.mat, x.wo, u.xy);
-        if !bs.ok {
-            break;
-        }
-        beta *= bs.weight;
-        if !(beta > 0.0) {
-            break;
-        }
-        prev_pdf = bs.pdf;
-        prev_specular = HAS_MIRROR && x.mat.kind == KIND_MIRROR;
-        if v + 1u >= params.rr_start_bounce && v + 1u < MAX_BOUNCES {
-            let q = min(beta, 1.0);
-            if u.z >= q {
-                break;
-            }
-            beta /= q;
-        }
-        dir = normalize(to_world(bs.wi, x.frame));
-        origin = x.point + x.lift;
+    let v = path.v;
+    let s = path.s;
+    path.v = v + 1u;
+    st.rays += 1u;
+    let hit = closest_surface(path.origin, path.dir);
+    if !hit.hit {
+        path.alive = false;
+        return;
     }
+    if v == 0u {
+        path.t0 = hit.t_m + path.path_offset_m;
+    } else {
+        path.tail += hit.t_m;
+    }
+    let x = make_vertex(hit, path.dir);
+    if HAS_EMITTERS && x.mat.emission_w_m2_sr > 0.0 {
+        var w = path.beta * x.mat.emission_w_m2_sr;
+        if !path.prev_specular {
+            let cos_l = -dot(x.n, path.dir);
+            let light_pdf = x.mat.emission_w_m2_sr / params.emitter_power * (hit.t_m * hit.t_m) / cos_l;
+            w *= power_heuristic(path.prev_pdf, light_pdf);
+        }
+        contribute(path.t0, path.tail, 0.0, w * inv_spp);
+    }
+    if v == MAX_BOUNCES {
+        path.alive = false;
+        return;
+    }
+    next_event(pixel, s, v, x, path.t0, path.tail, path.beta * inv_spp);
+    if v + 1u == MAX_BOUNCES && !HAS_EMITTERS {
+        path.alive = false;
+        return;
+    }
+    let u = random4(params.seed, pixel, s, dim_bsdf(v));
+    let bs = bsdf_sample(x.mat, x.wo, u.xy);
+    if !bs.ok {
+        path.alive = false;
+        return;
+    }
+    path.beta *= bs.weight;
+    if !(path.beta > 0.0) {
+        path.alive = false;
+        return;
+    }
+    path.prev_pdf = bs.pdf;
+    path.prev_specular = HAS_MIRROR && x.mat.kind == KIND_MIRROR;
+    if v + 1u >= params.rr_start_bounce && v + 1u < MAX_BOUNCES {
+        let q = min(path.beta, 1.0);
+        if u.z >= q {
+            path.alive = false;
+            return;
+        }
+        path.beta /= q;
+    }
+    path.dir = normalize(to_world(bs.wi, x.frame));
+    path.origin = x.point + x.lift;
 }
 
 // One invocation per pixel of the tile. Samples run in order from the pixel's
@@ -547,14 +571,25 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let rotation = random2(params.seed, pixel, 0u, DIM_PIXEL_ROTATION);
     let xy = pixel_xy(pixel);
     var s = st.next_sample;
-    while s < params.sample_end && loop_iterations < params.iteration_budget {
-        loop_iterations += 1u;
-        if MAX_BOUNCES == 1u && !HAS_EMITTERS {
+    if MAX_BOUNCES == 1u && !HAS_EMITTERS {
+        while s < params.sample_end && loop_iterations < params.iteration_budget {
+            loop_iterations += 1u;
             trace_direct_sample(pixel, xy, s, rotation);
-        } else {
-            trace_path_sample(pixel, xy, s, rotation);
+            s += 1u;
         }
-        s += 1u;
+    } else {
+        path.alive = false;
+        loop {
+            if !path.alive {
+                if s >= params.sample_end || loop_iterations >= params.iteration_budget {
+                    break;
+                }
+                path_start(pixel, xy, s, rotation);
+                s += 1u;
+            }
+            loop_iterations += 1u;
+            path_step(pixel);
+        }
     }
     st.next_sample = s;
     if s < params.sample_end {

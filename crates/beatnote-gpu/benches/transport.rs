@@ -10,7 +10,11 @@
 //!
 //! Peak memory is the process's peak resident set (VmHWM, reset before each case via
 //! /proc/self/clear_refs): with lavapipe the "device" buffers live in host memory, so it
-//! covers them; the device bytes the tracer allocated are printed too.
+//! covers them; the device bytes the tracer allocated are printed too. "trace" paths/s is
+//! the trace stage alone (what a transient renderer such as mitransient does); "total"
+//! adds modulation and decode. On a shared machine, CPU seconds (all of lavapipe's
+//! threads run in this process) and the 1-minute load are printed too: paths per CPU-s ×
+//! the core count is what an idle machine reaches.
 
 use std::time::Instant;
 
@@ -101,7 +105,7 @@ fn run(ctx: &GpuContext, case: &Case) {
         .collect();
     println!(
         "{:<28} {:>4}x{:<4} {:>5} spp {:>2} bnc {:>5} bins {:>8} tris | trace {:>7.3}s {:>9.3e} paths/s {:>9.3e} rays/s | \
-         total {:>7.3}s {:>9.3e} paths/s, {:.2} CPU-s | peak RSS {:>7.1} MiB, trace buffers {:>7.1} MiB, {} tile(s) of {} px | bvh {:.3}s, {}",
+         total {:>7.3}s {:>9.3e} paths/s, {:.2} CPU-s = {:.3e} paths per CPU-s | load {} | peak RSS {:>7.1} MiB, trace buffers {:>7.1} MiB, {} tile(s) of {} px | bvh {:.3}s, {}",
         case.name,
         setup.camera.width,
         setup.camera.height,
@@ -115,6 +119,11 @@ fn run(ctx: &GpuContext, case: &Case) {
         total_s,
         st.paths as f64 / total_s,
         cpu_s,
+        st.paths as f64 / cpu_s.max(1e-9),
+        std::fs::read_to_string("/proc/loadavg")
+            .ok()
+            .and_then(|l| l.split_whitespace().next().map(str::to_owned))
+            .unwrap_or_default(),
         vm_hwm_bytes() as f64 / (1 << 20) as f64,
         st.trace_device_bytes as f64 / (1 << 20) as f64,
         st.tiles,

@@ -313,13 +313,13 @@ impl Context<'_> {
             message.push_str(&format!("; did you mean `{suggestion}`?"));
             // `fov_rad` for `fov_deg`: the value needs converting, not just the key.
             let unknown_unit = unit_of(message.split('`').nth(1).unwrap_or(""));
-            if let (Some(want), Some(given)) = (unit_of(&suggestion), unknown_unit) {
-                if want != given {
-                    message.push_str(&format!(
-                        " (units are part of the key: `{suggestion}` is in {want}, not {given}; \
-                         convert the value)"
-                    ));
-                }
+            if let (Some(want), Some(given)) = (unit_of(&suggestion), unknown_unit)
+                && want != given
+            {
+                message.push_str(&format!(
+                    " (units are part of the key: `{suggestion}` is in {want}, not {given}; \
+                     convert the value)"
+                ));
             }
         }
         if let Some(hint) = type_hint(&field, &message) {

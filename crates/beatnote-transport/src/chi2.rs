@@ -41,7 +41,7 @@ impl Chi2Test {
 
     fn cell(&self, w: Vec3) -> Option<usize> {
         let w = w.as_dvec3().normalize();
-        if !(w.z >= 0.0) {
+        if w.z.is_nan() || w.z < 0.0 {
             return None;
         }
         let theta = w.z.clamp(-1.0, 1.0).acos();

@@ -370,7 +370,7 @@ fn trace_sample(bvh: &SceneBvh, setup: &TransportSetup, pixel: u32, s: u32, px: 
             break;
         };
         beta *= bs.weight;
-        if !(beta > 0.0) {
+        if beta.is_nan() || beta <= 0.0 {
             break;
         }
         prev_pdf = bs.pdf;
