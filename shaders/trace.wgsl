@@ -11,9 +11,10 @@
 // before the middle of an indirect path is added, and a direct path is exactly what the
 // direct-light tracer computed.
 //
-// Consecutive contributions to the same bin are summed in registers (Kahan) and written
-// once; that pending sum lives in `states` between sample passes, so the output does not
-// depend on how samples are batched.
+// Contributions are summed in registers (two Kahan-summed pending bins, slot = bin
+// parity) and a bin is written only when a contribution lands elsewhere; the pending
+// sums live in `states` between dispatches, so the output does not depend on how
+// samples are batched or where a dispatch stops.
 // CPU twin: crates/beatnote-transport/src/reference.rs.
 // Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl.
 

@@ -17,7 +17,7 @@ targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(scene obj gltf)
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 export RUSTC_BOOTSTRAP=1
-cargo fuzz build -O "${targets[@]/#/}" 2>/dev/null || cargo fuzz build -O
+cargo fuzz build -O
 for target in "${targets[@]}"; do
   case "$target" in
     scene) seeds=(tests/bad_inputs/scene scenes) ;;

@@ -268,10 +268,31 @@ pub fn check_memory(
     if need <= limit {
         return Ok(());
     }
-    // Everything but the per-pixel parts is small: scale the resolution to fit.
-    let per_pixel = need as f64 / plan.output_pixels.max(1) as f64;
-    let max_pixels = (limit as f64 / per_pixel) as u64;
+    // The per-tile device buffers stay the same size as the image shrinks, unless the
+    // tile is the whole image; everything else scales with the pixel count.
+    let tile_parts: u64 = if limits.unified_memory && (plan.tile_pixels as u64) < plan.output_pixels
+    {
+        estimate
+            .device
+            .iter()
+            .filter(|(name, _)| matches!(*name, "histograms" | "trace state" | "frames"))
+            .map(|(_, b)| b)
+            .sum()
+    } else {
+        0
+    };
+    let per_pixel = (need - tile_parts) as f64 / plan.output_pixels.max(1) as f64;
+    let max_pixels = (limit.saturating_sub(tile_parts) as f64 / per_pixel) as u64;
     let (w, h) = fitting_resolution(plan.width, plan.height, max_pixels);
+    let tile_hint = if tile_parts > limit / 2 {
+        let tile = (plan.tile_pixels as u64 * (limit / 4) / tile_parts.max(1)).max(64) / 64 * 64;
+        format!(
+            ", pass --tile-pixels {tile} (the tiles' buffers alone are {})",
+            Bytes(tile_parts)
+        )
+    } else {
+        String::new()
+    };
     let what = if limits.unified_memory {
         "memory (host and device: on a CPU adapter device memory is host memory)"
     } else {
@@ -291,7 +312,7 @@ pub fn check_memory(
     };
     Err(format!(
         "a {}×{} render needs ≈ {} of {what}, more than {limit_text}: {estimate}. \
-         Reduce camera.resolution (≈ [{w}, {h}] would fit){frames_hint}, or render in \
+         Reduce camera.resolution (≈ [{w}, {h}] would fit){tile_hint}{frames_hint}, or render in \
          parts with --shard I/N",
         plan.width,
         plan.height,
@@ -466,6 +487,13 @@ mod tests {
         );
         assert!(msg.contains("decoded image 128.0 MiB"), "{msg}");
         assert!(msg.contains("would fit"), "{msg}");
+        // Tiles smaller than the image keep their size: a limit below them asks for
+        // smaller tiles.
+        let mut tiled = plan(2048, 2048, 4096);
+        tiled.tile_pixels = 4096;
+        let e = estimate(&tiled);
+        let msg = check_memory(&tiled, &LAVAPIPE, &e, 200 << 20, LimitSource::Flag).unwrap_err();
+        assert!(msg.contains(", pass --tile-pixels "), "{msg}");
         // A discrete GPU's memory is not host memory.
         let gpu = DeviceLimits {
             unified_memory: false,

@@ -53,8 +53,19 @@ pub fn prototype(beat_hz: f64, attenuation_db: f64) -> SensorConfig {
     cfg
 }
 
-/// Decoded paths (m) of `samples` consecutive measurements of one pixel.
+/// Decoded paths (m) of `samples` back-to-back measurements of one pixel.
 pub fn decoded_series(cfg: &SensorConfig, samples: usize, seed: u64) -> Result<Vec<(f64, f64)>> {
+    decoded_series_every(cfg, samples, seed, None)
+}
+
+/// As [`decoded_series`], one measurement every `interval_s` (None: back to back),
+/// as (start time s, decoded path m).
+pub fn decoded_series_every(
+    cfg: &SensorConfig,
+    samples: usize,
+    seed: u64,
+    interval_s: Option<f64>,
+) -> Result<Vec<(f64, f64)>> {
     let ms = cfg.measurements().map_err(|e| anyhow::anyhow!("{e}"))?;
     let model = cfg.model_seeded(seed).map_err(|e| anyhow::anyhow!("{e}"))?;
     let m = &ms[0];
@@ -80,7 +91,7 @@ pub fn decoded_series(cfg: &SensorConfig, samples: usize, seed: u64) -> Result<V
     let seed_words = beatnote_sensor::random::seed_words(seed);
     let mut out = Vec::with_capacity(samples);
     for s in 0..samples {
-        let t0 = s as f64 * duration;
+        let t0 = s as f64 * interval_s.unwrap_or(duration).max(duration);
         // Vibration is not synchronised with the camera: a fresh phase per sample.
         let vib_phase = beatnote_sensor::random::to_unit(
             beatnote_sensor::random::pcg4d([s as u32, 0, 0x76, seed_words[0]])[0],
@@ -147,12 +158,12 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
     let mut cfg = prototype(10.0, 0.0);
     cfg.drift = Some(DriftConfig {
         phase_jitter_rad: JITTER_RAD,
-        frequency_wander_hz: 2e-5,
+        frequency_wander_hz: 4.3e-6,
         frequency_wander_period_s: 600.0,
         ..Default::default()
     });
-    let n10 = (600.0 / 1.0) as usize; // one sample per second over 10 minutes
-    let long = decoded_series(&cfg, n10, 2)?;
+    // One sample every 2 s over 10 minutes.
+    let long = decoded_series_every(&cfg, 300, 2, Some(2.0))?;
     let pl = range_precision_m(&long);
     write_csv(
         dir,
@@ -165,7 +176,7 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
     )?;
     let _ = writeln!(
         md,
-        "| Fig. 9 middle | 10 min with a 2e-5 Hz, 600 s frequency wander per element | precision {:.2} µm over the window (paper: 13.9 µm) |",
+        "| Fig. 9 middle | 10 min with a 4.3e-6 Hz, 600 s frequency wander per element | precision {:.2} µm over the window (paper: 13.9 µm) |",
         um(pl)
     );
     // Fig. 10 left: attenuation.

@@ -2,7 +2,9 @@
 //! exact, shot noise takes over under strong attenuation, the precision scales with
 //! the jitter floor, and drift over minutes costs precision.
 
-use beatnote_cli::experiments::{decoded_series, prototype, range_precision_m, run};
+use beatnote_cli::experiments::{
+    decoded_series, decoded_series_every, prototype, range_precision_m, run,
+};
 
 #[test]
 fn experiments_reproduce_the_trends() {
@@ -28,6 +30,11 @@ fn experiments_reproduce_the_trends() {
     // Drift: a slow wander over 10 minutes is worse than the short-term precision.
     let mut cfg = prototype(10.0, 0.0);
     cfg.drift.as_mut().unwrap().frequency_wander_hz = 2e-5;
-    let long = range_precision_m(&decoded_series(&cfg, 600, 8).unwrap());
+    let series = decoded_series_every(&cfg, 300, 8, Some(2.0)).unwrap();
+    assert!(
+        (series.last().unwrap().0 - 598.0).abs() < 1e-9,
+        "spans 10 minutes"
+    );
+    let long = range_precision_m(&series);
     assert!(long > 2.0 * p0, "drift {long} vs {p0}");
 }

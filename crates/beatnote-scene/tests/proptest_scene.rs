@@ -247,7 +247,11 @@ fn check_error(text: &str, error: &SceneError) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1024, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 1024,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn mutated_scenes_load_or_fail_with_a_location(edits in prop::collection::vec(edit(), 1..4)) {

@@ -45,7 +45,11 @@ fn waveform() -> impl Strategy<Value = Waveform> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 4096,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     /// One frequency: any path in [2·range_min, 2·range_min + λ) decodes to itself.
     #[test]

@@ -11,6 +11,7 @@
 //! EXR), at the file's resolution or half of it (`quick`). The scene files share one
 //! photon budget with shot noise, so the cameras compare at equal light.
 
+pub mod experiments;
 pub mod measure;
 pub mod plot;
 
@@ -217,6 +218,10 @@ pub fn make_figures(
     let md = opts.out.join("measurements.md");
     crate::write_atomic(&md, report.measurements.as_bytes())?;
     report.files.push(md);
+    let samples = if opts.quick { 40 } else { 200 };
+    report.files.push(experiments::experiments_figure(
+        &opts.out, &opts.work, samples,
+    )?);
     report.seconds = start.elapsed().as_secs_f64();
     Ok(report)
 }
