@@ -334,6 +334,21 @@ fn measurement_buffers(
         .collect()
 }
 
+/// llvmpipe silently ends any shader loop after 65535 iterations per invocation (found
+/// by the 2²⁰-sample tracer test). The modulation loops over lines × (bins + 1) per
+/// pixel, so refuse, with the fix, what would be cut short instead of decoding garbage.
+fn check_modulate_loop(ctx: &GpuContext, sensor: &SensorModel, bins: u32) -> Result<(), GpuError> {
+    let lines = sensor.tables.iter().map(|t| t.lines()).max().unwrap_or(0) as u64;
+    let iterations = lines * (bins as u64 + 1);
+    if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu && iterations > 65_000 {
+        return Err(GpuError::TooLarge(format!(
+            "the modulation stage would loop {iterations} times per pixel ({lines} spectral lines × {} bins), past              the 65535 iterations a software Vulkan driver runs per invocation; lower film.temporal_bins or              sensor.harmonics (fewer lines), or render on a hardware GPU",
+            bins + 1
+        )));
+    }
+    Ok(())
+}
+
 /// Whole and fractional parts of a window start measured in wavelengths.
 fn window_parts(window_start_m: f64, wavelength_m: f64) -> (i32, f32) {
     let w = window_start_m / wavelength_m;
@@ -471,6 +486,7 @@ pub fn render(
         "decoded",
         range.end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
+    check_modulate_loop(ctx, sensor, setup.bins)?;
     let measurements = measurement_buffers(ctx, sensor, setup.bin_width_m);
     let mod_uniforms: Vec<(wgpu::Buffer, wgpu::BindGroup)> = measurements
         .iter()
@@ -654,6 +670,7 @@ pub fn modulate_and_decode(
         "decoded",
         count as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
+    check_modulate_loop(ctx, sensor, transient.bins)?;
     let measurements = measurement_buffers(ctx, sensor, transient.bin_width_m);
     for m in &measurements {
         let p = ModulateParams {
