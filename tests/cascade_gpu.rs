@@ -10,38 +10,9 @@ use beatnote_scene::PixelSampling;
 use beatnote_sensor::config::{SensorConfig, Unwrap, Waveform};
 use beatnote_sensor::decode::{PixelHistogram, decode, frames, unwrap};
 use beatnote_sensor::frames::SensorModel;
-use beatnote_sensor::phase::{C_M_PER_S, PATH_QUANTUM_M};
+use beatnote_sensor::phase::C_M_PER_S;
+use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
-use beatnote_transport::{PixelHeader, TransportSetup, origin_quanta_below};
-
-const BIN_M: f32 = 1e-3;
-const BINS: u32 = 16;
-
-/// One pixel per path: a single return of weight 1 placed exactly (origin 2 bins below).
-fn single_paths(paths: &[f64]) -> Transient {
-    let stride = BINS as usize + 1;
-    let mut headers = Vec::new();
-    let mut histogram = vec![[0.0f32; 2]; stride * paths.len()];
-    for (i, &l) in paths.iter().enumerate() {
-        let origin_quanta = origin_quanta_below((l - 2.0 * BIN_M as f64) as f32);
-        let rel = l - origin_quanta as f64 * PATH_QUANTUM_M;
-        let b = (rel / BIN_M as f64).floor() as usize;
-        histogram[i * stride + b] = [1.0, (rel - b as f64 * BIN_M as f64) as f32];
-        headers.push(PixelHeader {
-            origin_quanta,
-            truth_depth_m: -1.0,
-            overflow_samples: 0,
-            lit_samples: 1,
-        });
-    }
-    Transient {
-        first_pixel: 0,
-        headers,
-        histogram,
-        bins: BINS,
-        bin_width_m: BIN_M,
-    }
-}
 
 fn reference(model: &SensorModel, tr: &Transient, i: usize) -> beatnote_sensor::decode::Unwrapped {
     let h = PixelHistogram {
@@ -63,7 +34,7 @@ fn run(model: &SensorModel, paths: &[f64]) -> (Transient, Vec<DecodedPixel>) {
     // The camera only maps path to planar depth here; one row of pixels.
     let scene = common::plane_scene(1.0, n, 1, 1, PixelSampling::Center);
     let setup = TransportSetup::new(&scene);
-    let tr = single_paths(paths);
+    let tr = common::single_paths(paths);
     let (pixels, _) = modulate_and_decode(&ctx, &setup, &tr, model).unwrap();
     (tr, pixels)
 }

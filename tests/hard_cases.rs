@@ -11,9 +11,9 @@ use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::config::{SensorConfig, Waveform};
 use beatnote_sensor::decode::{PixelHistogram, decode, frames, unwrap};
 use beatnote_sensor::frames::SensorModel;
-use beatnote_sensor::phase::{C_M_PER_S, PATH_QUANTUM_M};
+use beatnote_sensor::phase::C_M_PER_S;
+use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
-use beatnote_transport::{PixelHeader, TransportSetup, origin_quanta_below};
 use glam::Vec3;
 
 fn render_scene(scene: &Scene) -> Vec<DecodedPixel> {
@@ -32,36 +32,9 @@ fn render_scene(scene: &Scene) -> Vec<DecodedPixel> {
     .pixels
 }
 
-/// One pixel per path, a single unit return placed exactly.
-fn single_paths(paths: &[f64]) -> Transient {
-    let bins = 16u32;
-    let stride = bins as usize + 1;
-    let mut headers = Vec::new();
-    let mut histogram = vec![[0.0f32; 2]; stride * paths.len()];
-    for (i, &l) in paths.iter().enumerate() {
-        let origin_quanta = origin_quanta_below((l - 2e-3) as f32);
-        let rel = l - origin_quanta as f64 * PATH_QUANTUM_M;
-        let b = (rel / 1e-3) as usize;
-        histogram[i * stride + b] = [1.0, (rel - b as f64 * 1e-3f32 as f64) as f32];
-        headers.push(PixelHeader {
-            origin_quanta,
-            truth_depth_m: -1.0,
-            overflow_samples: 0,
-            lit_samples: 1,
-        });
-    }
-    Transient {
-        first_pixel: 0,
-        headers,
-        histogram,
-        bins,
-        bin_width_m: 1e-3,
-    }
-}
-
 fn decode_on_gpu(model: &SensorModel, paths: &[f64]) -> (Transient, Vec<DecodedPixel>) {
     let scene = common::plane_scene(1.0, paths.len() as u32, 1, 1, PixelSampling::Center);
-    let tr = single_paths(paths);
+    let tr = common::single_paths(paths);
     let (px, _) =
         modulate_and_decode(&common::gpu(), &TransportSetup::new(&scene), &tr, model).unwrap();
     (tr, px)

@@ -6,4 +6,5 @@ cd "$(dirname "$0")/.."
 tools/setup.sh
 # Generate (once, optimised) the cached meshes the scene tests load; see tools/README.md.
 cargo run --release -q -p beatnote-tools --no-default-features -- ensure >/dev/null
-cargo test --workspace --all-targets "$@"
+# Not --all-targets: that would also run the transport benchmark (minutes on lavapipe).
+cargo test --workspace "$@"

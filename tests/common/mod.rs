@@ -69,3 +69,33 @@ pub fn plane_scene(d: f64, width: u32, height: u32, spp: u32, sampling: PixelSam
         },
     }
 }
+
+/// One pixel per path: a single return of weight 1 placed exactly (origin 2 mm below),
+/// in 16 bins of 1 mm — input for the modulation and decode stages alone.
+pub fn single_paths(paths: &[f64]) -> beatnote_transport::reference::Transient {
+    use beatnote_sensor::phase::PATH_QUANTUM_M;
+    use beatnote_transport::{PixelHeader, origin_quanta_below};
+    let bins = 16u32;
+    let stride = bins as usize + 1;
+    let mut headers = Vec::new();
+    let mut histogram = vec![[0.0f32; 2]; stride * paths.len()];
+    for (i, &l) in paths.iter().enumerate() {
+        let origin_quanta = origin_quanta_below((l - 2e-3) as f32);
+        let rel = l - origin_quanta as f64 * PATH_QUANTUM_M;
+        let b = (rel / 1e-3) as usize;
+        histogram[i * stride + b] = [1.0, (rel - b as f64 * 1e-3f32 as f64) as f32];
+        headers.push(PixelHeader {
+            origin_quanta,
+            truth_depth_m: -1.0,
+            overflow_samples: 0,
+            lit_samples: 1,
+        });
+    }
+    beatnote_transport::reference::Transient {
+        first_pixel: 0,
+        headers,
+        histogram,
+        bins,
+        bin_width_m: 1e-3,
+    }
+}
