@@ -53,6 +53,16 @@ pub fn prototype(beat_hz: f64, attenuation_db: f64) -> SensorConfig {
     cfg
 }
 
+/// A histogram (origin quanta, 1 mm bins) holding one return of unit weight at `path_m`.
+fn one_return(path_m: f64) -> (u32, Vec<[f32; 2]>) {
+    let origin_quanta = ((path_m - 2e-3) / PATH_QUANTUM_M) as u32;
+    let rel = path_m - origin_quanta as f64 * PATH_QUANTUM_M;
+    let mut bins = vec![[0.0f32; 2]; 8];
+    let b = (rel / 1e-3) as usize;
+    bins[b] = [1.0, (rel - b as f64 * 1e-3f32 as f64) as f32];
+    (origin_quanta, bins)
+}
+
 /// Decoded paths (m) of `samples` back-to-back measurements of one pixel.
 pub fn decoded_series(cfg: &SensorConfig, samples: usize, seed: u64) -> Result<Vec<(f64, f64)>> {
     decoded_series_every(cfg, samples, seed, None)
@@ -78,11 +88,7 @@ pub fn decoded_series_every(
         .map(|d| DriftProcess::new(d, elements, seed));
     let duration = m.frames.len() as f64 / m.frame_rate_hz.unwrap_or(1.0 / m.frames[0].exposure_s);
     // One return of unit weight at PATH_M.
-    let origin_quanta = ((PATH_M - 2e-3) / PATH_QUANTUM_M) as u32;
-    let rel = PATH_M - origin_quanta as f64 * PATH_QUANTUM_M;
-    let mut bins = vec![[0.0f32; 2]; 8];
-    let b = (rel / 1e-3) as usize;
-    bins[b] = [1.0, (rel - b as f64 * 1e-3f32 as f64) as f32];
+    let (origin_quanta, bins) = one_return(PATH_M);
     let h = PixelHistogram {
         origin_quanta,
         bin_width_m: 1e-3,
@@ -299,11 +305,7 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
 fn decode_delay(cfg: &SensorConfig, delay_m: f64) -> Result<f64> {
     let model = cfg.model().map_err(|e| anyhow::anyhow!("{e}"))?;
     let l = PATH_M + delay_m;
-    let origin_quanta = ((l - 2e-3) / PATH_QUANTUM_M) as u32;
-    let rel = l - origin_quanta as f64 * PATH_QUANTUM_M;
-    let mut bins = vec![[0.0f32; 2]; 8];
-    let b = (rel / 1e-3) as usize;
-    bins[b] = [1.0, (rel - b as f64 * 1e-3f32 as f64) as f32];
+    let (origin_quanta, bins) = one_return(l);
     let h = PixelHistogram {
         origin_quanta,
         bin_width_m: 1e-3,
