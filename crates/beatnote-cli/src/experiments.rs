@@ -19,7 +19,7 @@ use beatnote_sensor::phase::{C_M_PER_S, PATH_QUANTUM_M};
 /// The target: one return at this optical path (a 1 m stand-off, as in the prototype).
 const PATH_M: f64 = 2.0;
 
-/// Chosen, not predicted: ~2e8 e⁻ of DC per frame (shot noise alone would give well
+/// Chosen, not predicted: 3.0e11 e⁻ per frame (printed in experiments.md; shot noise alone would give well
 /// under 1 µm), 20 e⁻ read noise, and 7e-4 rad rms of phase jitter per element and
 /// frame — the floor that puts the prototype near the paper's 2.8 µm and keeps the
 /// precision flat under attenuation until shot noise takes over (paper Fig. 10 left).
@@ -126,6 +126,31 @@ pub fn range_precision_m(series: &[(f64, f64)]) -> f64 {
     (series.iter().map(|s| (s.1 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / 2.0
 }
 
+/// A decoded series as (time, range = path / 2) rows.
+fn write_range_series(dir: &Path, name: &str, series: &[(f64, f64)]) -> Result<()> {
+    let rows: Vec<Vec<f64>> = series.iter().map(|s| vec![s.0, s.1 / 2.0]).collect();
+    write_csv(dir, name, "time_s,decoded_range_m", &rows)
+}
+
+/// Mean noise-free electrons per frame of the single return (signal plus offsets).
+pub fn dc_electrons_per_frame(cfg: &SensorConfig) -> Result<f64> {
+    let model = cfg.model().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let noise = model.noise.as_ref().map(|n| n[0].clone());
+    let Some(noise) = noise else { return Ok(0.0) };
+    let (origin_quanta, bins) = one_return(PATH_M);
+    let h = PixelHistogram {
+        origin_quanta,
+        bin_width_m: 1e-3,
+        bins: &bins,
+    };
+    let f = frames(&model.tables[0], &h);
+    Ok(f.iter()
+        .zip(&noise.offset_e)
+        .map(|(x, o)| x * noise.electrons_per_unit + o)
+        .sum::<f64>()
+        / f.len() as f64)
+}
+
 fn write_csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> Result<()> {
     let mut text = format!("{header}\n");
     for r in rows {
@@ -146,15 +171,7 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
     // Fig. 9 left: precision at 3 GHz with a 10 Hz beat.
     let series = decoded_series(&prototype(10.0, 0.0), samples, 1)?;
     let p = range_precision_m(&series);
-    write_csv(
-        dir,
-        "fig9_left_samples.csv",
-        "time_s,decoded_range_m",
-        &series
-            .iter()
-            .map(|s| vec![s.0, s.1 / 2.0])
-            .collect::<Vec<_>>(),
-    )?;
+    write_range_series(dir, "fig9_left_samples.csv", &series)?;
     let _ = writeln!(
         md,
         "| Fig. 9 left | 3 GHz, 10 Hz beat, {samples} samples | range precision {:.2} µm (paper: 2.8 µm) |",
@@ -171,15 +188,7 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
     // One sample every 2 s over 10 minutes.
     let long = decoded_series_every(&cfg, 300, 2, Some(2.0))?;
     let pl = range_precision_m(&long);
-    write_csv(
-        dir,
-        "fig9_middle_drift.csv",
-        "time_s,decoded_range_m",
-        &long
-            .iter()
-            .map(|s| vec![s.0, s.1 / 2.0])
-            .collect::<Vec<_>>(),
-    )?;
+    write_range_series(dir, "fig9_middle_drift.csv", &long)?;
     let _ = writeln!(
         md,
         "| Fig. 9 middle | 10 min with a 4.3e-6 Hz, 600 s frequency wander per element | precision {:.2} µm over the window (paper: 13.9 µm) |",
@@ -293,7 +302,11 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
         "| Fig. 11 | 3.25 mm delay at 30 MHz, 3, 5, 7 GHz | {:.3}°, {:.2}°, {:.2}°, {:.2}° (paper: 27.3° at 7 GHz) |",
         rows[0][1], rows[1][1], rows[2][1], rows[3][1]
     );
-    let header = "| panel | configuration | result |\n|---|---|---|\n";
+    let header = format!(
+        "Prototype: {:.2e} e⁻ per frame (noise-free mean), {READ_NOISE_E} e⁻ read noise, {JITTER_RAD} rad jitter per element and frame.\n\n\
+         | panel | configuration | result |\n|---|---|---|\n",
+        dc_electrons_per_frame(&prototype(10.0, 0.0))?
+    );
     let text = format!("{header}{md}");
     beatnote_output::write_atomic(dir.join("experiments.md"), |w| {
         std::io::Write::write_all(w, text.as_bytes())

@@ -3,7 +3,7 @@
 //! the jitter floor, and drift over minutes costs precision.
 
 use beatnote_cli::experiments::{
-    decoded_series, decoded_series_every, prototype, range_precision_m, run,
+    dc_electrons_per_frame, decoded_series, decoded_series_every, prototype, range_precision_m, run,
 };
 
 #[test]
@@ -11,6 +11,9 @@ fn experiments_reproduce_the_trends() {
     let dir = tempfile::tempdir().unwrap();
     let summary = run(dir.path(), 40).unwrap();
     assert!(summary.contains("27.32°"), "{summary}");
+    // The photon level the README quotes (3.0e11 e⁻ per frame).
+    let e = dc_electrons_per_frame(&prototype(10.0, 0.0)).unwrap();
+    assert!((e / 3.0e11 - 1.0).abs() < 0.01, "{e:e} e⁻ per frame");
     for f in [
         "fig9_left_samples.csv",
         "fig9_middle_drift.csv",

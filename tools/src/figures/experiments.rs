@@ -183,7 +183,7 @@ pub fn experiments_figure(out: &Path, work: &Path, samples: usize) -> Result<Pat
         &panels,
         &format!(
             "One pixel through the plain-Rust modulation, noise and decode (beatnote experiments, {samples} samples a point).\n\
-             Noise chosen, not predicted: 2e8 e- DC per frame, 20 e- read noise, 7e-4 rad element jitter per frame."
+             Noise chosen, not predicted: 3.0e11 e- per frame, 20 e- read noise, 7e-4 rad element jitter per frame."
         ),
     )?;
     Ok(path)
