@@ -2,12 +2,9 @@
 //! analytic scenes built in code.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
 use beatnote_gpu::GpuContext;
 use beatnote_scene::*;
-use beatnote_sensor::{SensorConfig, Waveform};
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 
 /// The test GPU. Fails loudly when there is no Vulkan adapter: GPU tests are never
 /// skipped (CI installs lavapipe; so does the README's test command).
@@ -28,46 +25,19 @@ pub fn square(z: f32, size: f32) -> Vec<[Vec3; 3]> {
     ]
 }
 
-/// SPEC §10.2: fronto-parallel Lambertian plane at distance `d`, light at the camera.
+/// SPEC §10.2: fronto-parallel Lambertian plane at distance `d`, light at the camera
+/// (the transport crate's base scene: 60° pinhole at the origin, 1 W point light, 64 bins
+/// of 1 mm, 30 MHz homodyne sine).
 pub fn plane_scene(d: f64, width: u32, height: u32, spp: u32, sampling: PixelSampling) -> Scene {
-    let triangles = square(-d as f32, 8.0 * d as f32);
-    Scene {
-        source: None,
-        seed: 1,
-        camera: Camera {
-            position_m: DVec3::ZERO,
-            look_at_m: DVec3::new(0.0, 0.0, -1.0),
-            up: DVec3::Y,
-            fov_deg: 60.0,
-            width_px: width,
-            height_px: height,
-            spp,
-            sampling,
-            lens: Lens::Pinhole,
-        },
-        integrator: Integrator::default(),
-        lights: vec![Light::Point {
-            position_m: DVec3::ZERO,
-            power_w: 1.0,
-        }],
-        geometry: Geometry {
-            material_index: vec![0; triangles.len()],
-            triangles,
-            skipped_degenerate: 0,
-            skipped_non_finite: 0,
-        },
-        materials: vec![Material::lambertian(0.5)],
-        film: Film {
-            bin_width_opl_m: 1e-3,
-            temporal_bins: 64,
-            origin: FilmOrigin::FirstHit,
-        },
-        sensor: SensorConfig::homodyne(Waveform::Sine, 30e6),
-        output: OutputPaths {
-            directory: PathBuf::from("out"),
-            name: "plane".into(),
-        },
-    }
+    let mut scene = beatnote_transport::test_scenes::base_scene(width, height, spp);
+    scene.camera.sampling = sampling;
+    scene.output.name = "plane".into();
+    beatnote_transport::test_scenes::add_mesh(
+        &mut scene,
+        square(-d as f32, 8.0 * d as f32),
+        Material::lambertian(0.5),
+    );
+    scene
 }
 
 /// One pixel per path: a single return of weight 1 placed exactly (origin 2 mm below),
