@@ -6,12 +6,10 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use beatnote_bvh::SceneBvh;
-use beatnote_cli::pipeline::{depth_image, sensor_model, validity};
+use beatnote_cli::pipeline::{depth_image, render_in_memory};
 use beatnote_gpu::{GpuContext, RenderOptions};
 use beatnote_output::ExrImage;
 use beatnote_scene::Scene;
-use beatnote_transport::TransportSetup;
 use glam::DVec3;
 
 /// A render held in memory: the EXR `beatnote render` would write, and its time.
@@ -43,22 +41,9 @@ pub fn load(path: &Path) -> Result<Scene> {
 /// Renders `scene` as `beatnote render` does, without writing any file.
 pub fn render(ctx: &GpuContext, scene: &Scene) -> Result<Rendered> {
     let start = Instant::now();
-    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
-    let setup = TransportSetup::new(scene);
-    let sensor = sensor_model(scene)?;
-    let result = beatnote_gpu::render(
-        ctx,
-        &setup,
-        &bvh,
-        &sensor,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .with_context(|| format!("rendering {}", scene.output.name))?;
-    let valid = validity(&result.pixels, scene.sensor.amplitude_floor);
+    let r = render_in_memory(ctx, scene, &RenderOptions::default())?;
     Ok(Rendered {
-        image: depth_image(scene, &result, &valid),
+        image: depth_image(scene, &r.result, &r.valid),
         seconds: start.elapsed().as_secs_f64(),
     })
 }

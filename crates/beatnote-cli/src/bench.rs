@@ -9,14 +9,12 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
-use beatnote_bvh::SceneBvh;
 use beatnote_gpu::{GpuContext, RenderOptions};
 use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::SensorKind;
 use beatnote_sensor::config::{NoiseConfig, PhotonConfig};
-use beatnote_transport::TransportSetup;
 
-use crate::pipeline::{sensor_model, validity};
+use crate::pipeline::{InMemoryRender, render_in_memory};
 
 /// One run of the sweep.
 #[derive(Debug, Clone)]
@@ -35,19 +33,11 @@ pub struct BenchRow {
 
 fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Result<BenchRow> {
     let start = Instant::now();
-    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let bvh_s = start.elapsed().as_secs_f64();
-    let model = sensor_model(scene)?;
-    let out = beatnote_gpu::render(
-        ctx,
-        &TransportSetup::new(scene),
-        &bvh,
-        &model,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )?;
-    let valid = validity(&out.pixels, scene.sensor.amplitude_floor);
+    let InMemoryRender {
+        result: out,
+        valid,
+        bvh_seconds: bvh_s,
+    } = render_in_memory(ctx, scene, &RenderOptions::default())?;
     let mut errors: Vec<f64> = Vec::new();
     let mut hits = 0usize;
     for (p, v) in out.pixels.iter().zip(&valid) {

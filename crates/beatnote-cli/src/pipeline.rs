@@ -70,6 +70,42 @@ pub fn validity(pixels: &[DecodedPixel], floor: f64) -> Vec<bool> {
 }
 
 /// The scene's sensor as frame tables (validated when the scene was loaded).
+/// A render of an already loaded (and possibly edited) scene, kept in memory.
+pub struct InMemoryRender {
+    pub result: RenderResult,
+    pub valid: Vec<bool>,
+    pub bvh_seconds: f64,
+}
+
+/// BVH → transport setup → sensor model → GPU render → validity, without files: the
+/// bench and the figure tool render edited scenes through this one sequence.
+pub fn render_in_memory(
+    ctx: &GpuContext,
+    scene: &Scene,
+    options: &RenderOptions,
+) -> Result<InMemoryRender> {
+    let t = Instant::now();
+    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
+    let bvh_seconds = t.elapsed().as_secs_f64();
+    let sensor = sensor_model(scene)?;
+    let result = beatnote_gpu::render(
+        ctx,
+        &TransportSetup::new(scene),
+        &bvh,
+        &sensor,
+        options,
+        &mut |_| {},
+    )
+    .with_context(|| format!("rendering {}", scene.output.name))?;
+    let valid = validity(&result.pixels, scene.sensor.amplitude_floor);
+    Ok(InMemoryRender {
+        result,
+        valid,
+        bvh_seconds,
+    })
+}
+
 pub fn sensor_model(scene: &Scene) -> Result<SensorModel> {
     scene.sensor.model().map_err(|e| anyhow::anyhow!("{e}"))
 }
