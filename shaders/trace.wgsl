@@ -139,6 +139,7 @@ struct TraceState {
 // [0]: some pixel has samples of this pass left (dispatch again); [1]: some invocation
 // ran past twice its iteration budget.
 @group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>, 2>;
+@group(0) @binding(9) var<uniform> bvh_uniform: array<vec4<u32>, GEOMETRY_UNIFORM_TEXELS>;
 
 const PATH_QUANTA_PER_M: f32 = 1048576.0;
 // R2 low-discrepancy sequence (Roberts 2018).

@@ -13,6 +13,7 @@ struct TestRay {
 // (t, source triangle index or NO_HIT as f32 bits)
 @group(0) @binding(2) var<storage, read_write> hits: array<vec2<u32>>;
 @group(0) @binding(3) var<uniform> node_count: vec4<u32>;
+@group(0) @binding(4) var<uniform> bvh_uniform: array<vec4<u32>, GEOMETRY_UNIFORM_TEXELS>;
 
 fn scene_node_count() -> u32 {
     return node_count.x;

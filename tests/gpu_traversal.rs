@@ -28,10 +28,37 @@ fn bumpy_grid(n: usize) -> Vec<[Vec3; 3]> {
     tris
 }
 
+use beatnote_gpu::traverse::RecordLayout;
+
 #[test]
-fn gpu_traversal_matches_obvhs() {
+fn gpu_traversal_matches_obvhs_from_the_texture() {
+    traversal_matches_obvhs(40, Some(RecordLayout::Texture));
+}
+
+#[test]
+fn gpu_traversal_matches_obvhs_from_the_uniform_buffer() {
+    // 450 triangles: 900 records, within the uniform buffer's 1024.
+    traversal_matches_obvhs(15, Some(RecordLayout::Uniform));
+    traversal_matches_obvhs(15, Some(RecordLayout::Texture));
+}
+
+#[test]
+fn a_bvh_too_large_for_the_uniform_buffer_is_refused_or_placed_in_the_texture() {
     let ctx = common::gpu();
     let tris = bumpy_grid(40);
+    let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
+    let rays = [(Vec3::new(0.5, 2.0, 0.5), -Vec3::Y)];
+    let err = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, Some(RecordLayout::Uniform))
+        .unwrap_err();
+    assert!(err.to_string().contains("uniform buffer"), "{err}");
+    // The automatic choice takes the texture and hits.
+    let hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, None).unwrap();
+    assert!(hits[0].is_some());
+}
+
+fn traversal_matches_obvhs(grid: usize, layout: Option<RecordLayout>) {
+    let ctx = common::gpu();
+    let tris = bumpy_grid(grid);
     let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
     let otris: Vec<Triangle> = tris
         .iter()
@@ -61,7 +88,7 @@ fn gpu_traversal_matches_obvhs() {
             (o, (target - o).normalize())
         })
         .collect();
-    let gpu_hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays).unwrap();
+    let gpu_hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, layout).unwrap();
     let mut hits = 0;
     let mut edge_cases = 0;
     for (i, ((o, d), ours)) in rays.iter().zip(&gpu_hits).enumerate() {
@@ -110,6 +137,7 @@ fn gpu_traversal_matches_obvhs() {
 fn gpu_traversal_of_empty_scene_misses() {
     let ctx = common::gpu();
     let bvh = SceneBvh::build(&[], &[]).unwrap();
-    let hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &[(Vec3::ZERO, Vec3::Z)]).unwrap();
+    let hits =
+        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &[(Vec3::ZERO, Vec3::Z)], None).unwrap();
     assert_eq!(hits, vec![None]);
 }

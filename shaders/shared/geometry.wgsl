@@ -1,7 +1,8 @@
 // BVH2 traversal and watertight ray–triangle intersection.
 // CPU twin: crates/beatnote-bvh/src/lib.rs (same visiting order, same arithmetic).
-// The stage declares `bvh_tex: texture_2d<u32>` and `scene_node_count()` (records; 0
-// for an empty scene).
+// The stage declares `bvh_tex: texture_2d<u32>`, `bvh_uniform: array<vec4<u32>,
+// GEOMETRY_UNIFORM_TEXELS>` (uniform) and `scene_node_count()` (records; 0 for an empty
+// scene).
 
 // Keep in sync with beatnote_bvh::GPU_STACK_SIZE.
 const BVH_STACK_SIZE: u32 = 64u;
@@ -56,7 +57,19 @@ struct TriangleRecord {
     pad: u32,
 }
 
+// The records live in `bvh_uniform` instead of the texture (the BVH fits in
+// GEOMETRY_UNIFORM_TEXELS texels): lavapipe gathers uniform-buffer loads in a few
+// instructions, where a texel fetch runs its sampler code per lane (−19 % trace time on
+// a 98-triangle scene). A specialisation, so only one of the two is compiled.
+override BVH_IN_UNIFORM: bool = false;
+// Keep in sync with beatnote_gpu::geometry::UNIFORM_TEXELS (64 KiB, Vulkan's minimum
+// maxUniformBufferRange guarantee is 16 KiB but every desktop driver and lavapipe give 64).
+const GEOMETRY_UNIFORM_TEXELS: u32 = 4096u;
+
 fn geometry_texel(i: u32) -> vec4<u32> {
+    if BVH_IN_UNIFORM {
+        return bvh_uniform[i];
+    }
     return textureLoad(bvh_tex, vec2<u32>(i & (GEOMETRY_TEXTURE_WIDTH - 1u), i >> GEOMETRY_TEXTURE_SHIFT), 0);
 }
 
@@ -184,6 +197,11 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32
 // a popped entry beyond the closest hit so far is dropped. Every step fetches one
 // record: on lavapipe, where both sides of every branch run, that keeps a step cheap.
 // The stack never holds more than the tree depth (checked when the BVH is built).
+// The traversal stack: a private global, not a local of trace_ray, because WGSL
+// zero-initialises a local array on every call, and lavapipe spends longer clearing 64
+// entries per ray than traversing a small BVH (measured: −33 % trace time on scene (a)).
+var<private> bvh_stack: array<vec2<u32>, BVH_STACK_SIZE>;
+
 fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
     var best: Hit;
     best.triangle = NO_HIT;
@@ -193,8 +211,7 @@ fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit:
     }
     let inv_dir = safe_inverse(dir);
     let shear = ray_shear(dir);
-    // (reference, entry distance bits)
-    var stack: array<vec2<u32>, BVH_STACK_SIZE>;
+    // bvh_stack entries: (reference, entry distance bits).
     var sp = 0u;
     var r = 0u;
     var in_triangles = false;
@@ -226,7 +243,7 @@ fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit:
             if t0 != BOX_MISS && t1 != BOX_MISS {
                 let near0 = t0 <= t1;
                 next = select(ref1, ref0, near0);
-                stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
+                bvh_stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
                 sp = min(sp + 1u, BVH_STACK_SIZE - 1u);
             } else if t0 != BOX_MISS {
                 next = ref0;
@@ -238,7 +255,7 @@ fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit:
             while sp > 0u {
                 loop_iterations += 1u;
                 sp -= 1u;
-                let e = stack[sp];
+                let e = bvh_stack[sp];
                 if bitcast<f32>(e.y) <= best.t {
                     next = e.x;
                     break;

@@ -17,6 +17,9 @@ use crate::{GpuContext, GpuError};
 
 /// Texels per row. Keep in sync with `GEOMETRY_TEXTURE_WIDTH` in geometry.wgsl.
 pub const TEXTURE_WIDTH: u32 = 4096;
+/// Texels of the uniform-buffer form (64 KiB, 1024 records). Keep in sync with
+/// `GEOMETRY_UNIFORM_TEXELS` in geometry.wgsl.
+pub const UNIFORM_TEXELS: u32 = 4096;
 /// A child reference with this bit starts a run of triangle records.
 pub const REF_TRIANGLES: u32 = 0x8000_0000;
 /// No child.
@@ -119,17 +122,80 @@ pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 16]> {
     out
 }
 
+/// Where the shader reads the records from (the `BVH_IN_UNIFORM` specialisation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RecordLayout {
+    /// An rgba32uint texture: any size.
+    Texture,
+    /// A 64 KiB uniform buffer: at most 1024 records, cheaper to read on lavapipe.
+    Uniform,
+}
+
+impl RecordLayout {
+    /// The uniform buffer when the records fit in it, else the texture.
+    pub fn for_records(records: usize) -> Self {
+        if records * 4 <= UNIFORM_TEXELS as usize {
+            Self::Uniform
+        } else {
+            Self::Texture
+        }
+    }
+
+    /// The override constant of the stages that traverse the BVH.
+    pub fn constant(self) -> (&'static str, f64) {
+        ("BVH_IN_UNIFORM", (self == Self::Uniform) as u32 as f64)
+    }
+}
+
+/// The BVH records on the device: the texture and the uniform buffer are both bound
+/// (the shader declares both); the one the layout does not use is a placeholder.
 pub(crate) struct GeometryTexture {
     pub view: wgpu::TextureView,
+    pub uniform: wgpu::Buffer,
+    pub layout: RecordLayout,
     /// Records (the shader's `scene_node_count()`; 0 for an empty scene).
     pub records: u32,
     pub bytes: u64,
 }
 
 impl GeometryTexture {
+    /// The records in the layout that suits their count.
     pub fn new(ctx: &GpuContext, bvh: &SceneBvh) -> Result<Self, GpuError> {
         let records = bvh_records(bvh);
-        let bytes: &[u8] = bytemuck::cast_slice(&records);
+        Self::with_layout(ctx, &records, RecordLayout::for_records(records.len()))
+    }
+
+    /// The records in `layout` (tests run both layouts on the same scene).
+    pub fn with_layout(
+        ctx: &GpuContext,
+        records: &[[u32; 16]],
+        layout: RecordLayout,
+    ) -> Result<Self, GpuError> {
+        let mut uniform_bytes = vec![0u8; UNIFORM_TEXELS as usize * 16];
+        let texture_records = match layout {
+            RecordLayout::Uniform => {
+                let bytes: &[u8] = bytemuck::cast_slice(records);
+                if bytes.len() > uniform_bytes.len() {
+                    return Err(GpuError::TooLarge(format!(
+                        "{} BVH records do not fit the {}-record uniform buffer",
+                        records.len(),
+                        UNIFORM_TEXELS / 4
+                    )));
+                }
+                uniform_bytes[..bytes.len()].copy_from_slice(bytes);
+                &[][..]
+            }
+            RecordLayout::Texture => records,
+        };
+        let uniform = wgpu::util::DeviceExt::create_buffer_init(
+            &ctx.device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("bvh_records_uniform"),
+                contents: &uniform_bytes,
+                usage: wgpu::BufferUsages::UNIFORM,
+            },
+        );
+        let bytes: &[u8] = bytemuck::cast_slice(texture_records);
         let row = TEXTURE_WIDTH as usize * 16;
         let rows = bytes.len().div_ceil(row).max(1);
         if rows as u32 > ctx.limits.max_texture_dimension_2d {
@@ -163,8 +229,10 @@ impl GeometryTexture {
         );
         Ok(Self {
             view: tex.create_view(&Default::default()),
+            bytes: data.len() as u64 + uniform.size(),
+            uniform,
+            layout,
             records: records.len() as u32,
-            bytes: data.len() as u64,
         })
     }
 }

@@ -7,7 +7,7 @@ use std::time::Instant;
 use beatnote_bvh::SceneBvh;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
-use crate::geometry::{Binding, GeometryTexture, bind_mixed};
+use crate::geometry::{Binding, GeometryTexture, RecordLayout, bind_mixed};
 use crate::layout::TraceParams;
 use crate::render::uniform;
 use crate::render::{RenderStats, pipeline_with_constants, read_back, scratch, storage};
@@ -47,7 +47,7 @@ fn is_llvmpipe(ctx: &GpuContext) -> bool {
 
 /// The override constants of the trace pipeline for `setup` (SPEC §8: what the scene
 /// does not ask for is compiled out).
-pub fn trace_constants(setup: &TransportSetup) -> Vec<(&'static str, f64)> {
+pub fn trace_constants(setup: &TransportSetup, layout: RecordLayout) -> Vec<(&'static str, f64)> {
     let has = |kind| setup.materials.iter().any(|m| m.kind == kind) as u32 as f64;
     vec![
         ("MAX_BOUNCES", setup.max_bounces as f64),
@@ -61,6 +61,7 @@ pub fn trace_constants(setup: &TransportSetup) -> Vec<(&'static str, f64)> {
         ),
         ("HAS_GGX", has(sampling::KIND_GGX)),
         ("HAS_MIRROR", has(sampling::KIND_MIRROR)),
+        layout.constant(),
     ]
 }
 
@@ -71,9 +72,10 @@ impl TraceStage {
         bvh: &SceneBvh,
         tile: u32,
     ) -> Result<Self, GpuError> {
-        let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &trace_constants(setup))?;
-        let stride = setup.bins as u64 + 1;
         let geometry = GeometryTexture::new(ctx, bvh)?;
+        let constants = trace_constants(setup, geometry.layout);
+        let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &constants)?;
+        let stride = setup.bins as u64 + 1;
         let materials = storage(ctx, "materials", &setup.materials, 1);
         let lights = storage(ctx, "lights", &setup.lights, 1);
         let emitters = storage(ctx, "emitters", &setup.emitters, 1);
@@ -132,6 +134,7 @@ impl TraceStage {
                 Buffer(&headers),
                 Buffer(&states),
                 Buffer(&status),
+                Buffer(&geometry.uniform),
             ],
         );
         let bytes = geometry.bytes

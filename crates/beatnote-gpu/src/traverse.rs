@@ -3,18 +3,24 @@
 use beatnote_bvh::SceneBvh;
 use glam::Vec3;
 
-use crate::geometry::{Binding, GeometryTexture, bind_mixed};
-use crate::render::{dispatch, pipeline, read_back, wait};
+pub use crate::geometry::RecordLayout;
+use crate::geometry::{Binding, GeometryTexture, bind_mixed, bvh_records};
+use crate::render::{dispatch, pipeline_with_constants, read_back, wait};
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
 
-/// Closest hit of each ray: (t, source triangle index), None on a miss.
+/// Closest hit of each ray: (t, source triangle index), None on a miss; the records in
+/// `layout`, or the one the renderer would pick when None.
 pub fn closest_hits(
     ctx: &GpuContext,
     bvh: &SceneBvh,
     rays: &[(Vec3, Vec3)],
+    layout: Option<RecordLayout>,
 ) -> Result<Vec<Option<(f32, u32)>>, GpuError> {
-    let p = pipeline(ctx, &shaders::TRAVERSE_TEST)?;
+    let records = bvh_records(bvh);
+    let layout = layout.unwrap_or(RecordLayout::for_records(records.len()));
+    let geometry = GeometryTexture::with_layout(ctx, &records, layout)?;
+    let p = pipeline_with_constants(ctx, &shaders::TRAVERSE_TEST, &[layout.constant()])?;
     let init = |label, bytes: &[u8], usage| {
         ctx.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -24,7 +30,6 @@ pub fn closest_hits(
             })
     };
     let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
-    let geometry = GeometryTexture::new(ctx, bvh)?;
     let ray_data: Vec<[f32; 8]> = rays
         .iter()
         .map(|(o, d)| [o.x, o.y, o.z, f32::INFINITY, d.x, d.y, d.z, 0.0])
@@ -45,6 +50,7 @@ pub fn closest_hits(
             Buffer(&ray_buf),
             Buffer(&hits),
             Buffer(&count),
+            Buffer(&geometry.uniform),
         ],
     );
     dispatch(ctx, &p, &group, rays.len() as u32);
