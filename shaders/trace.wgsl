@@ -16,7 +16,8 @@
 // sums live in `states` between dispatches, so the output does not depend on how
 // samples are batched or where a dispatch stops.
 // CPU twin: crates/beatnote-transport/src/reference.rs.
-// Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl.
+// Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl and
+// shared/lanes.wgsl (or lanes_single.wgsl), which holds the entry point.
 
 // Effects are opt-in (SPEC §8): these specialise the pipeline, so a direct-light render
 // of a scene without emitters or lens runs none of that code.
@@ -32,6 +33,16 @@ override LIGHT_COUNT: u32 = 1u;
 override LIGHT0_AT_CAMERA: bool = false;
 // Some light is a spot.
 override HAS_SPOT: bool = false;
+// The device has subgroups (shared/lanes.wgsl): direct-light renders trace packets.
+override PACKETS: bool = false;
+
+// Direct-light renders trace their camera and shadow rays as packets of neighbouring
+// pixels (trace_ray_packet). That needs uniform control flow where rays are traced:
+// every lane runs the same samples in step (lane 0 decides the loop), lanes past the end
+// of the tile run along as ghosts that write nothing, and a lane with no ray to trace
+// follows the packet instead of skipping the call. Path tracing keeps one ray per lane
+// (its paths diverge after the first bounce).
+override PACKET_RAYS: bool = PACKETS && MAX_BOUNCES == 1u && !HAS_EMITTERS;
 
 // Keep in sync with beatnote_gpu::layout::TraceParams.
 struct TraceParams {
@@ -218,7 +229,12 @@ struct SurfaceHit {
 fn closest_surface(origin: vec3<f32>, dir: vec3<f32>) -> SurfaceHit {
     var out: SurfaceHit;
     out.hit = false;
-    let h = trace_ray(origin, dir, 0.0, 3.0e38, false);
+    var h: Hit;
+    if PACKET_RAYS {
+        h = trace_ray_packet(origin, dir, 0.0, 3.0e38, false, true);
+    } else {
+        h = trace_ray(origin, dir, 0.0, 3.0e38, false);
+    }
     if h.triangle == NO_HIT {
         return out;
     }
@@ -240,8 +256,18 @@ fn surface_offset(p: vec3<f32>) -> f32 {
     return m * 3.0e-6;
 }
 
-fn occluded(origin: vec3<f32>, dir: vec3<f32>, t_max: f32) -> bool {
-    st.rays += 1u;
+// Something blocks (0, t_max) along the ray. Called by every lane of a packet; a lane
+// with `wanted` false traces nothing (and counts no ray).
+fn occluded(origin: vec3<f32>, dir: vec3<f32>, t_max: f32, wanted: bool) -> bool {
+    if wanted {
+        st.rays += 1u;
+    }
+    if PACKET_RAYS {
+        return trace_ray_packet(origin, dir, 0.0, t_max, true, wanted).triangle != NO_HIT;
+    }
+    if !wanted {
+        return false;
+    }
     return trace_ray(origin, dir, 0.0, t_max, true).triangle != NO_HIT;
 }
 
@@ -363,26 +389,29 @@ fn make_vertex(hit: SurfaceHit, dir: vec3<f32>) -> Vertex {
     );
 }
 
-// Next-event estimation to delta light l; `shadow` false skips the shadow ray (light 0
-// at a pinhole camera, seen from the camera ray's own hit).
-fn delta_light(l: u32, shadow: bool, x: Vertex, t0: f32, tail: f32, scale: f32) {
+// Next-event estimation to delta light l from vertex x (nothing when `valid` is false);
+// `shadow` false skips the shadow ray (light 0 at a pinhole camera, seen from the camera
+// ray's own hit). Every lane reaches the shadow ray (packets).
+fn delta_light(l: u32, shadow: bool, x: Vertex, valid: bool, t0: f32, tail: f32, scale: f32) {
     let light = lights[l];
     let to_light = light.position - x.point;
     let dist = length(to_light);
-    let wi = to_light / dist;
+    var lit = valid && dist > 0.0;
+    // A lane without a light sample still traces a well-formed ray (packets).
+    let wi = select(vec3<f32>(0.0, 0.0, 1.0), to_light / dist, lit);
     let cos_i = dot(x.n, wi);
-    if cos_i <= 0.0 {
-        return;
-    }
+    lit = lit && cos_i > 0.0;
     var fall = 1.0;
     let spot = HAS_SPOT && light.cos_cutoff > -1.5;
     if spot {
         fall = falloff_step(light.cos_cutoff, light.cos_beam, dot(light.direction, -wi));
-        if fall <= 0.0 {
-            return;
-        }
+        lit = lit && fall > 0.0;
     }
-    if shadow && occluded(x.point + x.lift, wi, dist * (1.0 - 1.0e-6)) {
+    if shadow {
+        let blocked = occluded(x.point + x.lift, wi, dist * (1.0 - 1.0e-6), lit);
+        lit = lit && !blocked;
+    }
+    if !lit {
         return;
     }
     let f = bsdf_eval(x.mat, x.wo, to_local(wi, x.frame)).x;
@@ -412,7 +441,7 @@ fn area_light(u: vec4<f32>, x: Vertex, t0: f32, tail: f32, scale: f32) {
     if !(fp.x > 0.0 && t_max > 0.0) {
         return;
     }
-    if occluded(x.point + x.lift, wi, t_max) {
+    if occluded(x.point + x.lift, wi, t_max, true) {
         return;
     }
     let light_pdf = e.radiance_w_m2_sr / params.emitter_power * dist2 / cos_l;
@@ -420,17 +449,19 @@ fn area_light(u: vec4<f32>, x: Vertex, t0: f32, tail: f32, scale: f32) {
     contribute(t0, tail, dist, w * scale);
 }
 
-// Every light from vertex x; vertex 0 is the camera ray's hit.
-fn next_event(pixel: u32, s: u32, v: u32, x: Vertex, t0: f32, tail: f32, scale: f32) {
-    if HAS_MIRROR && x.mat.kind == KIND_MIRROR {
-        return;
-    }
+// Every light from vertex x (nothing when `valid` is false, but every lane reaches the
+// shadow rays); vertex 0 is the camera ray's hit.
+fn next_event(pixel: u32, s: u32, v: u32, x: Vertex, valid_vertex: bool, t0: f32, tail: f32, scale: f32) {
+    let valid = valid_vertex && !(HAS_MIRROR && x.mat.kind == KIND_MIRROR);
     if LIGHT_COUNT > 0u {
-        delta_light(0u, !(LIGHT0_AT_CAMERA && v == 0u), x, t0, tail, scale);
+        delta_light(0u, !(LIGHT0_AT_CAMERA && v == 0u), x, valid, t0, tail, scale);
     }
     for (var l = 1u; l < LIGHT_COUNT; l++) {
         loop_iterations += 1u;
-        delta_light(l, true, x, t0, tail, scale);
+        delta_light(l, true, x, valid, t0, tail, scale);
+    }
+    if !valid {
+        return;
     }
     if HAS_EMITTERS {
         area_light(random4(params.seed, pixel, s, dim_light(v)), x, t0, tail, scale);
@@ -452,15 +483,15 @@ fn camera_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) -> Came
 // Direct light only, no emitters: the camera ray's hit and its light samples. (On
 // lavapipe every branch of a shader runs, masked: this specialisation is what keeps the
 // path-tracing code out of direct-light renders.)
-fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) {
+// `ghost`: a lane past the end of the tile, tracing along with its packet.
+fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>, ghost: bool) {
     let ray = camera_sample(pixel, xy, s, rotation);
-    st.rays += 1u;
-    let hit = closest_surface(ray.origin, ray.dir);
-    if !hit.hit {
-        return;
+    if !ghost {
+        st.rays += 1u;
     }
+    let hit = closest_surface(ray.origin, ray.dir);
     let t0 = hit.t_m + ray.path_offset_m;
-    next_event(pixel, s, 0u, make_vertex(hit, ray.dir), t0, 0.0, 1.0 / f32(params.spp));
+    next_event(pixel, s, 0u, make_vertex(hit, ray.dir), hit.hit && !ghost, t0, 0.0, 1.0 / f32(params.spp));
 }
 
 // The path in flight (path tracing): one vertex per step of main's loop, and a new
@@ -519,7 +550,7 @@ fn path_step(pixel: u32) {
         path.alive = false;
         return;
     }
-    next_event(pixel, s, v, x, path.t0, path.tail, path.beta * inv_spp);
+    next_event(pixel, s, v, x, true, path.t0, path.tail, path.beta * inv_spp);
     if v + 1u == MAX_BOUNCES && !HAS_EMITTERS {
         path.alive = false;
         return;
@@ -553,31 +584,51 @@ fn path_step(pixel: u32) {
 // `next_sample` to the pass's `sample_end`, or until the iteration budget is spent; the
 // host dispatches again until every pixel has finished the pass. Where a dispatch stops
 // does not change a bit of the result (the state carries over).
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+// Entry point: `main` in shared/lanes.wgsl / lanes_single.wgsl calls this.
+fn stage_main(gid: vec3<u32>) {
     let local = gid.x;
-    if local >= params.tile_pixels {
+    let ghost = local >= params.tile_pixels;
+    if PACKET_RAYS {
+        // A subgroup of ghosts leaves together; a ghost beside real pixels follows the
+        // packet as the tile's last pixel and writes nothing.
+        if lanes_or(select(0u, 1u, !ghost)) == 0u {
+            return;
+        }
+    } else if ghost {
         return;
     }
-    let pixel = params.tile_start + local;
+    let me = min(local, params.tile_pixels - 1u);
+    let pixel = params.tile_start + me;
     let stride = params.bins + 1u;
-    hist_base = local * stride;
+    hist_base = me * stride;
     loop_iterations = 0u;
     // The host clears the tile's histogram before its first dispatch.
     if params.first_dispatch != 0u {
         init_pixel(pixel);
     } else {
-        hdr = headers[local];
-        st = states[local];
+        hdr = headers[me];
+        st = states[me];
     }
     let rotation = random2(params.seed, pixel, 0u, DIM_PIXEL_ROTATION);
     let xy = pixel_xy(pixel);
     var s = st.next_sample;
     if MAX_BOUNCES == 1u && !HAS_EMITTERS {
-        while s < params.sample_end && loop_iterations < params.iteration_budget {
+        loop {
+            let mine = !ghost && s < params.sample_end && loop_iterations < params.iteration_budget;
+            // Packets: the lanes loop together while any has a sample to trace; a lane
+            // without one traces along as a ghost.
+            var go = mine;
+            if PACKET_RAYS {
+                go = lanes_or(select(0u, 1u, mine)) != 0u;
+            }
+            if !go {
+                break;
+            }
             loop_iterations += 1u;
-            trace_direct_sample(pixel, xy, s, rotation);
-            s += 1u;
+            trace_direct_sample(pixel, xy, s, rotation, !mine);
+            if mine {
+                s += 1u;
+            }
         }
     } else {
         path.alive = false;
@@ -593,6 +644,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             path_step(pixel);
         }
     }
+    if ghost {
+        return;
+    }
     st.next_sample = s;
     if s < params.sample_end {
         atomicStore(&status[0], 1u);
@@ -603,6 +657,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if s >= params.spp {
         flush();
     }
-    headers[local] = hdr;
-    states[local] = st;
+    headers[me] = hdr;
+    states[me] = st;
 }

@@ -1,5 +1,5 @@
 // Test stage: closest hit of a list of rays (checks BVH traversal against obvhs).
-// Prepended: shared/geometry.wgsl.
+// Prepended: shared/geometry.wgsl; appended: shared/lanes.wgsl or lanes_single.wgsl.
 
 struct TestRay {
     origin: vec3<f32>,
@@ -19,17 +19,30 @@ fn scene_node_count() -> u32 {
     return node_count.x;
 }
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= arrayLength(&rays) {
+// Trace the rays as packets of 8 consecutive rays (trace_ray_packet), else one by one.
+override PACKET_TEST: bool = false;
+
+// Entry point: `main` in shared/lanes.wgsl / lanes_single.wgsl calls this.
+fn stage_main(gid: vec3<u32>) {
+    let n = arrayLength(&rays);
+    // Packets: lanes past the end trace along (uniform control flow), writing nothing.
+    let ghost = gid.x >= n;
+    if ghost && !PACKET_TEST {
         return;
     }
+    let i = min(gid.x, n - 1u);
     let r = rays[i];
-    let h = trace_ray(r.origin, r.dir, 0.0, r.t_max, false);
+    var h: Hit;
+    if PACKET_TEST {
+        h = trace_ray_packet(r.origin, r.dir, 0.0, r.t_max, false, !ghost);
+    } else {
+        h = trace_ray(r.origin, r.dir, 0.0, r.t_max, false);
+    }
     var id = NO_HIT;
     if h.triangle != NO_HIT {
         id = fetch_triangle(h.triangle).source_index;
     }
-    hits[i] = vec2<u32>(bitcast<u32>(h.t), id);
+    if !ghost {
+        hits[i] = vec2<u32>(bitcast<u32>(h.t), id);
+    }
 }

@@ -15,31 +15,27 @@ use obvhs::{
 };
 
 fn bumpy_grid(n: usize) -> Vec<[Vec3; 3]> {
-    let h =
-        |i: usize, j: usize| (((i * 7 + j * 13) % 5) as f32 * 0.05) + 0.01 * (i as f32 * 0.7).sin();
-    let p = |i: usize, j: usize| Vec3::new(i as f32 / n as f32, h(i, j), j as f32 / n as f32);
-    let mut tris = Vec::new();
-    for i in 0..n {
-        for j in 0..n {
-            tris.push([p(i, j), p(i + 1, j), p(i + 1, j + 1)]);
-            tris.push([p(i, j), p(i + 1, j + 1), p(i, j + 1)]);
-        }
-    }
-    tris
+    beatnote_transport::test_scenes::height_field(n, |i, j| {
+        (((i * 7 + j * 13) % 5) as f32 * 0.05) + 0.01 * (i as f32 * 0.7).sin()
+    })
 }
 
-use beatnote_gpu::traverse::RecordLayout;
+use beatnote_gpu::traverse::{RecordLayout, Tracing};
 
 #[test]
 fn gpu_traversal_matches_obvhs_from_the_texture() {
-    traversal_matches_obvhs(40, Some(RecordLayout::Texture));
+    for tracing in [Tracing::PerRay, Tracing::Packets] {
+        traversal_matches_obvhs(40, Some(RecordLayout::Texture), tracing);
+    }
 }
 
 #[test]
 fn gpu_traversal_matches_obvhs_from_the_uniform_buffer() {
     // 450 triangles: 900 records, within the uniform buffer's 1024.
-    traversal_matches_obvhs(15, Some(RecordLayout::Uniform));
-    traversal_matches_obvhs(15, Some(RecordLayout::Texture));
+    for tracing in [Tracing::PerRay, Tracing::Packets] {
+        traversal_matches_obvhs(15, Some(RecordLayout::Uniform), tracing);
+        traversal_matches_obvhs(15, Some(RecordLayout::Texture), tracing);
+    }
 }
 
 #[test]
@@ -48,15 +44,22 @@ fn a_bvh_too_large_for_the_uniform_buffer_is_refused_or_placed_in_the_texture() 
     let tris = bumpy_grid(40);
     let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
     let rays = [(Vec3::new(0.5, 2.0, 0.5), -Vec3::Y)];
-    let err = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, Some(RecordLayout::Uniform))
-        .unwrap_err();
+    let err = beatnote_gpu::traverse::closest_hits(
+        &ctx,
+        &bvh,
+        &rays,
+        Some(RecordLayout::Uniform),
+        Tracing::PerRay,
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("uniform buffer"), "{err}");
     // The automatic choice takes the texture and hits.
-    let hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, None).unwrap();
+    let hits =
+        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, None, Tracing::Packets).unwrap();
     assert!(hits[0].is_some());
 }
 
-fn traversal_matches_obvhs(grid: usize, layout: Option<RecordLayout>) {
+fn traversal_matches_obvhs(grid: usize, layout: Option<RecordLayout>, tracing: Tracing) {
     let ctx = common::gpu();
     let tris = bumpy_grid(grid);
     let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
@@ -88,7 +91,8 @@ fn traversal_matches_obvhs(grid: usize, layout: Option<RecordLayout>) {
             (o, (target - o).normalize())
         })
         .collect();
-    let gpu_hits = beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, layout).unwrap();
+    let gpu_hits =
+        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, layout, tracing).unwrap();
     let mut hits = 0;
     let mut edge_cases = 0;
     for (i, ((o, d), ours)) in rays.iter().zip(&gpu_hits).enumerate() {
@@ -137,7 +141,13 @@ fn traversal_matches_obvhs(grid: usize, layout: Option<RecordLayout>) {
 fn gpu_traversal_of_empty_scene_misses() {
     let ctx = common::gpu();
     let bvh = SceneBvh::build(&[], &[]).unwrap();
-    let hits =
-        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &[(Vec3::ZERO, Vec3::Z)], None).unwrap();
+    let hits = beatnote_gpu::traverse::closest_hits(
+        &ctx,
+        &bvh,
+        &[(Vec3::ZERO, Vec3::Z)],
+        None,
+        Tracing::Packets,
+    )
+    .unwrap();
     assert_eq!(hits, vec![None]);
 }

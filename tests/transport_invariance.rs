@@ -43,15 +43,6 @@ fn gi_scene() -> Scene {
     s
 }
 
-fn bits(out: &beatnote_gpu::RenderResult) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
-    let tr = out.transient.as_ref().unwrap();
-    (
-        bytemuck::cast_slice(&tr.histogram).to_vec(),
-        bytemuck::cast_slice(&tr.headers).to_vec(),
-        bytemuck::cast_slice(&out.pixels).to_vec(),
-    )
-}
-
 #[test]
 fn gi_render_is_independent_of_tiling_and_batching() {
     let ctx = common::gpu();

@@ -114,14 +114,25 @@ fn safe_inverse(d: vec3<f32>) -> vec3<f32> {
 // A box the ray misses.
 const BOX_MISS: f32 = 3.40282347e38;
 
+// The axes a ray is parallel to: where safe_inverse replaced a tiny component (the CPU
+// twin decides from the same inverse).
+fn flat_axes(inv_dir: vec3<f32>) -> vec3<bool> {
+    return abs(inv_dir) >= vec3<f32>(1e30);
+}
+
 // Slab test: the entry distance (≥ t_min) when the ray meets the box within
 // (t_min, t_max), else BOX_MISS. The far distance is widened by 4 ulp so that rounding
-// never culls a box the watertight triangle test would hit.
-fn box_entry(origin: vec3<f32>, inv_dir: vec3<f32>, t_min: f32, t_max: f32, bmin: vec3<f32>, bmax: vec3<f32>) -> f32 {
+// never culls a box the watertight triangle test would hit. On an axis the ray is
+// parallel to (`flat`), the slab holds the ray for every t when the origin lies in it,
+// faces included, and never otherwise: a ray running exactly along a face meets the
+// triangles lying on it (the watertight test hits them), where (bmax − o)·1e30 = 0
+// would have ended the slab at t = 0.
+fn box_entry(origin: vec3<f32>, inv_dir: vec3<f32>, flat: vec3<bool>, t_min: f32, t_max: f32, bmin: vec3<f32>, bmax: vec3<f32>) -> f32 {
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
-    let lo = min(t0, t1);
-    let hi = max(t0, t1);
+    let inside = (origin >= bmin) & (origin <= bmax);
+    let lo = select(min(t0, t1), select(vec3<f32>(1e38), vec3<f32>(-1e38), inside), flat);
+    let hi = select(max(t0, t1), select(vec3<f32>(-1e38), vec3<f32>(1e38), inside), flat);
     let near = max(max(max(lo.x, lo.y), lo.z), t_min);
     let far = min(min(hi.x, hi.y), hi.z) * (1.0 + 4.0 * 1.1920929e-7);
     return select(BOX_MISS, near, near <= min(far, t_max));
@@ -190,75 +201,151 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32
     return Hit(t, v * inv_det, w * inv_det, 0u);
 }
 
-// Closest hit in (t_min, t_max); Hit.triangle == NO_HIT when nothing is hit, else the
-// triangle's record. `any_hit` stops at the first hit (shadow rays).
-// Ordered traversal: a node record's two children are tested together, the nearer
-// (child 0 on a tie) is visited next and the farther pushed with its entry distance;
-// a popped entry beyond the closest hit so far is dropped. Every step fetches one
-// record: on lavapipe, where both sides of every branch run, that keeps a step cheap.
-// The stack never holds more than the tree depth (checked when the BVH is built).
-// The traversal stack: a private global, not a local of trace_ray, because WGSL
+// A box or stack entry is skipped only when its entry distance exceeds the closest hit
+// by more than rounding (8 ulp): a triangle hit at exactly the closest distance is then
+// always tested, whatever the visiting order (see the tie rule in traverse).
+const CULL_MARGIN: f32 = 1.0 + 8.0 * 1.1920929e-7;
+
+// The next f32 above t for finite t ≥ 0 (intersect_triangle's test t' < next_above(t)
+// then accepts t' = t), else t.
+fn next_above(t: f32) -> f32 {
+    if t >= 0.0 && t < 3.40282347e38 {
+        return bitcast<f32>(bitcast<u32>(t) + 1u);
+    }
+    return t;
+}
+
+// The traversal stack: a private global, not a local of traverse, because WGSL
 // zero-initialises a local array on every call, and lavapipe spends longer clearing 64
 // entries per ray than traversing a small BVH (measured: −33 % trace time on scene (a)).
+// Entries: (reference, entry distance bits).
 var<private> bvh_stack: array<vec2<u32>, BVH_STACK_SIZE>;
 
+// Closest hit in (t_min, t_max) of one ray per invocation; Hit.triangle == NO_HIT when
+// nothing is hit, else the triangle's record. `any_hit` stops at the first hit (shadow
+// rays).
 fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
+    return traverse(origin, dir, t_min, t_max, any_hit, false, true);
+}
+
+// The same for a packet: every lane of the subgroup calls it together (uniform control
+// flow) with its own ray; `lane_active` false makes a lane follow without testing. The
+// packet visits every node some lane's ray enters, fetching each record once for all
+// lanes (fetch_record_shared): camera rays of neighbouring pixels share most of their
+// nodes. The answer of each lane is the one trace_ray gives for its ray.
+fn trace_ray_packet(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool, lane_active: bool) -> Hit {
+    return traverse(origin, dir, t_min, t_max, any_hit, true, lane_active);
+}
+
+// Ordered traversal: a node record's two children are tested together, the nearer
+// (child 0 on a tie; for a packet, lane 0's nearer) is visited next and the farther
+// pushed with its entry distance; a lone ray drops a popped entry beyond its closest hit.
+// Every step fetches one record: on lavapipe, where both sides of every branch run,
+// that keeps a step cheap. The stack never holds more than the tree depth (checked
+// when the BVH is built). `packet` is a constant at every call site, so each caller
+// compiles only its own variant.
+//
+// Tie rule: of two hits at the same distance the lower record wins. With the culling
+// margin this makes the answer independent of the visiting order, so a packet (which
+// visits in its own order) and a lone ray, and the CPU twin, pick the same triangle.
+fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool, packet: bool, lane_active: bool) -> Hit {
     var best: Hit;
     best.triangle = NO_HIT;
     best.t = t_max;
-    if scene_node_count() == 0u {
+    // The record of the closest hit so far; 0 before the first, so that a hit at exactly
+    // t_max is refused (the interval stays open).
+    var best_r = 0u;
+    if scene_node_count() == 0u || (!packet && !lane_active) {
         return best;
     }
     let inv_dir = safe_inverse(dir);
+    let flat = flat_axes(inv_dir);
     let shear = ray_shear(dir);
-    // bvh_stack entries: (reference, entry distance bits).
     var sp = 0u;
     var r = 0u;
     var in_triangles = false;
+    // Packet: this lane has its answer (or none to find) and follows the others.
+    var done = !lane_active;
     loop {
         loop_iterations += 1u;
-        let x = fetch_record(r);
+        var x: Record;
+        if packet {
+            x = fetch_record_shared(r);
+        } else {
+            x = fetch_record(r);
+        }
         var next = REF_NONE;
         if in_triangles {
-            let h = intersect_triangle(origin, dir, shear, t_min, best.t,
-                bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz), bitcast<vec3<f32>>(x.c.xyz),
-                bitcast<vec3<f32>>(x.d.xyz));
-            if h.triangle != NO_HIT {
-                best = Hit(h.t, h.u, h.v, r);
-                if any_hit {
-                    return best;
+            if !done {
+                let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t),
+                    bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz), bitcast<vec3<f32>>(x.c.xyz),
+                    bitcast<vec3<f32>>(x.d.xyz));
+                // h.t ≤ best.t here; equal distances go to the lower record.
+                if h.triangle != NO_HIT && (h.t < best.t || r < best_r) {
+                    best = Hit(h.t, h.u, h.v, r);
+                    best_r = r;
+                    if any_hit {
+                        if !packet {
+                            return best;
+                        }
+                        done = true;
+                    }
                 }
             }
             if (x.c.w & TRIANGLE_LAST) == 0u {
                 next = (r + 1u) | REF_TRIANGLES;
             }
+            if packet && any_hit && lanes_or(select(1u, 0u, done)) == 0u {
+                break;
+            }
         } else {
             let ref0 = x.a.w;
             let ref1 = x.b.w;
-            var t0 = box_entry(origin, inv_dir, t_min, best.t, bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz));
-            var t1 = box_entry(origin, inv_dir, t_min, best.t, bitcast<vec3<f32>>(x.c.xyz), bitcast<vec3<f32>>(x.d.xyz));
-            if ref1 == REF_NONE {
+            let cull = best.t * CULL_MARGIN;
+            var t0 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz));
+            var t1 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.c.xyz), bitcast<vec3<f32>>(x.d.xyz));
+            if ref1 == REF_NONE || done {
                 t1 = BOX_MISS;
             }
-            if t0 != BOX_MISS && t1 != BOX_MISS {
-                let near0 = t0 <= t1;
+            if done {
+                t0 = BOX_MISS;
+            }
+            var hit0 = t0 != BOX_MISS;
+            var hit1 = t1 != BOX_MISS;
+            var near0 = t0 <= t1;
+            if packet {
+                let bits = lanes_or(select(0u, 1u, hit0) | select(0u, 2u, hit1));
+                hit0 = (bits & 1u) != 0u;
+                hit1 = (bits & 2u) != 0u;
+                near0 = lanes_first(select(0u, 1u, near0)) != 0u;
+            }
+            if hit0 && hit1 {
                 next = select(ref1, ref0, near0);
                 bvh_stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
                 sp = min(sp + 1u, BVH_STACK_SIZE - 1u);
-            } else if t0 != BOX_MISS {
+            } else if hit0 {
                 next = ref0;
-            } else if t1 != BOX_MISS {
+            } else if hit1 {
                 next = ref1;
             }
         }
         if next == REF_NONE {
-            while sp > 0u {
-                loop_iterations += 1u;
-                sp -= 1u;
-                let e = bvh_stack[sp];
-                if bitcast<f32>(e.y) <= best.t {
-                    next = e.x;
-                    break;
+            if packet {
+                // No culling on pop: the lanes disagree on it, and the children's box
+                // tests cull per lane anyway.
+                if sp > 0u {
+                    sp -= 1u;
+                    next = bvh_stack[sp].x;
+                }
+            } else {
+                while sp > 0u {
+                    loop_iterations += 1u;
+                    sp -= 1u;
+                    let e = bvh_stack[sp];
+                    if bitcast<f32>(e.y) <= best.t * CULL_MARGIN {
+                        next = e.x;
+                        break;
+                    }
                 }
             }
             if next == REF_NONE {

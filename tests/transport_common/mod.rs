@@ -58,3 +58,14 @@ pub fn image_moments(tr: &Transient) -> (f64, f64, f64) {
     }
     acc
 }
+
+/// The bytes of a render's histograms, pixel headers and decoded pixels (tests compare
+/// renders bit for bit).
+pub fn bits(out: &RenderResult) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+    let tr = out.transient.as_ref().unwrap();
+    (
+        bytemuck::cast_slice(&tr.histogram).to_vec(),
+        bytemuck::cast_slice(&tr.headers).to_vec(),
+        bytemuck::cast_slice(&out.pixels).to_vec(),
+    )
+}

@@ -191,10 +191,12 @@ impl SceneBvh {
         blocked
     }
 
-    /// Ordered stack traversal (twin of `trace_ray` in geometry.wgsl): an inner node
+    /// Ordered stack traversal (twin of `traverse` in geometry.wgsl): an inner node
     /// tests both children, descends into the nearer (left on a tie) and pushes the
-    /// farther with its entry distance; popped entries beyond the closest hit are
-    /// skipped. `on_hit` returns true to stop.
+    /// farther with its entry distance; popped entries beyond the closest hit (by more
+    /// than [`CULL_MARGIN`]) are skipped. Of two hits at the same distance the lower
+    /// triangle index wins, so the answer does not depend on the visiting order (the GPU
+    /// traverses packets of rays in another order). `on_hit` returns true to stop.
     fn traverse(
         &self,
         origin: Vec3,
@@ -211,9 +213,11 @@ impl SceneBvh {
             box_entry(origin, inv_dir, t_min, t_max, n.min.into(), n.max.into())
         };
         let mut node = &self.nodes[0];
-        if entry(node, *t_far).is_none() {
+        if entry(node, *t_far * CULL_MARGIN).is_none() {
             return;
         }
+        // Index of the closest hit so far (ties go to the lower index).
+        let mut best: Option<u32> = None;
         let mut stack = [(0u32, 0.0f32); GPU_STACK_SIZE];
         let mut sp = 0usize;
         loop {
@@ -224,10 +228,12 @@ impl SceneBvh {
                         origin,
                         dir,
                         t_min,
-                        *t_far,
+                        next_above(*t_far),
                         &self.triangles[i as usize],
-                    ) {
+                    ) && (hit.t < *t_far || best.is_some_and(|b| i < b))
+                    {
                         *t_far = hit.t;
+                        best = Some(i);
                         if on_hit(i as usize, hit) {
                             return;
                         }
@@ -236,7 +242,8 @@ impl SceneBvh {
             } else {
                 let li = node.first_index;
                 let (left, right) = (&self.nodes[li as usize], &self.nodes[li as usize + 1]);
-                match (entry(left, *t_far), entry(right, *t_far)) {
+                let cull = *t_far * CULL_MARGIN;
+                match (entry(left, cull), entry(right, cull)) {
                     (Some(tl), Some(tr)) => {
                         if tl <= tr {
                             node = left;
@@ -263,7 +270,7 @@ impl SceneBvh {
                 let mut found = false;
                 while sp > 0 {
                     sp -= 1;
-                    if stack[sp].1 <= *t_far {
+                    if stack[sp].1 <= *t_far * CULL_MARGIN {
                         node = &self.nodes[stack[sp].0 as usize];
                         found = true;
                         break;
@@ -274,6 +281,21 @@ impl SceneBvh {
                 }
             }
         }
+    }
+}
+
+/// A box or stack entry is skipped only when it starts beyond the closest hit by more
+/// than rounding (8 ulp), so a triangle hit at exactly the closest distance is always
+/// tested. Keep in sync with `CULL_MARGIN` in shaders/shared/geometry.wgsl.
+pub const CULL_MARGIN: f32 = 1.0 + 8.0 * f32::EPSILON;
+
+/// The next f32 above `t` for finite t ≥ 0 (a test `t' < next_above(t)` accepts t' = t),
+/// else `t`. Twin of `next_above` in geometry.wgsl.
+fn next_above(t: f32) -> f32 {
+    if (0.0..f32::MAX).contains(&t) {
+        f32::from_bits(t.to_bits() + 1)
+    } else {
+        t
     }
 }
 
@@ -327,7 +349,10 @@ pub fn ray_box(
 }
 
 /// The slab test's entry distance (at least `t_min`) when the ray meets the box within
-/// (t_min, t_max). Twin of `box_entry` in geometry.wgsl.
+/// (t_min, t_max). On an axis the ray is parallel to (a component [`safe_inverse`]
+/// treats as zero) the slab holds the ray for every t when the origin lies in it, faces
+/// included, and never otherwise (a ray along a face meets the triangles on it). Twin
+/// of `box_entry` in geometry.wgsl.
 pub fn box_entry(
     origin: Vec3,
     inv_dir: Vec3,
@@ -338,8 +363,14 @@ pub fn box_entry(
 ) -> Option<f32> {
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
-    let near = t0.min(t1).max_element().max(t_min);
-    let far = t0.max(t1).min_element() * (1.0 + 4.0 * f32::EPSILON);
+    let flat = inv_dir.abs().cmpge(Vec3::splat(1e30));
+    let inside = origin.cmpge(bmin) & origin.cmple(bmax);
+    let parallel_lo = Vec3::select(inside, Vec3::splat(-1e38), Vec3::splat(1e38));
+    let parallel_hi = Vec3::select(inside, Vec3::splat(1e38), Vec3::splat(-1e38));
+    let lo = Vec3::select(flat, parallel_lo, t0.min(t1));
+    let hi = Vec3::select(flat, parallel_hi, t0.max(t1));
+    let near = lo.max_element().max(t_min);
+    let far = hi.min_element() * (1.0 + 4.0 * f32::EPSILON);
     (near <= far.min(t_max)).then_some(near)
 }
 

@@ -3,6 +3,7 @@
 //! lower), and a message that names the fix when there is no adapter.
 
 use crate::GpuError;
+use crate::shaders::Lanes;
 
 /// A device and queue, plus what the adapter is.
 pub struct GpuContext {
@@ -12,6 +13,9 @@ pub struct GpuContext {
     pub limits: wgpu::Limits,
     /// GPU timestamps available (per-stage timing).
     pub timestamps: bool,
+    /// Lane operations the packet-tracing stages are built with: subgroups when the
+    /// adapter has them with at least 8 lanes.
+    pub lanes: Lanes,
 }
 
 /// The fix to print when no Vulkan adapter exists.
@@ -63,10 +67,22 @@ impl GpuContext {
         let adapter_info = adapter.get_info();
         let limits = adapter.limits();
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        let required_features = if timestamps {
+        let mut required_features = if timestamps {
             wgpu::Features::TIMESTAMP_QUERY
         } else {
             wgpu::Features::empty()
+        };
+        // BEATNOTE_NO_SUBGROUPS: build the one-lane variant anyway (tests compare both).
+        let lanes = if adapter.features().contains(wgpu::Features::SUBGROUP)
+            && adapter_info.subgroup_min_size >= 8
+            && std::env::var_os("BEATNOTE_NO_SUBGROUPS").is_none()
+        {
+            required_features |= wgpu::Features::SUBGROUP;
+            Lanes::Subgroup {
+                eight: adapter_info.subgroup_max_size == 8,
+            }
+        } else {
+            Lanes::Single
         };
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
@@ -85,7 +101,26 @@ impl GpuContext {
             adapter_info,
             limits,
             timestamps,
+            lanes,
         })
+    }
+
+    /// The same device building its packet-tracing stages with `lanes` (tests check that
+    /// the one-lane build gives the same bits). `lanes` must not need subgroups the
+    /// device lacks.
+    pub fn with_lanes(&self, lanes: Lanes) -> Self {
+        assert!(
+            lanes == Lanes::Single || self.device.features().contains(wgpu::Features::SUBGROUP),
+            "the device has no subgroups"
+        );
+        Self {
+            device: self.device.clone(),
+            queue: self.queue.clone(),
+            adapter_info: self.adapter_info.clone(),
+            limits: self.limits.clone(),
+            timestamps: self.timestamps,
+            lanes,
+        }
     }
 
     /// "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".

@@ -229,13 +229,18 @@ pub(crate) fn pipeline_with_constants(
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
-    stage.validate().map_err(GpuError::Shader)?;
+    stage.validate_for(ctx.lanes).map_err(GpuError::Shader)?;
     let module = ctx
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(stage.name),
-            source: wgpu::ShaderSource::Wgsl(stage.source().into()),
+            source: wgpu::ShaderSource::Wgsl(stage.source_for(ctx.lanes).into()),
         });
+    let mut constants = constants.to_vec();
+    if stage.uses_lanes {
+        let eight = ctx.lanes == (shaders::Lanes::Subgroup { eight: true });
+        constants.push(("LANES_EIGHT", eight as u32 as f64));
+    }
     Ok(ctx
         .device
         .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -244,7 +249,7 @@ pub(crate) fn pipeline_with_constants(
             module: &module,
             entry_point: Some("main"),
             compilation_options: wgpu::PipelineCompilationOptions {
-                constants,
+                constants: &constants,
                 ..Default::default()
             },
             cache: None,

@@ -11,6 +11,7 @@ use crate::geometry::{Binding, GeometryTexture, RecordLayout, bind_mixed};
 use crate::layout::TraceParams;
 use crate::render::uniform;
 use crate::render::{RenderStats, pipeline_with_constants, read_back, scratch, storage};
+use crate::shaders::Lanes;
 use crate::{GpuContext, GpuError, shaders};
 
 /// Keep in sync with `@workgroup_size` of `main` in shaders/trace.wgsl.
@@ -47,7 +48,11 @@ fn is_llvmpipe(ctx: &GpuContext) -> bool {
 
 /// The override constants of the trace pipeline for `setup` (SPEC §8: what the scene
 /// does not ask for is compiled out).
-pub fn trace_constants(setup: &TransportSetup, layout: RecordLayout) -> Vec<(&'static str, f64)> {
+pub fn trace_constants(
+    setup: &TransportSetup,
+    layout: RecordLayout,
+    lanes: Lanes,
+) -> Vec<(&'static str, f64)> {
     let has = |kind| setup.materials.iter().any(|m| m.kind == kind) as u32 as f64;
     vec![
         ("MAX_BOUNCES", setup.max_bounces as f64),
@@ -62,6 +67,7 @@ pub fn trace_constants(setup: &TransportSetup, layout: RecordLayout) -> Vec<(&'s
         ("HAS_GGX", has(sampling::KIND_GGX)),
         ("HAS_MIRROR", has(sampling::KIND_MIRROR)),
         layout.constant(),
+        ("PACKETS", (lanes != Lanes::Single) as u32 as f64),
     ]
 }
 
@@ -73,7 +79,7 @@ impl TraceStage {
         tile: u32,
     ) -> Result<Self, GpuError> {
         let geometry = GeometryTexture::new(ctx, bvh)?;
-        let constants = trace_constants(setup, geometry.layout);
+        let constants = trace_constants(setup, geometry.layout, ctx.lanes);
         let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &constants)?;
         let stride = setup.bins as u64 + 1;
         let materials = storage(ctx, "materials", &setup.materials, 1);

@@ -9,6 +9,16 @@ use crate::render::{dispatch, pipeline_with_constants, read_back, wait};
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
 
+/// How the test stage traces its rays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tracing {
+    /// One ray per invocation (`trace_ray`, as path tracing does).
+    PerRay,
+    /// Packets of neighbouring rays (`trace_ray_packet`, as direct-light renders do;
+    /// one-lane packets where the device has no subgroups).
+    Packets,
+}
+
 /// Closest hit of each ray: (t, source triangle index), None on a miss; the records in
 /// `layout`, or the one the renderer would pick when None.
 pub fn closest_hits(
@@ -16,11 +26,16 @@ pub fn closest_hits(
     bvh: &SceneBvh,
     rays: &[(Vec3, Vec3)],
     layout: Option<RecordLayout>,
+    tracing: Tracing,
 ) -> Result<Vec<Option<(f32, u32)>>, GpuError> {
     let records = bvh_records(bvh);
     let layout = layout.unwrap_or(RecordLayout::for_records(records.len()));
     let geometry = GeometryTexture::with_layout(ctx, &records, layout)?;
-    let p = pipeline_with_constants(ctx, &shaders::TRAVERSE_TEST, &[layout.constant()])?;
+    let constants = [
+        layout.constant(),
+        ("PACKET_TEST", (tracing == Tracing::Packets) as u32 as f64),
+    ];
+    let p = pipeline_with_constants(ctx, &shaders::TRAVERSE_TEST, &constants)?;
     let init = |label, bytes: &[u8], usage| {
         ctx.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -32,7 +47,8 @@ pub fn closest_hits(
     let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
     let ray_data: Vec<[f32; 8]> = rays
         .iter()
-        .map(|(o, d)| [o.x, o.y, o.z, f32::INFINITY, d.x, d.y, d.z, 0.0])
+        // t_max as the tracer passes it (finite: WGSL may assume no infinities).
+        .map(|(o, d)| [o.x, o.y, o.z, 3.0e38, d.x, d.y, d.z, 0.0])
         .collect();
     let ray_buf = init("rays", bytemuck::cast_slice(&ray_data), st);
     let hits = init("hits", &vec![0u8; rays.len() * 8], st);

@@ -100,6 +100,21 @@ pub fn icosphere(centre: DVec3, radius: f64, levels: u32) -> Vec<[Vec3; 3]> {
         .collect()
 }
 
+/// A height field over the unit square: 2·n² triangles, vertex (i, j) at
+/// (i/n, height(i, j), j/n). Traversal tests use bumpy ones (shared edges and vertices
+/// at many heights).
+pub fn height_field(n: usize, height: impl Fn(usize, usize) -> f32) -> Vec<[Vec3; 3]> {
+    let p = |i: usize, j: usize| Vec3::new(i as f32 / n as f32, height(i, j), j as f32 / n as f32);
+    let mut tris = Vec::with_capacity(2 * n * n);
+    for i in 0..n {
+        for j in 0..n {
+            tris.push([p(i, j), p(i + 1, j), p(i + 1, j + 1)]);
+            tris.push([p(i, j), p(i + 1, j + 1), p(i, j + 1)]);
+        }
+    }
+    tris
+}
+
 /// A square of side `size` at depth `z` (facing +z) split into about `triangles`
 /// triangles (a grid), with a gentle ripple of `ripple_m` so the BVH is not flat.
 pub fn grid_plane(z: f32, size: f32, triangles: usize, ripple_m: f32) -> Vec<[Vec3; 3]> {
