@@ -4,12 +4,13 @@
 
 mod common;
 
+use common::photon;
+
 use beatnote_gpu::layout::{FLAG_RETURN, FLAG_SATURATED};
 use beatnote_gpu::{RenderOptions, modulate_and_decode, render};
 use beatnote_scene::PixelSampling;
-use beatnote_sensor::config::{NoiseConfig, PhotonConfig, SensorConfig, Waveform};
+use beatnote_sensor::config::{NoiseConfig, SensorConfig, Waveform};
 use beatnote_sensor::decode::{PixelHistogram, frames};
-use beatnote_sensor::noise::HC_J_M;
 use beatnote_sensor::phase::{C_M_PER_S, PATH_QUANTUM_M};
 use beatnote_transport::reference::Transient;
 use beatnote_transport::{PixelHeader, TransportSetup, origin_quanta_below};
@@ -39,19 +40,6 @@ fn identical_pixels(n: usize, w: f32) -> Transient {
         histogram,
         bins,
         bin_width_m: 1e-3,
-    }
-}
-
-/// A photon budget giving `per_unit` electrons per frame unit.
-fn photon(per_unit: f64) -> PhotonConfig {
-    let (qe, wavelength) = (0.5, 850e-9);
-    PhotonConfig {
-        wavelength_m: wavelength,
-        quantum_efficiency: qe,
-        pixel_pitch_m: None,
-        f_number: None,
-        collection_factor_m2_sr: Some(per_unit * HC_J_M / (qe * wavelength)),
-        attenuation_db: 0.0,
     }
 }
 
@@ -219,11 +207,23 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
         &mut |_| {},
     )
     .unwrap();
-    assert!(
-        out.stats.stages.iter().all(|s| s.name != "noise"),
-        "{:?}",
-        out.stats.stages
-    );
+    // The stages that ran, each timed on the device (where the adapter has
+    // timestamps: lavapipe does); no noise entry at all.
+    let names: Vec<&str> = out.stats.stages.iter().map(|s| s.name).collect();
+    assert_eq!(names, ["upload", "trace", "modulate", "decode", "readback"]);
+    let timed = |stages: &[beatnote_gpu::StageStats], name: &str| {
+        let s = stages.iter().find(|s| s.name == name).unwrap();
+        assert_eq!(s.gpu_seconds.is_some(), ctx.timestamps, "{s:?}");
+        assert!(
+            s.gpu_seconds.is_none_or(|g| g.is_finite() && g > 0.0)
+                && s.dispatches > 0
+                && s.device_bytes > 0,
+            "{s:?}"
+        );
+    };
+    for name in ["trace", "modulate", "decode"] {
+        timed(&out.stats.stages, name);
+    }
     scene.sensor.photon = Some(photon(1e6));
     scene.sensor.noise = Some(NoiseConfig {
         shot: true,
@@ -239,7 +239,7 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
         &mut |_| {},
     )
     .unwrap();
-    assert!(a.stats.stages.iter().any(|s| s.name == "noise"));
+    timed(&a.stats.stages, "noise");
     let opts = RenderOptions {
         tile_pixels: Some(64),
         ..Default::default()

@@ -4,6 +4,8 @@
 
 use beatnote_gpu::GpuContext;
 use beatnote_scene::*;
+use beatnote_sensor::config::PhotonConfig;
+use beatnote_sensor::noise::HC_J_M;
 use glam::Vec3;
 
 /// The test GPU. Fails loudly when there is no Vulkan adapter: GPU tests are never
@@ -67,5 +69,18 @@ pub fn single_paths(paths: &[f64]) -> beatnote_transport::reference::Transient {
         histogram,
         bins,
         bin_width_m: 1e-3,
+    }
+}
+
+/// A photon budget giving `per_unit` electrons per frame unit.
+pub fn photon(per_unit: f64) -> PhotonConfig {
+    let (qe, wavelength) = (0.5, 850e-9);
+    PhotonConfig {
+        wavelength_m: wavelength,
+        quantum_efficiency: qe,
+        pixel_pitch_m: None,
+        f_number: None,
+        collection_factor_m2_sr: Some(per_unit * HC_J_M / (qe * wavelength)),
+        attenuation_db: 0.0,
     }
 }

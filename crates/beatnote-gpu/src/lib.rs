@@ -10,6 +10,7 @@ pub mod noise;
 pub mod render;
 pub mod sampling;
 pub mod shaders;
+mod timing;
 pub mod trace;
 pub mod traverse;
 

@@ -6,13 +6,19 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_sensor::noise::NoiseModel;
 
 use crate::layout::NoiseParams;
-use crate::render::{bind, dispatch, pipeline_with_constants, storage, uniform};
+use crate::render::{
+    bind, buffer_bytes, dispatch_timed, pipeline_with_constants, storage, uniform,
+};
+use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
 
 pub(crate) struct NoiseStage {
     pipeline: wgpu::ComputePipeline,
     /// Per measurement: its uniform, its bind group and its parameters.
     passes: Vec<(wgpu::Buffer, wgpu::BindGroup, NoiseParams)>,
+    /// Bytes of the buffers this stage allocated (uniforms, offsets; the frames it
+    /// changes in place belong to the modulation stage).
+    pub bytes: u64,
 }
 
 /// The override constants that specialise the shader to the scene's effects.
@@ -41,6 +47,7 @@ impl NoiseStage {
         let frames_per_pixel = sensor.frames_per_pixel() as u32;
         let mut frame_offset = 0;
         let mut passes = Vec::new();
+        let mut bytes = 0;
         for (table, model) in sensor.tables.iter().zip(models) {
             let params = NoiseParams {
                 tile_start: 0,
@@ -59,14 +66,30 @@ impl NoiseStage {
             let u = uniform(ctx, "noise_params", &params);
             let offsets = storage(ctx, "noise_offsets", &offsets, 1);
             let group = bind(ctx, &pipeline, &[&u, &offsets, frames]);
+            bytes += buffer_bytes(&[&u, &offsets]);
             passes.push((u, group, params));
             frame_offset += table.frames as u32;
         }
-        Ok(Some(Self { pipeline, passes }))
+        Ok(Some(Self {
+            pipeline,
+            passes,
+            bytes,
+        }))
+    }
+
+    /// Compute passes per tile: one per measurement.
+    pub fn dispatches(&self) -> u32 {
+        self.passes.len() as u32
     }
 
     /// Adds noise to the frames of pixels tile_start .. tile_start + count.
-    pub fn run_tile(&self, ctx: &GpuContext, tile_start: u32, count: u32) {
+    pub fn run_tile(
+        &self,
+        ctx: &GpuContext,
+        tile_start: u32,
+        count: u32,
+        timer: &mut PassTimer,
+    ) -> Result<(), GpuError> {
         for (u, group, params) in &self.passes {
             let p = NoiseParams {
                 tile_start,
@@ -74,7 +97,9 @@ impl NoiseStage {
                 ..*params
             };
             ctx.queue.write_buffer(u, 0, bytemuck::bytes_of(&p));
-            dispatch(ctx, &self.pipeline, group, count);
+            let writes = timer.writes(ctx, "noise")?;
+            dispatch_timed(ctx, &self.pipeline, group, count, writes);
         }
+        Ok(())
     }
 }

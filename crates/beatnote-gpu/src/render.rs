@@ -14,6 +14,7 @@ use wgpu::util::DeviceExt;
 
 use crate::layout::*;
 use crate::noise::NoiseStage;
+use crate::timing::PassTimer;
 use crate::trace::{TRACE_BYTES_PER_PIXEL, TraceStage};
 use crate::{GpuContext, GpuError, shaders};
 
@@ -64,12 +65,22 @@ impl std::fmt::Debug for TransientSink {
     }
 }
 
-/// Time spent in one pipeline stage over the whole render.
+/// What one pipeline stage cost over the whole render. A stage that did not run has
+/// no entry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StageStats {
     pub name: &'static str,
+    /// Host wall time, submission to completion.
     pub seconds: f64,
+    /// Compute passes dispatched (0 for the stages that only copy: upload, readback).
     pub dispatches: u32,
+    /// Device time of the stage's compute passes, from GPU timestamp queries; None
+    /// where the adapter has no timestamps, or the stage runs no compute pass.
+    pub gpu_seconds: Option<f64>,
+    /// Bytes of the device buffers allocated for this stage (its inputs that another
+    /// stage produced are billed to that stage: the histograms to trace, the frames to
+    /// modulate).
+    pub device_bytes: u64,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -94,19 +105,34 @@ pub struct RenderStats {
 }
 
 impl RenderStats {
-    pub(crate) fn add(&mut self, name: &'static str, seconds: f64) {
+    /// Adds `seconds` of host time and `dispatches` compute passes to stage `name`.
+    pub(crate) fn add(&mut self, name: &'static str, seconds: f64, dispatches: u32) {
         match self.stages.iter_mut().find(|s| s.name == name) {
             Some(s) => {
                 s.seconds += seconds;
-                s.dispatches += 1;
+                s.dispatches += dispatches;
             }
             None => self.stages.push(StageStats {
                 name,
                 seconds,
-                dispatches: 1,
+                dispatches,
+                gpu_seconds: None,
+                device_bytes: 0,
             }),
         }
     }
+
+    /// Records the device bytes of stage `name`, if it ran.
+    fn set_device_bytes(&mut self, name: &str, bytes: u64) {
+        if let Some(s) = self.stages.iter_mut().find(|s| s.name == name) {
+            s.device_bytes = bytes;
+        }
+    }
+}
+
+/// Bytes of `buffers`, as allocated.
+pub(crate) fn buffer_bytes(buffers: &[&wgpu::Buffer]) -> u64 {
+    buffers.iter().map(|b| b.size()).sum()
 }
 
 /// What a render returns.
@@ -280,15 +306,30 @@ pub(crate) fn bind(
     })
 }
 
+/// Submits one untimed compute pass.
 pub(crate) fn dispatch(
     ctx: &GpuContext,
     pipeline: &wgpu::ComputePipeline,
     group: &wgpu::BindGroup,
     invocations: u32,
 ) {
+    dispatch_timed(ctx, pipeline, group, invocations, None);
+}
+
+/// Submits one compute pass, timed when `timestamp_writes` is given.
+pub(crate) fn dispatch_timed(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    group: &wgpu::BindGroup,
+    invocations: u32,
+    timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
+) {
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     {
-        let mut pass = enc.begin_compute_pass(&Default::default());
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: None,
+            timestamp_writes,
+        });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, group, &[]);
         pass.dispatch_workgroups(invocations.div_ceil(WORKGROUP), 1, 1);
@@ -515,7 +556,15 @@ pub fn render(
             &decoded,
         ],
     );
-    stats.add("upload", upload.elapsed().as_secs_f64());
+    let modulate_bytes = buffer_bytes(&[&frames])
+        + measurements
+            .iter()
+            .zip(&mod_uniforms)
+            .map(|(m, (u, _))| buffer_bytes(&[&m.lines, &m.coeff, u]))
+            .sum::<u64>();
+    let decode_bytes = buffer_bytes(&[&decoded, &dec.measurements, &dec.weights, &dec_uniform]);
+    let mut timer = PassTimer::new(ctx);
+    stats.add("upload", upload.elapsed().as_secs_f64(), 0);
 
     let samples_per_pass = options
         .samples_per_pass
@@ -544,6 +593,7 @@ pub fn render(
             count,
             samples_per_pass,
             &mut stats,
+            &mut timer,
             &mut |done| {
                 progress(
                     ((tile_start - range.start) as f64 * setup.spp as f64
@@ -569,15 +619,20 @@ pub fn render(
                 _pad: [0; 2],
             };
             ctx.queue.write_buffer(u, 0, bytemuck::bytes_of(&p));
-            dispatch(ctx, &pipelines.modulate, g, count);
+            let writes = timer.writes(ctx, "modulate")?;
+            dispatch_timed(ctx, &pipelines.modulate, g, count, writes);
         }
         wait(ctx)?;
-        stats.add("modulate", t.elapsed().as_secs_f64());
+        stats.add(
+            "modulate",
+            t.elapsed().as_secs_f64(),
+            measurements.len() as u32,
+        );
         if let Some(noise) = &noise {
             let t = Instant::now();
-            noise.run_tile(ctx, tile_start, count);
+            noise.run_tile(ctx, tile_start, count, &mut timer)?;
             wait(ctx)?;
-            stats.add("noise", t.elapsed().as_secs_f64());
+            stats.add("noise", t.elapsed().as_secs_f64(), noise.dispatches());
         }
         {
             let t = Instant::now();
@@ -586,9 +641,10 @@ pub fn render(
             p.tile_pixels = count;
             ctx.queue
                 .write_buffer(&dec_uniform, 0, bytemuck::bytes_of(&p));
-            dispatch(ctx, &pipelines.decode, &decode_group, count);
+            let writes = timer.writes(ctx, "decode")?;
+            dispatch_timed(ctx, &pipelines.decode, &decode_group, count, writes);
             wait(ctx)?;
-            stats.add("decode", t.elapsed().as_secs_f64());
+            stats.add("decode", t.elapsed().as_secs_f64(), 1);
         }
         if transient.is_some() || options.transient_sink.is_some() {
             let tile_transient = Transient {
@@ -623,14 +679,24 @@ pub fn render(
         stats.tiles += 1;
         tile_start += count;
     }
+    timer.finish(ctx, &mut stats)?;
+    stats.set_device_bytes("trace", trace.bytes);
+    stats.set_device_bytes("modulate", modulate_bytes);
+    if let Some(noise) = &noise {
+        stats.set_device_bytes("noise", noise.bytes);
+    }
+    stats.set_device_bytes("decode", decode_bytes);
     let t = Instant::now();
+    let readback_bytes = range_len as u64 * std::mem::size_of::<DecodedPixel>() as u64;
     let pixels: Vec<DecodedPixel> = read_back(
         ctx,
         &decoded,
         range.start as u64 * std::mem::size_of::<DecodedPixel>() as u64,
-        range_len as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+        readback_bytes,
     )?;
-    stats.add("readback", t.elapsed().as_secs_f64());
+    stats.add("readback", t.elapsed().as_secs_f64(), 0);
+    // read_back's staging buffer.
+    stats.set_device_bytes("readback", readback_bytes.max(4));
     if let Some(e) = pollster::block_on(scope.pop()) {
         return Err(GpuError::Validation(e.to_string()));
     }
@@ -691,7 +757,7 @@ pub fn modulate_and_decode(
         dispatch(ctx, &pipelines.modulate, &g, count);
     }
     if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
-        noise.run_tile(ctx, transient.first_pixel, count);
+        noise.run_tile(ctx, transient.first_pixel, count, &mut PassTimer::off())?;
     }
     let dec = decode_tables(ctx, setup, sensor);
     let mut p = dec.params;

@@ -11,6 +11,7 @@ use crate::geometry::{Binding, GeometryTexture, bind_mixed};
 use crate::layout::TraceParams;
 use crate::render::uniform;
 use crate::render::{RenderStats, pipeline_with_constants, read_back, scratch, storage};
+use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
 
 /// Keep in sync with `@workgroup_size` of `main` in shaders/trace.wgsl.
@@ -158,7 +159,8 @@ impl TraceStage {
     /// Traces every sample of pixels `tile_start .. tile_start + count`, in passes of
     /// `samples_per_pass` samples; a pass is dispatched again until every pixel has
     /// finished it (the shader stops early when its loop budget runs out).
-    /// `progress` receives the samples done in this tile.
+    /// `progress` receives the samples done in this tile; `timer` times every pass.
+    #[allow(clippy::too_many_arguments)]
     pub fn run_tile(
         &mut self,
         ctx: &GpuContext,
@@ -166,6 +168,7 @@ impl TraceStage {
         count: u32,
         samples_per_pass: u32,
         stats: &mut RenderStats,
+        timer: &mut PassTimer,
         progress: &mut dyn FnMut(u32),
     ) -> Result<(), GpuError> {
         self.params.tile_start = tile_start;
@@ -186,14 +189,17 @@ impl TraceStage {
                 let mut enc = ctx.device.create_command_encoder(&Default::default());
                 enc.clear_buffer(&self.status, 0, None);
                 {
-                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: None,
+                        timestamp_writes: timer.writes(ctx, "trace")?,
+                    });
                     pass.set_pipeline(&self.pipeline);
                     pass.set_bind_group(0, &self.group, &[]);
                     pass.dispatch_workgroups(count.div_ceil(TRACE_WORKGROUP), 1, 1);
                 }
                 ctx.queue.submit([enc.finish()]);
                 let status: Vec<u32> = read_back(ctx, &self.status, 0, 8)?;
-                stats.add("trace", t.elapsed().as_secs_f64());
+                stats.add("trace", t.elapsed().as_secs_f64(), 1);
                 self.params.first_dispatch = 0;
                 if status[1] != 0 {
                     return Err(GpuError::TooLarge(format!(

@@ -1,0 +1,175 @@
+//! Every render reports the stages that ran and what each cost (SPEC §8): compute
+//! passes, GPU time from timestamp queries (lavapipe has them) and the device bytes each
+//! stage allocated, checked against sizes computed here from the scene alone.
+
+mod common;
+
+use std::mem::size_of;
+
+use beatnote_gpu::layout::{
+    DecodeParams, DecodedPixel, GpuLine, GpuMeasurement, ModulateParams, NoiseParams,
+};
+use beatnote_gpu::{RenderOptions, RenderResult, StageStats, render};
+use beatnote_scene::{PixelSampling, Scene};
+use beatnote_sensor::config::NoiseConfig;
+use beatnote_sensor::frames::SensorModel;
+use beatnote_transport::{TraceState, TransportSetup};
+
+const TILE: u32 = 64;
+const COMPUTE: [&str; 4] = ["trace", "modulate", "noise", "decode"];
+
+/// The render, and whether its adapter has GPU timestamps (lavapipe must).
+fn render_scene(scene: &Scene, sensor: &SensorModel) -> (RenderResult, bool) {
+    let ctx = common::gpu();
+    assert!(
+        ctx.timestamps || !ctx.adapter_info.name.contains("llvmpipe"),
+        "lavapipe has timestamp queries: {}",
+        ctx.describe()
+    );
+    let bvh =
+        beatnote_bvh::SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+            .unwrap();
+    let options = RenderOptions {
+        tile_pixels: Some(TILE),
+        // One sample per trace dispatch: several timed passes per tile.
+        samples_per_pass: Some(1),
+        ..Default::default()
+    };
+    let out = render(
+        &ctx,
+        &TransportSetup::new(scene),
+        &bvh,
+        sensor,
+        &options,
+        &mut |_| {},
+    )
+    .unwrap();
+    (out, ctx.timestamps)
+}
+
+fn stage<'a>(out: &'a RenderResult, name: &str) -> &'a StageStats {
+    out.stats
+        .stages
+        .iter()
+        .find(|s| s.name == name)
+        .unwrap_or_else(|| panic!("no {name} stage: {:?}", out.stats.stages))
+}
+
+fn noisy(scene: &mut Scene) {
+    scene.sensor.photon = Some(common::photon(1e6));
+    scene.sensor.noise = Some(NoiseConfig {
+        shot: true,
+        read_noise_e: 3.0,
+        ..Default::default()
+    });
+}
+
+#[test]
+fn every_stage_that_ran_reports_its_passes_gpu_time_and_memory() {
+    let (width, height, spp) = (24u32, 8u32, 2u32);
+    let mut scene = common::plane_scene(2.0, width, height, spp, PixelSampling::Jittered);
+    noisy(&mut scene);
+    let sensor = scene.sensor.model().unwrap();
+    let (out, timestamps) = render_scene(&scene, &sensor);
+    let s = &out.stats;
+    let names: Vec<&str> = s.stages.iter().map(|s| s.name).collect();
+    assert_eq!(
+        names,
+        ["upload", "trace", "modulate", "noise", "decode", "readback"]
+    );
+    let tiles = (width * height).div_ceil(TILE);
+    assert_eq!(s.tiles, tiles);
+    let measurements = sensor.tables.len() as u32;
+
+    // Compute passes: one trace pass per sample at least (more where the loop budget
+    // splits one), one modulation and one noise pass per measurement, one decode pass.
+    assert!(stage(&out, "trace").dispatches >= tiles * spp);
+    assert_eq!(stage(&out, "modulate").dispatches, tiles * measurements);
+    assert_eq!(stage(&out, "noise").dispatches, tiles * measurements);
+    assert_eq!(stage(&out, "decode").dispatches, tiles);
+    assert_eq!(stage(&out, "upload").dispatches, 0);
+    assert_eq!(stage(&out, "readback").dispatches, 0);
+
+    // GPU time: every compute stage timed (where the adapter has timestamps),
+    // positive and finite; the copy-only stages run no compute pass and have none.
+    for name in COMPUTE {
+        let gpu = stage(&out, name).gpu_seconds;
+        assert_eq!(gpu.is_some(), timestamps, "{name}: GPU seconds {gpu:?}");
+        assert!(
+            gpu.is_none_or(|g| g.is_finite() && g > 0.0),
+            "{name}: GPU seconds {gpu:?}"
+        );
+    }
+    assert_eq!(stage(&out, "upload").gpu_seconds, None);
+    assert_eq!(stage(&out, "readback").gpu_seconds, None);
+
+    // Device memory, from the scene alone.
+    let stride = scene.film.temporal_bins as u64 + 1;
+    let tile = TILE as u64;
+    let trace = stage(&out, "trace").device_bytes;
+    assert_eq!(trace, s.trace_device_bytes);
+    let histogram = tile * stride * 8;
+    assert_eq!(s.histogram_bytes, histogram);
+    assert!(
+        trace >= histogram + tile * 16 + tile * size_of::<TraceState>() as u64,
+        "trace: {trace} bytes cannot hold the histograms, headers and states"
+    );
+    let frames_per_pixel = sensor.frames_per_pixel() as u64;
+    let per_measurement: u64 = sensor
+        .tables
+        .iter()
+        .map(|t| {
+            (t.line_hz.len() * size_of::<GpuLine>()
+                + t.coeff.len() * 8
+                + size_of::<ModulateParams>()) as u64
+        })
+        .sum();
+    assert_eq!(
+        stage(&out, "modulate").device_bytes,
+        tile * frames_per_pixel * 4 + per_measurement,
+        "modulate: frames + lines + coefficients + uniforms"
+    );
+    let noise: u64 = sensor
+        .noise
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|m| (size_of::<NoiseParams>() + m.offset_e.len().max(1) * 4) as u64)
+        .sum();
+    assert_eq!(
+        stage(&out, "noise").device_bytes,
+        noise,
+        "noise: uniforms + offsets"
+    );
+    let pixels = (width * height) as u64;
+    let weights: usize = sensor.tables.iter().map(|t| t.decode_weight.len()).sum();
+    assert_eq!(
+        stage(&out, "decode").device_bytes,
+        pixels * size_of::<DecodedPixel>() as u64
+            + (sensor.tables.len() * size_of::<GpuMeasurement>()
+                + weights * 8
+                + size_of::<DecodeParams>()) as u64,
+        "decode: decoded pixels + measurements + weights + uniform"
+    );
+    assert_eq!(
+        stage(&out, "readback").device_bytes,
+        pixels * size_of::<DecodedPixel>() as u64
+    );
+    assert_eq!(stage(&out, "upload").device_bytes, 0);
+}
+
+#[test]
+fn more_passes_than_the_query_set_holds_are_all_timed() {
+    // One pass per sample: more than the 2048 begin/end pairs of one query set, so the
+    // set is read back and reused mid-render.
+    let spp = 2100;
+    let scene = common::plane_scene(2.0, 8, 8, spp, PixelSampling::Jittered);
+    let sensor = scene.sensor.model().unwrap();
+    let (out, timestamps) = render_scene(&scene, &sensor);
+    let trace = stage(&out, "trace");
+    assert!(trace.dispatches >= spp, "{trace:?}");
+    assert_eq!(trace.gpu_seconds.is_some(), timestamps, "{trace:?}");
+    assert!(trace.gpu_seconds.is_none_or(|g| g.is_finite() && g > 0.0));
+    let decode = stage(&out, "decode");
+    assert_eq!(decode.gpu_seconds.is_some(), timestamps, "{decode:?}");
+}
