@@ -189,6 +189,7 @@ fn run(cli: Cli) -> Result<()> {
                 eprintln!("warning: {w}");
             }
             println!("{}: {}", scene.display(), report.summary(&ctx.describe()));
+            print!("{}", report.stage_table());
             Ok(())
         }
     }

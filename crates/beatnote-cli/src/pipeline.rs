@@ -420,6 +420,32 @@ impl RenderReport {
         )
     }
 
+    /// One line per stage that ran: compute passes dispatched, host seconds, GPU
+    /// seconds (timestamp queries; "-" where the adapter has none or the stage runs on
+    /// the host) and the device memory it allocated.
+    pub fn stage_table(&self) -> String {
+        let row = |name: &str, dispatches: &str, host: f64, gpu: String, mib: String| {
+            format!("  {name:<10} {dispatches:>10} {host:>9.4} {gpu:>9} {mib:>11}\n")
+        };
+        let dash = || "-".to_string();
+        let mut t = format!(
+            "  {:<10} {:>10} {:>9} {:>9} {:>11}\n",
+            "stage", "dispatches", "host s", "GPU s", "device MiB"
+        );
+        t += &row("bvh", "-", self.bvh_seconds, dash(), dash());
+        for s in &self.result.stats.stages {
+            t += &row(
+                s.name,
+                &s.dispatches.to_string(),
+                s.seconds,
+                s.gpu_seconds.map_or_else(dash, |g| format!("{g:.4}")),
+                format!("{:.3}", s.device_bytes as f64 / (1u64 << 20) as f64),
+            );
+        }
+        t += &row("write", "-", self.write_seconds, dash(), dash());
+        t
+    }
+
     /// Things the user should know about (never silently dropped).
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();

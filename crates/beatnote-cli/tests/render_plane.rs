@@ -54,6 +54,18 @@ fn default_scene_writes_a_float_depth_exr_matching_the_plane() {
     for stage in ["trace", "modulate", "decode", "paths/s"] {
         assert!(summary.contains(stage), "summary lacks {stage}: {summary}");
     }
+    // One line per stage that ran: name, dispatches, host s, GPU s, device MiB.
+    let table = report.stage_table();
+    for stage in ["trace", "modulate", "decode"] {
+        let line = table
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(stage))
+            .unwrap_or_else(|| panic!("no {stage} line:\n{table}"));
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(cells.len(), 5, "{line}");
+        assert!(cells[4].parse::<f64>().unwrap() > 0.0, "device MiB: {line}");
+    }
+    assert!(!table.contains("noise"), "the plane has no noise:\n{table}");
 }
 
 #[test]
