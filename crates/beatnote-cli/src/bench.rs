@@ -24,6 +24,8 @@ pub struct BenchRow {
     pub seconds: f64,
     /// Stage name → seconds.
     pub stages: Vec<(String, f64)>,
+    /// Stage name → GPU seconds (timestamp queries), for the stages timed on the device.
+    pub gpu_stages: Vec<(String, f64)>,
     pub rmse_m: f64,
     pub p95_m: f64,
     /// Valid pixels among those whose centre ray hits the scene.
@@ -61,11 +63,18 @@ fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Res
             .iter()
             .map(|s| (s.name.to_string(), s.seconds)),
     );
+    let gpu_stages = out
+        .stats
+        .stages
+        .iter()
+        .filter_map(|s| Some((s.name.to_string(), s.gpu_seconds?)))
+        .collect();
     Ok(BenchRow {
         setting: setting.into(),
         value,
         seconds: start.elapsed().as_secs_f64(),
         stages,
+        gpu_stages,
         rmse_m: rmse,
         p95_m: p95,
         valid_fraction: errors.len() as f64 / hits.max(1) as f64,
@@ -180,12 +189,15 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
     let stage_names = [
         "bvh", "upload", "trace", "modulate", "noise", "decode", "readback",
     ];
+    // GPU seconds last, so the earlier columns keep their places; empty where untimed.
+    let gpu_names = ["trace", "modulate", "noise", "decode"];
     let mut csv = format!(
-        "setting,value,total_s,{},rmse_m,p95_m,valid_fraction,pareto\n",
-        stage_names.map(|n| format!("{n}_s")).join(",")
+        "setting,value,total_s,{},rmse_m,p95_m,valid_fraction,pareto,{}\n",
+        stage_names.map(|n| format!("{n}_s")).join(","),
+        gpu_names.map(|n| format!("{n}_gpu_s")).join(",")
     );
     let mut md = format!(
-        "Machine: {}; scene {}x{} px, {} spp.\n\n| setting | value | total s | trace s | modulate+noise+decode s | RMSE | p95 | valid | Pareto |\n|---|---|---|---|---|---|---|---|---|\n",
+        "Machine: {}; scene {}x{} px, {} spp.\n\n| setting | value | total s | trace s | modulate+noise+decode s | trace GPU s | modulate+noise+decode GPU s | RMSE | p95 | valid | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
         ctx.describe(),
         scene.camera.width_px,
         scene.camera.height_px,
@@ -199,9 +211,20 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
                 .map(|(_, t)| t)
                 .sum::<f64>()
         };
+        let gpu = |names: &[&str]| {
+            let t: Vec<f64> = r
+                .gpu_stages
+                .iter()
+                .filter(|(s, _)| names.contains(&s.as_str()))
+                .map(|(_, t)| *t)
+                .collect();
+            (!t.is_empty()).then(|| t.iter().sum::<f64>())
+        };
+        let cell =
+            |t: Option<f64>, digits: usize| t.map_or(String::new(), |t| format!("{t:.digits$}"));
         let _ = writeln!(
             csv,
-            "{},{},{:.6},{},{:.6e},{:.6e},{:.4},{}",
+            "{},{},{:.6},{},{:.6e},{:.6e},{:.4},{},{}",
             r.setting,
             r.value,
             r.seconds,
@@ -209,16 +232,19 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             r.rmse_m,
             r.p95_m,
             r.valid_fraction,
-            r.pareto
+            r.pareto,
+            gpu_names.map(|n| cell(gpu(&[n]), 6)).join(",")
         );
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.2e} m | {:.2e} m | {:.1} % | {} |",
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} | {:.2e} m | {:.2e} m | {:.1} % | {} |",
             r.setting,
             r.value,
             r.seconds,
             stage("trace"),
             stage("modulate") + stage("noise") + stage("decode"),
+            cell(gpu(&["trace"]), 3),
+            cell(gpu(&["modulate", "noise", "decode"]), 3),
             r.rmse_m,
             r.p95_m,
             100.0 * r.valid_fraction,

@@ -8,6 +8,7 @@ fn row(seconds: f64, rmse_m: f64) -> BenchRow {
         value: String::new(),
         seconds,
         stages: Vec::new(),
+        gpu_stages: Vec::new(),
         rmse_m,
         p95_m: rmse_m,
         valid_fraction: 1.0,
@@ -61,4 +62,17 @@ fn bench_sweeps_the_plane() {
     let base = csv.lines().find(|l| l.starts_with("base,")).unwrap();
     let rmse: f64 = base.split(',').nth(10).unwrap().parse().unwrap();
     assert!(rmse < 2e-6, "{base}");
+    // GPU seconds per stage (timestamp queries) close each row; none for the absent noise.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let cells: Vec<&str> = base.split(',').collect();
+    for name in ["trace_gpu_s", "modulate_gpu_s", "decode_gpu_s"] {
+        let cell = cells[col(name)];
+        if ctx.timestamps {
+            assert!(cell.parse::<f64>().unwrap() > 0.0, "{name}: {base}");
+        } else {
+            assert!(cell.is_empty(), "{name}: {base}");
+        }
+    }
+    assert!(cells[col("noise_gpu_s")].is_empty(), "{base}");
 }
