@@ -152,3 +152,21 @@ pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
         .map(|a| a.get_info())
         .collect()
 }
+
+/// Returns memory the process has freed to the operating system. A software adapter
+/// (lavapipe) compiles shaders with LLVM on the host, and glibc keeps the tens of MiB
+/// that compile frees for reuse, so they would sit under the render's buffers and count
+/// in its peak memory. Elsewhere a no-op.
+pub fn release_freed_heap() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        unsafe extern "C" {
+            fn malloc_trim(pad: usize) -> i32;
+        }
+        // SAFETY: malloc_trim only returns free heap pages to the kernel; it is safe to
+        // call at any time from any thread.
+        unsafe {
+            malloc_trim(0);
+        }
+    }
+}

@@ -82,6 +82,9 @@ impl TraceStage {
         let geometry = GeometryTexture::new(ctx, bvh)?;
         let constants = trace_constants(setup, geometry.layout, ctx.lanes);
         let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &constants)?;
+        // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
+        // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
+        crate::context::release_freed_heap();
         let stride = setup.bins as u64 + 1;
         let materials = storage(ctx, "materials", &setup.materials, 1);
         let lights = storage(ctx, "lights", &setup.lights, 1);
