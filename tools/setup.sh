@@ -11,7 +11,7 @@ has_vulkan_icd() {
     return 1
 }
 
-# Where tools/src/figures/plot.rs looks for a font (besides $BEATNOTE_FONT).
+# Where crates/beatnote-cli/src/plot.rs looks for a font (figures, bench plot) (besides $BEATNOTE_FONT).
 has_font() {
     [ -n "${BEATNOTE_FONT:-}" ] && [ -f "$BEATNOTE_FONT" ] && return 0
     for f in /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf /usr/share/fonts/dejavu/DejaVuSans.ttf \

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod experiments;
 pub mod faults;
 pub mod pipeline;
+pub mod plot;
 pub mod shard;
 pub mod spectrum;
 pub mod transient;

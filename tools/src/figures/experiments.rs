@@ -5,10 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use plotters::chart::SeriesLabelPosition;
-use plotters::style::RGBColor;
 
-use super::plot::{self, Axes, Series};
+use super::plot::{self, Axes, Marker, RGBColor, Series, SeriesLabelPosition};
 
 fn read_csv(path: &Path) -> Result<Vec<Vec<f64>>> {
     let text =
@@ -32,7 +30,8 @@ fn series(label: &str, colour: RGBColor, points: Vec<(f64, f64)>, line: bool) ->
         colour,
         points,
         line,
-        markers: true,
+        marker: Some(Marker::Circle),
+        point_labels: Vec::new(),
         faint: false,
     }
 }

@@ -13,7 +13,8 @@
 
 pub mod experiments;
 pub mod measure;
-pub mod plot;
+/// The drawing helpers, shared with `beatnote bench` (its error-against-time plot).
+pub use beatnote_cli::plot;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -23,14 +24,14 @@ use anyhow::{Context, Result};
 use beatnote_gpu::GpuContext;
 use beatnote_output::{PreviewOptions, write_depth_preview_png, write_exr};
 use beatnote_scene::Scene;
-use plotters::chart::SeriesLabelPosition;
-use plotters::style::RGBColor;
 
 use crate::chart::ChartSidecar;
 use crate::key::KeySidecar;
 use crate::render::{self, Rendered};
 use measure::{DepthError, ElementHeight, KeyProfile, depth_error};
-use plot::{Axes, ColourBar, ColourMap, Raster, Row, Series, Tile};
+use plot::{
+    Axes, ColourBar, ColourMap, Marker, RGBColor, Raster, Row, Series, SeriesLabelPosition, Tile,
+};
 
 const C: f64 = 299_792_458.0;
 
@@ -439,7 +440,8 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                     colour: RGBColor(0, 0, 0),
                     points: pts(&p.truth_m),
                     line: true,
-                    markers: false,
+                    marker: None,
+                    point_labels: Vec::new(),
                     faint: false,
                 },
                 Series {
@@ -447,7 +449,8 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                     colour: SERIES_COLOURS[i % SERIES_COLOURS.len()],
                     points: pts(&p.decoded_m),
                     line: true,
-                    markers: true,
+                    marker: Some(Marker::Circle),
+                    point_labels: Vec::new(),
                     faint: false,
                 },
             ],
@@ -561,7 +564,8 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 .map(|e| (e.size_m * 1e6, e.error_percent.abs().clamp(ylo, yhi)))
                 .collect(),
             line: false,
-            markers: true,
+            marker: Some(Marker::Circle),
+            point_labels: Vec::new(),
             faint: true,
         });
         series.push(Series {
@@ -572,7 +576,8 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 .map(|(s, e)| (s * 1e6, e.clamp(ylo, yhi)))
                 .collect(),
             line: true,
-            markers: true,
+            marker: Some(Marker::Circle),
+            point_labels: Vec::new(),
             faint: false,
         });
     }
@@ -585,7 +590,8 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         colour: RGBColor(120, 120, 120),
         points: vec![(pixel * 1e6, ylo), (pixel * 1e6, yhi)],
         line: true,
-        markers: false,
+        marker: None,
+        point_labels: Vec::new(),
         faint: false,
     });
     let path = opts.out.join("fig6_chart_height_error.png");

@@ -1,5 +1,6 @@
-//! Drawing for the figures: colour-mapped tiles, composites with titles and colour
-//! bars, and line plots (plotters, bitmap backend, text through ab_glyph).
+//! Drawing for the figures (`beatnote-tools figures`) and the bench plot (`beatnote
+//! bench`): colour-mapped tiles, composites with titles and colour bars, and line and
+//! marker plots (plotters, bitmap backend, text through ab_glyph).
 //!
 //! plotters needs a TrueType font for its text; [`ensure_font`] registers the first of
 //! `$BEATNOTE_FONT` and the usual DejaVu Sans locations (Debian/Ubuntu:
@@ -10,9 +11,16 @@ use std::sync::OnceLock;
 
 use anyhow::{Context, Result, bail};
 use beatnote_output::{diverging, turbo, write_atomic};
+use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{FontStyle, register_font};
+use plotters_backend::{BackendCoord, DrawingErrorKind};
+
+// What callers need to fill in a [`Series`] and [`Axes`], so that they need no plotters
+// dependency of their own.
+pub use plotters::chart::SeriesLabelPosition;
+pub use plotters::style::RGBColor;
 
 /// Font family name the figures use.
 pub const FONT: &str = "sans-serif";
@@ -305,6 +313,82 @@ fn blit(buf: &mut [u8], width: usize, img: &Raster, x0: usize, y0: usize) {
     }
 }
 
+/// The shape drawn at each point of a [`Series`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Marker {
+    /// A filled disc.
+    Circle,
+    /// A filled square.
+    Square,
+    /// A filled triangle, apex up.
+    Triangle,
+    /// A filled diamond.
+    Diamond,
+    /// A diagonal cross (×).
+    Cross,
+    /// An unfilled circle, twice the size of the others: rings points drawn by another
+    /// series (e.g. the runs on a Pareto front).
+    Ring,
+}
+
+impl Marker {
+    /// The filled shapes, for telling series apart.
+    pub const SHAPES: [Marker; 5] = [
+        Marker::Circle,
+        Marker::Square,
+        Marker::Triangle,
+        Marker::Diamond,
+        Marker::Cross,
+    ];
+}
+
+/// The marker `marker`, `r` pixels in radius, centred on the point `at` (in any
+/// coordinates): a plotters element, drawn straight onto the backend.
+struct MarkerAt<C> {
+    marker: Marker,
+    at: C,
+    r: i32,
+    style: ShapeStyle,
+}
+
+impl<'a, C: 'a> PointCollection<'a, C> for &'a MarkerAt<C> {
+    type Point = &'a C;
+    type IntoIter = std::iter::Once<&'a C>;
+    fn point_iter(self) -> Self::IntoIter {
+        std::iter::once(&self.at)
+    }
+}
+
+impl<C, DB: DrawingBackend> Drawable<DB> for MarkerAt<C> {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        mut pos: I,
+        backend: &mut DB,
+        _parent_dim: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+        let Some((x, y)) = pos.next() else {
+            return Ok(());
+        };
+        let (r, s) = (self.r, &self.style);
+        let k = r + 1;
+        match self.marker {
+            Marker::Circle => backend.draw_circle((x, y), r as u32, s, true),
+            Marker::Ring => backend.draw_circle((x, y), 2 * r as u32, s, false),
+            Marker::Square => backend.draw_rect((x - r, y - r), (x + r, y + r), s, true),
+            Marker::Triangle => {
+                backend.fill_polygon([(x, y - k), (x + k, y + k - 1), (x - k, y + k - 1)], s)
+            }
+            Marker::Diamond => {
+                backend.fill_polygon([(x, y - k), (x + k, y), (x, y + k), (x - k, y)], s)
+            }
+            Marker::Cross => {
+                backend.draw_line((x - r, y - r), (x + r, y + r), s)?;
+                backend.draw_line((x - r, y + r), (x + r, y - r), s)
+            }
+        }
+    }
+}
+
 /// A line (optionally with markers) of a plot.
 pub struct Series {
     pub label: String,
@@ -312,7 +396,10 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw a line through the points (in order); otherwise markers only.
     pub line: bool,
-    pub markers: bool,
+    /// The shape at each point; `None`: the line alone.
+    pub marker: Option<Marker>,
+    /// Text next to each point (same order as `points`); empty: none.
+    pub point_labels: Vec<String>,
     /// Thin and light: context (e.g. individual samples behind a median).
     pub faint: bool,
 }
@@ -408,7 +495,7 @@ where
                         }
                     }
                 }
-                if s.markers {
+                if let Some(m) = s.marker {
                     let pts: Vec<(f64, f64)> = s
                         .points
                         .iter()
@@ -417,15 +504,35 @@ where
                         .collect();
                     let r = if s.faint { 2 } else { 3 };
                     let a = chart
-                        .draw_series(pts.into_iter().map(|p| Circle::new(p, r, style.filled())))
+                        .draw_series(pts.into_iter().map(|at| MarkerAt {
+                            marker: m,
+                            at,
+                            r,
+                            style,
+                        }))
                         .map_err(err)?;
                     if !s.line && !s.label.is_empty() {
-                        let legend_style = style.filled();
-                        a.label(s.label.as_str())
-                            .legend(move |(x, y)| Circle::new((x + 9, y), 3, legend_style));
+                        a.label(s.label.as_str()).legend(move |(x, y)| MarkerAt {
+                            marker: m,
+                            at: (x + 9, y),
+                            r: 3,
+                            style,
+                        });
                         legend = true;
                     }
                 }
+                let text = TextStyle::from((FONT, 12).into_font()).color(&s.colour);
+                chart
+                    .draw_series(
+                        s.points
+                            .iter()
+                            .zip(&s.point_labels)
+                            .filter(|((x, y), l)| x.is_finite() && y.is_finite() && !l.is_empty())
+                            .map(|(&p, l)| {
+                                EmptyElement::at(p) + Text::new(l.clone(), (7, -15), text.clone())
+                            }),
+                    )
+                    .map_err(err)?;
             }
             if legend {
                 chart
