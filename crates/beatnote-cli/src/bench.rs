@@ -2,7 +2,8 @@
 //! from the scene's own values (spp, bounces, bins, bin width, harmonics, frames,
 //! resolution, noise), renders in memory, and measures the time of every stage and the
 //! depth error against the noise-free first-hit depth. Writes CSV and a Markdown table
-//! with the Pareto front (no other run is both faster and more accurate) marked.
+//! with the Pareto front (no other run is both faster and more accurate) marked, and a
+//! plot of error against time ([`crate::bench_plot`]).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -168,7 +169,8 @@ pub fn mark_pareto(rows: &mut [BenchRow]) {
     }
 }
 
-/// Runs the sweep, writes `bench.csv` and `bench.md` into `dir`, returns the table.
+/// Runs the sweep, writes `bench.csv`, `bench.md` and `bench.png` into `dir`, returns
+/// the table.
 pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<String> {
     let mut rows = Vec::new();
     // The first render pays the shader compilation: warm up so it is not billed to a setting.
@@ -231,5 +233,6 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
     beatnote_output::write_atomic(dir.join("bench.md"), |w| {
         std::io::Write::write_all(w, md.as_bytes())
     })?;
+    crate::bench_plot::write(&dir.join("bench.png"), &rows, scene, &ctx.describe())?;
     Ok(md)
 }

@@ -2,6 +2,7 @@
 //! [`pipeline`] so that tests drive exactly what users run.
 
 pub mod bench;
+pub mod bench_plot;
 pub mod budget;
 pub mod compare;
 pub mod experiments;

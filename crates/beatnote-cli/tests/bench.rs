@@ -1,6 +1,7 @@
 //! The accuracy-versus-time sweep runs end to end and marks a sensible Pareto front.
 
 use beatnote_cli::bench::{BenchRow, mark_pareto, run};
+use beatnote_cli::bench_plot;
 
 fn row(seconds: f64, rmse_m: f64) -> BenchRow {
     BenchRow {
@@ -57,8 +58,30 @@ fn bench_sweeps_the_plane() {
         );
     }
     assert!(md.contains('★'), "a Pareto front is marked");
+    check_plot(&dir.path().join("bench.png"));
     // Noise-free rows of the analytic plane decode within the SPEC §10.2 bound.
     let base = csv.lines().find(|l| l.starts_with("base,")).unwrap();
     let rmse: f64 = base.split(',').nth(10).unwrap().parse().unwrap();
     assert!(rmse < 2e-6, "{base}");
+}
+
+/// The error-against-time plot: a PNG of the documented size with the Pareto front drawn
+/// in its colour and something (markers, axes, text) besides the white page.
+fn check_plot(path: &std::path::Path) {
+    let img = image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8();
+    assert_eq!(img.dimensions(), bench_plot::SIZE);
+    let front = bench_plot::FRONT_COLOUR;
+    let count = |f: &dyn Fn(&image::Rgb<u8>) -> bool| img.pixels().filter(|p| f(p)).count();
+    let front_px = count(&|p| p.0 == [front.0, front.1, front.2]);
+    let ink_px = count(&|p| p.0 != [255, 255, 255]);
+    assert!(
+        front_px > 50,
+        "{front_px} pixels of the Pareto front's colour"
+    );
+    assert!(
+        ink_px > front_px + 2000,
+        "{ink_px} non-white pixels: markers, axes and text"
+    );
 }
