@@ -4,9 +4,14 @@
 //!
 //! ```sh
 //! cargo bench -p beatnote-gpu --bench transport              # full (1024 spp)
-//! cargo bench -p beatnote-gpu --bench transport -- --quick   # 64 spp, smaller sweeps
+//! cargo bench -p beatnote-gpu --bench transport -- --quick   # 64 spp, sweeps at 16 spp
 //! cargo bench -p beatnote-gpu --bench transport -- --only a  # one case: a, b, tris, px, spp, bins
 //! ```
+//!
+//! After each scaling sweep (triangles 1k → 1M, pixels, spp, bins) the exponent k of the
+//! least-squares power law `time ∝ x^k` ([`beatnote_gpu::scaling::PowerLaw`]) is printed
+//! with its R², for the trace stage and end to end, as a Markdown row; the whole table
+//! is printed again at the end, ready to paste into the README.
 //!
 //! Peak memory is the process's peak resident set (VmHWM, reset before each case via
 //! /proc/self/clear_refs): with lavapipe the "device" buffers live in host memory, so it
@@ -19,6 +24,7 @@
 use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
+use beatnote_gpu::scaling::PowerLaw;
 use beatnote_gpu::{GpuContext, RenderOptions, render};
 use beatnote_scene::Scene;
 use beatnote_transport::{TransportSetup, test_scenes};
@@ -53,7 +59,20 @@ fn reset_peak() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
-fn run(ctx: &GpuContext, case: &Case) {
+/// What a scaling sweep needs of one case.
+struct Measured {
+    triangles: usize,
+    width: u32,
+    height: u32,
+    spp: u32,
+    bins: u32,
+    trace_s: f64,
+    total_s: f64,
+    /// CPU seconds of the whole render: steadier than wall time on a shared machine.
+    cpu_s: f64,
+}
+
+fn run(ctx: &GpuContext, case: &Case) -> Measured {
     let scene = &case.scene;
     reset_peak();
     let t = Instant::now();
@@ -131,6 +150,125 @@ fn run(ctx: &GpuContext, case: &Case) {
         bvh_s,
         stages.join(", "),
     );
+    Measured {
+        triangles: scene.geometry.triangles.len(),
+        width: setup.camera.width,
+        height: setup.camera.height,
+        spp: setup.spp,
+        bins: setup.bins,
+        trace_s,
+        total_s,
+        cpu_s,
+    }
+}
+
+/// A scaling sweep: the group's name in `--only`, what it varies, that quantity (the
+/// fit's x) and how the table writes it.
+struct Sweep {
+    group: &'static str,
+    varied: &'static str,
+    x: fn(&Measured) -> f64,
+    label: fn(&Measured) -> String,
+}
+
+const SWEEPS: [Sweep; 4] = [
+    Sweep {
+        group: "tris",
+        varied: "triangles",
+        x: |m| m.triangles as f64,
+        label: |m| count(m.triangles as f64),
+    },
+    Sweep {
+        group: "px",
+        varied: "pixels",
+        x: |m| f64::from(m.width) * f64::from(m.height),
+        label: |m| format!("{}×{}", m.width, m.height),
+    },
+    Sweep {
+        group: "spp",
+        varied: "spp",
+        x: |m| f64::from(m.spp),
+        label: |m| m.spp.to_string(),
+    },
+    Sweep {
+        group: "bins",
+        varied: "bins",
+        x: |m| f64::from(m.bins),
+        label: |m| m.bins.to_string(),
+    },
+];
+
+/// A count as the README writes it: 1.2k, 10k, 1.0M, 256.
+fn count(x: f64) -> String {
+    let (v, unit) = if x >= 1e6 {
+        (x / 1e6, "M")
+    } else if x >= 1e3 {
+        (x / 1e3, "k")
+    } else {
+        (x, "")
+    };
+    match (unit, v < 10.0) {
+        ("", _) => format!("{v:.0}"),
+        (_, true) => format!("{v:.1}{unit}"),
+        (_, false) => format!("{v:.0}{unit}"),
+    }
+}
+
+fn exponent(fit: Option<PowerLaw>) -> String {
+    fit.map_or_else(
+        || "–".into(),
+        |f| format!("{:.2} (R² {:.2})", f.exponent, f.r_squared),
+    )
+}
+
+/// The columns of [`scaling_row`].
+const SCALING_COLUMNS: [&str; 8] = [
+    "varied",
+    "values",
+    "trace s",
+    "k (trace)",
+    "total s",
+    "k (total)",
+    "CPU s",
+    "k (CPU)",
+];
+
+/// The Markdown header of the Scaling table.
+fn scaling_header() -> String {
+    format!(
+        "| {} |\n|{}",
+        SCALING_COLUMNS.join(" | "),
+        "---|".repeat(SCALING_COLUMNS.len())
+    )
+}
+
+/// The fitted exponents of one sweep as a row of the README's Scaling table.
+fn scaling_row(sweep: &Sweep, runs: &[Measured]) -> String {
+    let x: Vec<f64> = runs.iter().map(sweep.x).collect();
+    let join = |v: &mut dyn Iterator<Item = String>| v.collect::<Vec<_>>().join(" / ");
+    let fit = |t: fn(&Measured) -> f64| {
+        PowerLaw::fit(
+            &x.iter()
+                .zip(runs)
+                .map(|(&x, m)| (x, t(m)))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let column = |t: fn(&Measured) -> f64| {
+        format!(
+            "{} | {}",
+            join(&mut runs.iter().map(|m| format!("{:.3}", t(m)))),
+            exponent(fit(t))
+        )
+    };
+    format!(
+        "| {} | {} | {} | {} | {} |",
+        sweep.varied,
+        join(&mut runs.iter().map(sweep.label)),
+        column(|m| m.trace_s),
+        column(|m| m.total_s),
+        column(|m| m.cpu_s),
+    )
 }
 
 fn with(mut scene: Scene, bins: u32) -> Scene {
@@ -180,12 +318,7 @@ fn main() {
         with(test_scenes::cornell_box(128, 128, spp, 4), 8192),
     );
     let sweep_spp = if quick { 16 } else { 64 };
-    let tris: &[usize] = if quick {
-        &[1_000, 10_000, 100_000]
-    } else {
-        &[1_000, 10_000, 100_000, 1_000_000]
-    };
-    for &n in tris {
+    for &n in &[1_000usize, 10_000, 100_000, 1_000_000] {
         push(
             "tris",
             format!("triangles {n}"),
@@ -213,9 +346,30 @@ fn main() {
             with(test_scenes::blocks_plane(128, 128, sweep_spp, 2), b),
         );
     }
-    for (group, case) in &cases {
-        if only.as_deref().is_none_or(|o| o == *group) {
-            run(&ctx, case);
+    let mut groups: Vec<&str> = cases.iter().map(|(g, _)| *g).collect();
+    groups.dedup();
+    let mut rows = Vec::new();
+    for group in groups {
+        if only.as_deref().is_some_and(|o| o != group) {
+            continue;
         }
+        let runs: Vec<Measured> = cases
+            .iter()
+            .filter(|(g, _)| *g == group)
+            .map(|(_, case)| run(&ctx, case))
+            .collect();
+        if let Some(sweep) = SWEEPS.iter().find(|s| s.group == group) {
+            let row = scaling_row(sweep, &runs);
+            println!("scaling, time ∝ {}^k:\n{row}", sweep.varied);
+            rows.push(row);
+        }
+    }
+    if !rows.is_empty() {
+        println!(
+            "\nScaling (blocks plane, 128×128, {sweep_spp} spp, {} bins unless varied; k: least-squares exponent of time ∝ x^k, R² of the log–log fit; trace and total: wall s, CPU: CPU s of the whole render):\n\n{}\n{}",
+            bins_override.unwrap_or(2048),
+            scaling_header(),
+            rows.join("\n")
+        );
     }
 }

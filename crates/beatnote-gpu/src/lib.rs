@@ -9,6 +9,7 @@ pub mod layout;
 pub mod noise;
 pub mod render;
 pub mod sampling;
+pub mod scaling;
 pub mod shaders;
 pub mod trace;
 pub mod traverse;
