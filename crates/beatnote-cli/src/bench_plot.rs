@@ -10,10 +10,12 @@ use anyhow::Result;
 use beatnote_scene::Scene;
 
 use crate::bench::BenchRow;
-use crate::plot::{self, Axes, Marker, RGBColor, Series, SeriesLabelPosition};
+use crate::plot::{self, Axes, Legend, Marker, RGBColor, Series};
 
 /// Width of the PNG in pixels.
 pub const WIDTH: u32 = 1000;
+/// Width of the legend column right of each panel.
+const LEGEND_WIDTH: u32 = 160;
 /// Height of each of the two panels in pixels.
 pub const PANEL_HEIGHT: u32 = 440;
 /// Lines of text under the panels (always this many, so the size is fixed).
@@ -67,9 +69,8 @@ pub fn pareto_front(rows: &[BenchRow]) -> Vec<&BenchRow> {
     front
 }
 
-/// A log axis spanning the positive finite `values`, padded; extra room above the data
-/// (a fraction of the span, in decades) keeps the legend off the points.
-fn log_range(values: impl Iterator<Item = f64>, headroom: f64) -> (f64, f64) {
+/// A log axis spanning the positive finite `values`, padded.
+fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite() && *v > 0.0)
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
@@ -83,11 +84,8 @@ fn log_range(values: impl Iterator<Item = f64>, headroom: f64) -> (f64, f64) {
     } else {
         (lo, hi)
     };
-    let decades = (hi / lo).log10();
-    (
-        lo / 10f64.powf(0.06 * decades),
-        hi * 10f64.powf((0.06 + headroom) * decades),
-    )
+    let pad = 10f64.powf(0.06 * (hi / lo).log10());
+    (lo / pad, hi * pad)
 }
 
 /// How a run is named next to its point: the setting and its value.
@@ -103,19 +101,15 @@ fn run_label(r: &BenchRow) -> String {
 pub(crate) fn panels(rows: &[BenchRow], title: &str) -> Vec<(Axes, Vec<Series>)> {
     let styles = setting_styles(rows);
     let front = pareto_front(rows);
-    let x = log_range(rows.iter().map(|r| r.seconds), 0.0);
-    let panel = |error: fn(&BenchRow) -> f64, title: String, y_label: &str, legend: bool| {
-        let y = log_range(rows.iter().map(error), 0.45);
+    let x = log_range(rows.iter().map(|r| r.seconds));
+    let panel = |error: fn(&BenchRow) -> f64, title: String, y_label: &str, front_label: &str| {
+        let y = log_range(rows.iter().map(error));
         // A run with no error (0) is drawn on the bottom edge rather than left out.
         let at = |r: &BenchRow| (r.seconds, error(r).max(y.0));
         let mut series: Vec<Series> = styles
             .iter()
             .map(|&(setting, colour, marker)| Series {
-                label: if legend {
-                    setting.to_string()
-                } else {
-                    String::new()
-                },
+                label: setting.to_string(),
                 colour,
                 points: rows
                     .iter()
@@ -129,11 +123,7 @@ pub(crate) fn panels(rows: &[BenchRow], title: &str) -> Vec<(Axes, Vec<Series>)>
             })
             .collect();
         series.push(Series {
-            label: if legend {
-                "Pareto front".into()
-            } else {
-                "runs on the RMSE Pareto front".into()
-            },
+            label: front_label.into(),
             colour: FRONT_COLOUR,
             points: front.iter().map(|r| at(r)).collect(),
             line: true,
@@ -150,18 +140,23 @@ pub(crate) fn panels(rows: &[BenchRow], title: &str) -> Vec<(Axes, Vec<Series>)>
                 y,
                 x_log: true,
                 y_log: true,
-                legend: SeriesLabelPosition::UpperRight,
+                legend: Legend::Right(LEGEND_WIDTH),
             },
             series,
         )
     };
     vec![
-        panel(|r| r.rmse_m, title.to_string(), "depth RMSE (m)", true),
+        panel(
+            |r| r.rmse_m,
+            title.to_string(),
+            "depth RMSE (m)",
+            "Pareto front",
+        ),
         panel(
             |r| r.p95_m,
             "95th percentile of |depth error|, same runs".into(),
             "depth p95 error (m)",
-            false,
+            "RMSE's Pareto front",
         ),
     ]
 }
@@ -271,10 +266,10 @@ mod tests {
 
     #[test]
     fn log_ranges_cover_the_data() {
-        let (lo, hi) = log_range([0.2, 3.0, f64::NAN, 0.0, 40.0].into_iter(), 0.0);
+        let (lo, hi) = log_range([0.2, 3.0, f64::NAN, 0.0, 40.0].into_iter());
         assert!(lo < 0.2 && lo > 0.1 && hi > 40.0 && hi < 80.0, "{lo} {hi}");
-        let (lo, hi) = log_range([1e-3].into_iter(), 0.0);
+        let (lo, hi) = log_range([1e-3].into_iter());
         assert!(lo < 1e-3 && hi > 1e-3);
-        assert_eq!(log_range([0.0, f64::NAN].into_iter(), 0.0), (1e-9, 1.0));
+        assert_eq!(log_range([0.0, f64::NAN].into_iter()), (1e-9, 1.0));
     }
 }

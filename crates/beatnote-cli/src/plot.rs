@@ -413,7 +413,26 @@ pub struct Axes {
     pub y: (f64, f64),
     pub x_log: bool,
     pub y_log: bool,
-    pub legend: SeriesLabelPosition,
+    pub legend: Legend,
+}
+
+/// Where the labelled series are named.
+#[derive(Debug, Clone)]
+pub enum Legend {
+    /// In a box over the plotting area.
+    Inside(SeriesLabelPosition),
+    /// In a column this many pixels wide right of the plot, clear of the data.
+    Right(u32),
+}
+
+/// The stroke of a series: full colour 2 px, or faint 1 px.
+fn series_style(s: &Series) -> ShapeStyle {
+    let colour = if s.faint {
+        s.colour.mix(0.35)
+    } else {
+        s.colour.to_rgba()
+    };
+    ShapeStyle::from(colour).stroke_width(if s.faint { 1 } else { 2 })
 }
 
 /// A tick label: as few digits as the value needs (1000, 0.5, 0.01).
@@ -431,6 +450,50 @@ fn tick(v: f64) -> String {
     format!("{v:.3e}")
 }
 
+/// Tick marks of a log axis over `[lo, hi]`: (labelled, grid lines). Labels at the
+/// powers of ten over two decades and more, at 1, 2 and 5 × 10ⁿ over one or two, at
+/// every n × 10ⁿ below that (plotters labels only powers of ten, which leaves an axis
+/// inside one decade bare); grid lines at every n × 10ⁿ.
+pub fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return (Vec::new(), Vec::new());
+    }
+    let decades = (hi / lo).log10();
+    let labelled: &[u32] = if decades >= 2.0 {
+        &[1]
+    } else if decades >= 0.8 {
+        &[1, 2, 5]
+    } else {
+        &[1, 2, 3, 4, 5, 6, 7, 8, 9]
+    };
+    let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
+    let (mut bold, mut light) = (Vec::new(), Vec::new());
+    for d in lo.log10().floor() as i32..=hi.log10().ceil() as i32 {
+        for m in 1..=9u32 {
+            // m·10^d via a division for negative d: 3·10⁻³ is 0.003, not 0.0030000000000000005.
+            let v = if d < 0 {
+                f64::from(m) / 10f64.powi(-d)
+            } else {
+                f64::from(m) * 10f64.powi(d)
+            };
+            if inside(v) {
+                light.push(v);
+                if labelled.contains(&m) {
+                    bold.push(v);
+                }
+            }
+        }
+    }
+    if bold.len() < 2 {
+        // Narrower than one step of the mantissas: label the ends too.
+        bold = light.clone();
+        bold.insert(0, lo);
+        bold.push(hi);
+        bold.dedup();
+    }
+    (bold, light)
+}
+
 /// Draws one plot into `area`.
 fn draw_plot<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -441,7 +504,15 @@ where
     DB::ErrorType: 'static,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plotting: {e:?}");
-    let mut builder = ChartBuilder::on(area);
+    let split;
+    let (chart_area, legend_area) = match axes.legend {
+        Legend::Right(w) => {
+            split = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(w));
+            (&split.0, Some(&split.1))
+        }
+        Legend::Inside(_) => (area, None),
+    };
+    let mut builder = ChartBuilder::on(chart_area);
     builder
         .caption(&axes.title, (FONT, 17))
         .margin(8)
@@ -463,13 +534,7 @@ where
                 .map_err(err)?;
             let mut legend = false;
             for s in series {
-                let colour = if s.faint {
-                    s.colour.mix(0.35)
-                } else {
-                    s.colour.to_rgba()
-                };
-                let width = if s.faint { 1 } else { 2 };
-                let style = ShapeStyle::from(colour).stroke_width(width);
+                let style = series_style(s);
                 if s.line {
                     // Break the line at gaps (NaN).
                     let mut run: Vec<(f64, f64)> = Vec::new();
@@ -528,19 +593,23 @@ where
                             .iter()
                             .zip(&s.point_labels)
                             .filter(|((x, y), l)| x.is_finite() && y.is_finite() && !l.is_empty())
-                            .map(|(&p, l)| {
-                                EmptyElement::at(p) + Text::new(l.clone(), (7, -15), text.clone())
+                            .enumerate()
+                            // Above and below the points in turn, so that neighbours'
+                            // labels do not overprint.
+                            .map(|(i, (&p, l))| {
+                                let dy = if i % 2 == 0 { -17 } else { 5 };
+                                EmptyElement::at(p) + Text::new(l.clone(), (7, dy), text.clone())
                             }),
                     )
                     .map_err(err)?;
             }
-            if legend {
+            if let (true, Legend::Inside(position)) = (legend, &axes.legend) {
                 chart
                     .configure_series_labels()
                     .label_font((FONT, 13))
                     .background_style(WHITE.mix(0.85))
                     .border_style(RGBColor(180, 180, 180))
-                    .position(axes.legend.clone())
+                    .position(position.clone())
                     .draw()
                     .map_err(err)?;
             }
@@ -548,23 +617,57 @@ where
     }
     let (x0, x1) = axes.x;
     let (y0, y1) = axes.y;
+    let log = |(lo, hi): (f64, f64)| {
+        let (bold, light) = log_ticks(lo, hi);
+        (lo..hi)
+            .log_scale()
+            .with_key_points(bold)
+            .with_light_points(light)
+    };
     match (axes.x_log, axes.y_log) {
         (false, false) => finish!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?),
         (true, false) => finish!(
             builder
-                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .build_cartesian_2d(log(axes.x), y0..y1)
                 .map_err(err)?
         ),
         (false, true) => finish!(
             builder
-                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .build_cartesian_2d(x0..x1, log(axes.y))
                 .map_err(err)?
         ),
         (true, true) => finish!(
             builder
-                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .build_cartesian_2d(log(axes.x), log(axes.y))
                 .map_err(err)?
         ),
+    }
+    if let Some(area) = legend_area {
+        // Below the caption; each entry shows the series' line and its marker.
+        let text = TextStyle::from((FONT, 13).into_font())
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        let labelled = series.iter().filter(|s| !s.label.is_empty());
+        for (i, s) in labelled.enumerate() {
+            let y = 44 + 19 * i as i32;
+            let style = series_style(s);
+            if s.line {
+                area.draw(&PathElement::new(vec![(2, y), (24, y)], style))
+                    .map_err(err)?;
+            }
+            if let Some(marker) = s.marker {
+                let r = if marker == Marker::Ring { 4 } else { 3 };
+                area.draw(&MarkerAt {
+                    marker,
+                    at: (13, y),
+                    r,
+                    style,
+                })
+                .map_err(err)?;
+            }
+            area.draw(&Text::new(s.label.clone(), (32, y), text.clone()))
+                .map_err(err)?;
+        }
     }
     Ok(())
 }
@@ -628,4 +731,36 @@ pub fn save_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<
             .map_err(std::io::Error::other)
     })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_axes_get_at_least_two_labels_inside_the_range() {
+        for (lo, hi) in [
+            (0.13, 0.49),
+            (0.1, 0.5),
+            (7e-4, 1.6e-3),
+            (0.95, 1.05),
+            (30.0, 20000.0),
+            (0.01, 1000.0),
+            (0.5, 20000.0),
+        ] {
+            let (bold, light) = log_ticks(lo, hi);
+            assert!(bold.len() >= 2, "{lo}..{hi}: {bold:?}");
+            for v in bold.iter().chain(&light) {
+                assert!(
+                    *v >= lo * 0.999_999 && *v <= hi * 1.000_001,
+                    "{lo}..{hi}: {v}"
+                );
+            }
+            assert!(bold.len() <= 12, "{lo}..{hi}: {bold:?}");
+        }
+        assert_eq!(log_ticks(30.0, 20000.0).0, vec![100.0, 1000.0, 10000.0]);
+        assert_eq!(log_ticks(0.13, 0.49).0, vec![0.2, 0.3, 0.4]);
+        assert_eq!(log_ticks(0.1, 0.9).0, vec![0.1, 0.2, 0.5]);
+        assert_eq!(log_ticks(1.0, 1.0), (Vec::new(), Vec::new()));
+    }
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use super::plot::{self, Axes, Marker, RGBColor, Series, SeriesLabelPosition};
+use super::plot::{self, Axes, Legend, Marker, RGBColor, Series, SeriesLabelPosition};
 
 fn read_csv(path: &Path) -> Result<Vec<Vec<f64>>> {
     let text =
@@ -52,7 +52,7 @@ fn axes(
         y,
         x_log,
         y_log: false,
-        legend: SeriesLabelPosition::UpperLeft,
+        legend: Legend::Inside(SeriesLabelPosition::UpperLeft),
     }
 }
 

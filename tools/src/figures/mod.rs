@@ -30,7 +30,8 @@ use crate::key::KeySidecar;
 use crate::render::{self, Rendered};
 use measure::{DepthError, ElementHeight, KeyProfile, depth_error};
 use plot::{
-    Axes, ColourBar, ColourMap, Marker, RGBColor, Raster, Row, Series, SeriesLabelPosition, Tile,
+    Axes, ColourBar, ColourMap, Legend, Marker, RGBColor, Raster, Row, Series, SeriesLabelPosition,
+    Tile,
 };
 
 const C: f64 = 299_792_458.0;
@@ -432,7 +433,7 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 y: (y0, y1),
                 x_log: false,
                 y_log: false,
-                legend: SeriesLabelPosition::UpperRight,
+                legend: Legend::Inside(SeriesLabelPosition::UpperRight),
             },
             vec![
                 Series {
@@ -608,7 +609,7 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 y: (ylo, yhi),
                 x_log: true,
                 y_log: true,
-                legend: SeriesLabelPosition::LowerLeft,
+                legend: Legend::Inside(SeriesLabelPosition::LowerLeft),
             },
             series,
         )],
