@@ -6,7 +6,11 @@
 //! cargo bench -p beatnote-gpu --bench transport              # full (1024 spp)
 //! cargo bench -p beatnote-gpu --bench transport -- --quick   # 64 spp, sweeps at 16 spp
 //! cargo bench -p beatnote-gpu --bench transport -- --only a  # one case: a, b, tris, px, spp, bins
+//! cargo bench -p beatnote-gpu --bench transport -- --quick --only tris,px,spp,bins --repeat 3
 //! ```
+//!
+//! `--only` takes a comma-separated list; `--repeat N` times each case N times and keeps
+//! the fastest (the others' load on a shared machine only ever slows a run down).
 //!
 //! After each scaling sweep (triangles 1k → 1M, pixels, spp, bins) the exponent k of the
 //! least-squares power law `time ∝ x^k` ([`beatnote_gpu::scaling::PowerLaw`]) is printed
@@ -72,7 +76,7 @@ struct Measured {
     cpu_s: f64,
 }
 
-fn run(ctx: &GpuContext, case: &Case) -> Measured {
+fn run(ctx: &GpuContext, case: &Case, repeat: usize) -> Measured {
     let scene = &case.scene;
     reset_peak();
     let t = Instant::now();
@@ -81,35 +85,36 @@ fn run(ctx: &GpuContext, case: &Case) -> Measured {
     let bvh_s = t.elapsed().as_secs_f64();
     let setup = TransportSetup::new(scene);
     let sensor = scene.sensor.model().expect("sensor");
+    let go = |setup: &TransportSetup, what: &str| {
+        render(
+            ctx,
+            setup,
+            &bvh,
+            &sensor,
+            &RenderOptions::default(),
+            &mut |_| {},
+        )
+        .expect(what)
+    };
     // Warm-up on a tiny copy compiles the pipelines (Mesa caches them) outside the timing.
     {
         let mut warm = setup.clone();
         warm.camera.width = 8;
         warm.camera.height = 8;
         warm.spp = 1;
-        render(
-            ctx,
-            &warm,
-            &bvh,
-            &sensor,
-            &RenderOptions::default(),
-            &mut |_| {},
-        )
-        .expect("warm-up");
+        go(&warm, "warm-up");
     }
-    let t = Instant::now();
-    let cpu0 = cpu_seconds();
-    let out = render(
-        ctx,
-        &setup,
-        &bvh,
-        &sensor,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .expect("render");
-    let total_s = t.elapsed().as_secs_f64();
-    let cpu_s = cpu_seconds() - cpu0;
+    // The fastest of `repeat` renders: on a shared machine the others' load only ever
+    // slows a run down.
+    let (out, total_s, cpu_s) = (0..repeat.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            let cpu0 = cpu_seconds();
+            let out = go(&setup, "render");
+            (out, t.elapsed().as_secs_f64(), cpu_seconds() - cpu0)
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("at least one render");
     let st = &out.stats;
     let trace_s: f64 = st
         .stages
@@ -298,6 +303,12 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|b| b.parse().ok())
         .unwrap_or(if quick { 64 } else { 1024 });
+    let repeat: usize = args
+        .iter()
+        .position(|a| a == "--repeat")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(1);
     let bins_override: Option<u32> = args
         .iter()
         .position(|a| a == "--bins")
@@ -350,13 +361,16 @@ fn main() {
     groups.dedup();
     let mut rows = Vec::new();
     for group in groups {
-        if only.as_deref().is_some_and(|o| o != group) {
+        if only
+            .as_deref()
+            .is_some_and(|o| !o.split(',').any(|o| o == group))
+        {
             continue;
         }
         let runs: Vec<Measured> = cases
             .iter()
             .filter(|(g, _)| *g == group)
-            .map(|(_, case)| run(&ctx, case))
+            .map(|(_, case)| run(&ctx, case, repeat))
             .collect();
         if let Some(sweep) = SWEEPS.iter().find(|s| s.group == group) {
             let row = scaling_row(sweep, &runs);
