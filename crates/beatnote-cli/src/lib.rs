@@ -2,11 +2,13 @@
 //! [`pipeline`] so that tests drive exactly what users run.
 
 pub mod bench;
+pub mod bench_plot;
 pub mod budget;
 pub mod compare;
 pub mod experiments;
 pub mod faults;
 pub mod pipeline;
+pub mod plot;
 pub mod shard;
 pub mod spectrum;
 pub mod transient;

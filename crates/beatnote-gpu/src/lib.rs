@@ -9,6 +9,7 @@ pub mod layout;
 pub mod noise;
 pub mod render;
 pub mod sampling;
+pub mod scaling;
 pub mod shaders;
 mod timing;
 pub mod trace;

@@ -13,7 +13,8 @@
 
 pub mod experiments;
 pub mod measure;
-pub mod plot;
+/// The drawing helpers, shared with `beatnote bench` (its error-against-time plot).
+pub use beatnote_cli::plot;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -23,14 +24,15 @@ use anyhow::{Context, Result};
 use beatnote_gpu::GpuContext;
 use beatnote_output::{PreviewOptions, write_depth_preview_png, write_exr};
 use beatnote_scene::Scene;
-use plotters::chart::SeriesLabelPosition;
-use plotters::style::RGBColor;
 
 use crate::chart::ChartSidecar;
 use crate::key::KeySidecar;
 use crate::render::{self, Rendered};
 use measure::{DepthError, ElementHeight, KeyProfile, depth_error};
-use plot::{Axes, ColourBar, ColourMap, Raster, Row, Series, Tile};
+use plot::{
+    Axes, ColourBar, ColourMap, Legend, Marker, RGBColor, Raster, Row, Series, SeriesLabelPosition,
+    Tile,
+};
 
 const C: f64 = 299_792_458.0;
 
@@ -431,7 +433,7 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 y: (y0, y1),
                 x_log: false,
                 y_log: false,
-                legend: SeriesLabelPosition::UpperRight,
+                legend: Legend::Inside(SeriesLabelPosition::UpperRight),
             },
             vec![
                 Series {
@@ -439,7 +441,8 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                     colour: RGBColor(0, 0, 0),
                     points: pts(&p.truth_m),
                     line: true,
-                    markers: false,
+                    marker: None,
+                    point_labels: Vec::new(),
                     faint: false,
                 },
                 Series {
@@ -447,7 +450,8 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                     colour: SERIES_COLOURS[i % SERIES_COLOURS.len()],
                     points: pts(&p.decoded_m),
                     line: true,
-                    markers: true,
+                    marker: Some(Marker::Circle),
+                    point_labels: Vec::new(),
                     faint: false,
                 },
             ],
@@ -561,7 +565,8 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 .map(|e| (e.size_m * 1e6, e.error_percent.abs().clamp(ylo, yhi)))
                 .collect(),
             line: false,
-            markers: true,
+            marker: Some(Marker::Circle),
+            point_labels: Vec::new(),
             faint: true,
         });
         series.push(Series {
@@ -572,7 +577,8 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 .map(|(s, e)| (s * 1e6, e.clamp(ylo, yhi)))
                 .collect(),
             line: true,
-            markers: true,
+            marker: Some(Marker::Circle),
+            point_labels: Vec::new(),
             faint: false,
         });
     }
@@ -585,7 +591,8 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         colour: RGBColor(120, 120, 120),
         points: vec![(pixel * 1e6, ylo), (pixel * 1e6, yhi)],
         line: true,
-        markers: false,
+        marker: None,
+        point_labels: Vec::new(),
         faint: false,
     });
     let path = opts.out.join("fig6_chart_height_error.png");
@@ -602,7 +609,7 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 y: (ylo, yhi),
                 x_log: true,
                 y_log: true,
-                legend: SeriesLabelPosition::LowerLeft,
+                legend: Legend::Inside(SeriesLabelPosition::LowerLeft),
             },
             series,
         )],
