@@ -34,6 +34,20 @@ pub struct BenchRow {
     pub pareto: bool,
 }
 
+impl BenchRow {
+    /// What the setting costs: the GPU seconds of the stages when the adapter times them
+    /// (the per-render setup — pipeline compilation, upload — does not depend on the
+    /// setting and, on a CPU adapter, would drown the differences), else wall seconds.
+    /// The Pareto front and the plot use it.
+    pub fn cost_seconds(&self) -> f64 {
+        if self.gpu_stages.is_empty() {
+            self.seconds
+        } else {
+            self.gpu_stages.iter().map(|(_, t)| t).sum()
+        }
+    }
+}
+
 fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Result<BenchRow> {
     let start = Instant::now();
     let InMemoryRender {
@@ -164,9 +178,9 @@ fn variants(base: &Scene, quick: bool) -> Vec<(&'static str, String, Scene)> {
     v
 }
 
-/// Marks the runs no other run beats in both time and RMSE.
+/// Marks the runs no other run beats in both cost (see [`BenchRow::cost_seconds`]) and RMSE.
 pub fn mark_pareto(rows: &mut [BenchRow]) {
-    let snapshot: Vec<(f64, f64)> = rows.iter().map(|r| (r.seconds, r.rmse_m)).collect();
+    let snapshot: Vec<(f64, f64)> = rows.iter().map(|r| (r.cost_seconds(), r.rmse_m)).collect();
     for (i, r) in rows.iter_mut().enumerate() {
         r.pareto = r.rmse_m.is_finite()
             && !snapshot.iter().enumerate().any(|(j, &(t, e))| {
@@ -182,10 +196,16 @@ pub fn mark_pareto(rows: &mut [BenchRow]) {
 /// the table.
 pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<String> {
     let mut rows = Vec::new();
-    // The first render pays the shader compilation: warm up so it is not billed to a setting.
-    measure(ctx, scene, "warm-up", String::new())?;
+    // The first render of a pipeline variant (bounces, noise, ...) pays its shader
+    // compilation: each setting is rendered twice and billed its faster run.
     for (setting, value, s) in variants(scene, quick) {
-        rows.push(measure(ctx, &s, setting, value)?);
+        let first = measure(ctx, &s, setting, value.clone())?;
+        let again = measure(ctx, &s, setting, value)?;
+        rows.push(if again.cost_seconds() < first.cost_seconds() {
+            again
+        } else {
+            first
+        });
     }
     mark_pareto(&mut rows);
     let stage_names = [
@@ -211,7 +231,9 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
                 .iter()
                 .filter(|(s, _)| s == n)
                 .map(|(_, t)| t)
+                // + 0.0: an empty sum is −0.0, printed "-0.000000".
                 .sum::<f64>()
+                + 0.0
         };
         let gpu = |names: &[&str]| {
             let t: Vec<f64> = r

@@ -1,5 +1,6 @@
 //! The error-against-time plot of `beatnote bench` (`bench.png`, next to `bench.csv` and
-//! `bench.md`): wall time (log) against depth RMSE (log, upper panel) and p95 error (log,
+//! `bench.md`): cost in seconds ([`BenchRow::cost_seconds`]: GPU seconds of the stages
+//! where the adapter times them, else wall time; log) against depth RMSE (log, upper panel) and p95 error (log,
 //! lower panel), one colour and marker shape per swept setting, the Pareto front of
 //! [`mark_pareto`](crate::bench::mark_pareto) drawn as a line through its runs in time
 //! order, each of them ringed and named.
@@ -62,8 +63,8 @@ fn setting_styles(rows: &[BenchRow]) -> Vec<(&str, RGBColor, Marker)> {
 pub fn pareto_front(rows: &[BenchRow]) -> Vec<&BenchRow> {
     let mut front: Vec<&BenchRow> = rows.iter().filter(|r| r.pareto).collect();
     front.sort_by(|a, b| {
-        a.seconds
-            .total_cmp(&b.seconds)
+        a.cost_seconds()
+            .total_cmp(&b.cost_seconds())
             .then(a.rmse_m.total_cmp(&b.rmse_m))
     });
     front
@@ -101,11 +102,16 @@ fn run_label(r: &BenchRow) -> String {
 pub(crate) fn panels(rows: &[BenchRow], title: &str) -> Vec<(Axes, Vec<Series>)> {
     let styles = setting_styles(rows);
     let front = pareto_front(rows);
-    let x = log_range(rows.iter().map(|r| r.seconds));
+    let x = log_range(rows.iter().map(|r| r.cost_seconds()));
+    let x_label = if rows.iter().all(|r| !r.gpu_stages.is_empty()) {
+        "GPU time of the stages (s)".to_string()
+    } else {
+        "wall time (s)".to_string()
+    };
     let panel = |error: fn(&BenchRow) -> f64, title: String, y_label: &str, front_label: &str| {
         let y = log_range(rows.iter().map(error));
         // A run with no error (0) is drawn on the bottom edge rather than left out.
-        let at = |r: &BenchRow| (r.seconds, error(r).max(y.0));
+        let at = |r: &BenchRow| (r.cost_seconds(), error(r).max(y.0));
         let mut series: Vec<Series> = styles
             .iter()
             .map(|&(setting, colour, marker)| Series {
@@ -134,7 +140,7 @@ pub(crate) fn panels(rows: &[BenchRow], title: &str) -> Vec<(Axes, Vec<Series>)>
         (
             Axes {
                 title,
-                x_label: "wall time (s)".into(),
+                x_label: x_label.clone(),
                 y_label: y_label.into(),
                 x,
                 y,
@@ -169,12 +175,21 @@ pub fn write(path: &Path, rows: &[BenchRow], scene: &Scene, adapter: &str) -> Re
         .as_deref()
         .and_then(Path::file_name)
         .map_or_else(|| "scene".to_string(), |n| n.to_string_lossy().into_owned());
-    let title = format!("{name}: depth RMSE against wall time, {adapter}");
+    let timed = rows.iter().all(|r| !r.gpu_stages.is_empty());
+    let what = if timed { "GPU time" } else { "wall time" };
+    let title = format!("{name}: depth RMSE against {what}, {adapter}");
     let footer = format!(
-        "{name} as given: {}×{} px, {} spp. Each marker is one render with one setting changed from the scene's own values; \
-         the time excludes shader compilation.\n\
+        "{name} as given: {}×{} px, {} spp. One marker per render, one setting changed from the scene's; \
+         {what}: {how}.\n\
          Pareto front (red line, rings): no other run is both faster and more accurate (RMSE). An error of 0 is drawn on the bottom edge.",
-        scene.camera.width_px, scene.camera.height_px, scene.camera.spp
+        scene.camera.width_px,
+        scene.camera.height_px,
+        scene.camera.spp,
+        how = if timed {
+            "compute passes only (timestamps)"
+        } else {
+            "whole render, no compilation"
+        }
     );
     debug_assert_eq!(footer.lines().count(), FOOTER_LINES);
     plot::plots(path, WIDTH, PANEL_HEIGHT, &panels(rows, &title), &footer)
@@ -200,11 +215,19 @@ mod tests {
             .map(|i| {
                 let seconds = 10f64.powf(-1.0 + 2.0 * next());
                 let rmse_m = 10f64.powf(-5.0 + 3.0 * next());
+                // Odd seeds: timed on the device, GPU seconds unrelated to wall seconds
+                // (the front must follow the GPU cost then).
+                let gpu = 10f64.powf(-2.0 + 2.0 * next());
                 BenchRow {
                     setting: settings[i % settings.len()].into(),
                     value: i.to_string(),
                     seconds: (seconds * 100.0).round() / 100.0,
                     stages: Vec::new(),
+                    gpu_stages: if seed % 2 == 1 {
+                        vec![("trace".into(), gpu), ("decode".into(), 0.001)]
+                    } else {
+                        Vec::new()
+                    },
                     rmse_m,
                     p95_m: 2.0 * rmse_m,
                     valid_fraction: 1.0,
@@ -222,7 +245,7 @@ mod tests {
             let mut expected: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| r.pareto)
-                .map(|r| (r.seconds, r.rmse_m))
+                .map(|r| (r.cost_seconds(), r.rmse_m))
                 .collect();
             expected.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
             assert!(!expected.is_empty());
