@@ -1,5 +1,7 @@
 // BVH2 traversal and watertight ray–triangle intersection.
-// CPU twin: crates/beatnote-bvh/src/lib.rs (same visiting order, same arithmetic).
+// CPU twin: crates/beatnote-bvh/src/lib.rs (same arithmetic; the tie rule below makes
+// the answer independent of the visiting order, so packets agree with it too).
+// Packets need shared/lanes.wgsl (or lanes_single.wgsl).
 // The stage declares `bvh_tex: texture_2d<u32>`, `bvh_uniform: array<vec4<u32>,
 // GEOMETRY_UNIFORM_TEXELS>` (uniform) and `scene_node_count()` (records; 0 for an empty
 // scene).
@@ -217,7 +219,7 @@ fn next_above(t: f32) -> f32 {
 
 // The traversal stack: a private global, not a local of traverse, because WGSL
 // zero-initialises a local array on every call, and lavapipe spends longer clearing 64
-// entries per ray than traversing a small BVH (measured: −33 % trace time on scene (a)).
+// entries per ray than traversing a small BVH (measured: about −30 % trace time).
 // Entries: (reference, entry distance bits).
 var<private> bvh_stack: array<vec2<u32>, BVH_STACK_SIZE>;
 

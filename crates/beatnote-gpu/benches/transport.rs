@@ -125,7 +125,11 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize) -> Measured {
     let stages: Vec<String> = st
         .stages
         .iter()
-        .map(|s| format!("{} {:.3}s", s.name, s.seconds))
+        .map(|s| match s.gpu_seconds {
+            // Host seconds, and the GPU seconds of its passes (timestamp queries).
+            Some(g) => format!("{} {:.3}s (GPU {:.3}s)", s.name, s.seconds, g),
+            None => format!("{} {:.3}s", s.name, s.seconds),
+        })
         .collect();
     println!(
         "{:<28} {:>4}x{:<4} {:>5} spp {:>2} bnc {:>5} bins {:>8} tris | trace {:>7.3}s {:>9.3e} paths/s {:>9.3e} rays/s | \
