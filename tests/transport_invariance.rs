@@ -6,38 +6,12 @@ mod common;
 mod transport_common;
 
 use beatnote_gpu::RenderOptions;
-use beatnote_scene::{Lens, Material, MaterialKind, Scene};
-use beatnote_transport::test_scenes;
+use beatnote_scene::Scene;
 use transport_common::*;
 
-/// Cornell box with a glossy floor, a mirror block, an emissive patch and a thin lens:
-/// every code path of the path tracer.
+/// Every code path of the path tracer, with roulette and 700 bins.
 fn gi_scene() -> Scene {
-    let mut s = test_scenes::cornell_box(12, 10, 7, 4);
-    s.materials[0] = Material {
-        kind: MaterialKind::Ggx,
-        roughness: 0.5,
-        ..Material::lambertian(0.8)
-    };
-    s.materials[3].kind = MaterialKind::Mirror;
-    let v = glam::Vec3::new;
-    test_scenes::add_mesh(
-        &mut s,
-        test_scenes::quad(
-            v(-0.3, 0.99, -3.3),
-            v(0.3, 0.99, -3.3),
-            v(0.3, 0.99, -3.9),
-            v(-0.3, 0.99, -3.9),
-        ),
-        Material {
-            emission_w_m2_sr: 5.0,
-            ..Material::lambertian(0.0)
-        },
-    );
-    s.camera.lens = Lens::ThinLens {
-        aperture_diameter_m: 0.05,
-        focus_distance_m: 3.5,
-    };
+    let mut s = every_path_box(12, 10, 7, 4);
     s.integrator.rr_start_bounce = 2;
     s.film.temporal_bins = 700;
     s

@@ -9,7 +9,7 @@ mod common;
 mod transport_common;
 
 use beatnote_gpu::RenderOptions;
-use beatnote_scene::{Lens, Light, Material, MaterialKind, Scene};
+use beatnote_scene::{Light, Scene};
 use beatnote_transport::test_scenes;
 use glam::DVec3;
 use transport_common::*;
@@ -76,27 +76,7 @@ fn path_traced_cornell_box_matches_the_twin() {
 
 #[test]
 fn every_material_light_and_lens_matches_the_twin() {
-    let mut s = test_scenes::cornell_box(16, 12, 6, 3);
-    s.materials[0] = Material {
-        kind: MaterialKind::Ggx,
-        roughness: 0.35,
-        ..Material::lambertian(0.9)
-    };
-    s.materials[3].kind = MaterialKind::Mirror;
-    let v = glam::Vec3::new;
-    test_scenes::add_mesh(
-        &mut s,
-        test_scenes::quad(
-            v(-0.3, 0.99, -3.3),
-            v(0.3, 0.99, -3.3),
-            v(0.3, 0.99, -3.9),
-            v(-0.3, 0.99, -3.9),
-        ),
-        Material {
-            emission_w_m2_sr: 4.0,
-            ..Material::lambertian(0.2)
-        },
-    );
+    let mut s = every_path_box(16, 12, 6, 3);
     s.lights.push(Light::Spot {
         position_m: DVec3::new(0.5, 0.5, -2.6),
         direction: DVec3::new(-0.3, -1.0, -0.6).normalize(),
@@ -104,9 +84,5 @@ fn every_material_light_and_lens_matches_the_twin() {
         cutoff_angle_deg: 35.0,
         beam_width_deg: 20.0,
     });
-    s.camera.lens = Lens::ThinLens {
-        aperture_diameter_m: 0.08,
-        focus_distance_m: 3.2,
-    };
     compare(&s, "ggx + mirror + spot + area light + thin lens");
 }

@@ -4,7 +4,7 @@
 
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, render};
-use beatnote_scene::Scene;
+use beatnote_scene::{Lens, Material, MaterialKind, Scene};
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::{Traced, Transient, trace};
 
@@ -68,4 +68,35 @@ pub fn bits(out: &RenderResult) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
         bytemuck::cast_slice(&tr.headers).to_vec(),
         bytemuck::cast_slice(&out.pixels).to_vec(),
     )
+}
+
+/// Cornell box (`w`×`h`, `spp`, `bounces`) with a glossy floor, a mirror block, an
+/// emissive patch on the ceiling and a thin lens: every code path of the path tracer.
+pub fn every_path_box(w: u32, h: u32, spp: u32, bounces: u32) -> Scene {
+    let mut s = beatnote_transport::test_scenes::cornell_box(w, h, spp, bounces);
+    s.materials[0] = Material {
+        kind: MaterialKind::Ggx,
+        roughness: 0.5,
+        ..Material::lambertian(0.8)
+    };
+    s.materials[3].kind = MaterialKind::Mirror;
+    let v = glam::Vec3::new;
+    beatnote_transport::test_scenes::add_mesh(
+        &mut s,
+        beatnote_transport::test_scenes::quad(
+            v(-0.3, 0.99, -3.3),
+            v(0.3, 0.99, -3.3),
+            v(0.3, 0.99, -3.9),
+            v(-0.3, 0.99, -3.9),
+        ),
+        Material {
+            emission_w_m2_sr: 5.0,
+            ..Material::lambertian(0.0)
+        },
+    );
+    s.camera.lens = Lens::ThinLens {
+        aperture_diameter_m: 0.05,
+        focus_distance_m: 3.5,
+    };
+    s
 }
