@@ -40,37 +40,9 @@ pub fn write_atomic<F>(path: impl AsRef<Path>, write: F) -> Result<(), OutputErr
 where
     F: FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 {
-    let path = path.as_ref();
-    let Some(file_name) = path.file_name() else {
-        return Err(OutputError::invalid(path, "the path does not name a file"));
-    };
-    let dir = match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    };
-    fs::create_dir_all(dir).map_err(io_err("creating the parent directory of", path))?;
-
-    let (file, temp) = create_temp(dir, file_name)?;
-    // From here on the guard deletes the temp file unless it is renamed.
-    let mut guard = TempGuard(Some(temp));
-    let temp = guard.path();
-
-    let mut writer = BufWriter::new(file);
-    write(&mut writer).map_err(io_err("writing", path))?;
-    let file = writer
-        .into_inner()
-        .map_err(|e| io_err("writing", path)(e.into_error()))?;
-    file.sync_all().map_err(io_err("syncing", path))?;
-    drop(file);
-
-    fs::rename(temp, path).map_err(|source| OutputError::Rename {
-        from: temp.to_path_buf(),
-        to: path.to_path_buf(),
-        source,
-    })?;
-    guard.disarm();
-    sync_dir(dir);
-    Ok(())
+    let mut file = AtomicFile::create(path)?;
+    write(&mut file.writer).map_err(io_err("writing", &file.path))?;
+    file.commit()
 }
 
 /// A file written in pieces and made visible atomically: the same temporary-sibling,
@@ -116,22 +88,28 @@ impl AtomicFile {
             .map_err(io_err("writing", &self.path))
     }
 
-    /// Flushes, syncs and renames over the final path.
-    pub fn commit(mut self) -> Result<(), OutputError> {
-        use std::io::Write;
-        self.writer.flush().map_err(io_err("writing", &self.path))?;
-        self.writer
-            .get_ref()
-            .sync_all()
-            .map_err(io_err("syncing", &self.path))?;
-        let temp = self.guard.path().to_path_buf();
-        fs::rename(&temp, &self.path).map_err(|source| OutputError::Rename {
+    /// Flushes, syncs, closes and renames over the final path.
+    pub fn commit(self) -> Result<(), OutputError> {
+        let Self {
+            writer,
+            mut guard,
+            path,
+            dir,
+        } = self;
+        let file = writer
+            .into_inner()
+            .map_err(|e| io_err("writing", &path)(e.into_error()))?;
+        file.sync_all().map_err(io_err("syncing", &path))?;
+        // Closed before the rename: Windows cannot rename an open file.
+        drop(file);
+        let temp = guard.path().to_path_buf();
+        fs::rename(&temp, &path).map_err(|source| OutputError::Rename {
             from: temp,
-            to: self.path.clone(),
+            to: path.clone(),
             source,
         })?;
-        self.guard.disarm();
-        sync_dir(&self.dir);
+        guard.disarm();
+        sync_dir(&dir);
         Ok(())
     }
 }
