@@ -335,21 +335,9 @@ pub fn safe_inverse(d: Vec3) -> Vec3 {
     Vec3::new(f(d.x), f(d.y), f(d.z))
 }
 
-/// Slab test. The far distance is widened by 2γ₃ (Ize 2013) so a box that a
-/// watertight triangle test would hit is never culled by rounding.
-pub fn ray_box(
-    origin: Vec3,
-    inv_dir: Vec3,
-    t_min: f32,
-    t_max: f32,
-    bmin: Vec3,
-    bmax: Vec3,
-) -> bool {
-    box_entry(origin, inv_dir, t_min, t_max, bmin, bmax).is_some()
-}
-
 /// The slab test's entry distance (at least `t_min`) when the ray meets the box within
-/// (t_min, t_max). On an axis the ray is parallel to (a component [`safe_inverse`]
+/// (t_min, t_max); the far distance is widened by 4 ulp so that rounding never culls a
+/// box the watertight triangle test would hit. On an axis the ray is parallel to (a component [`safe_inverse`]
 /// treats as zero) the slab holds the ray for every t when the origin lies in it, faces
 /// included, and never otherwise (a ray along a face meets the triangles on it). Twin
 /// of `box_entry` in geometry.wgsl.

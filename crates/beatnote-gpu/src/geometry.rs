@@ -1,14 +1,16 @@
-//! The GPU form of the BVH (what shaders/shared/geometry.wgsl reads): one rgba32uint
-//! texture of 64-byte records. Record 0 is a virtual root whose child 0 is the real root;
-//! every inner node of the obvhs BVH2 becomes a [`NodeRecord`] holding both children's
-//! boxes and references; every triangle a [`TriangleRecord`], a leaf's triangles
-//! consecutive with the last one flagged. A traversal step then fetches exactly one
-//! record (4 texels), whether it visits a node or tests a triangle.
+//! The GPU form of the BVH (what shaders/shared/geometry.wgsl reads): 64-byte records,
+//! in a 64 KiB uniform buffer when at most 1024 of them, else in an rgba32uint texture
+//! ([`RecordLayout`]). Record 0 is a virtual root whose child 0 is the real root; every
+//! inner node of the obvhs BVH2 becomes a [`NodeRecord`] holding both children's boxes
+//! and references; every triangle a [`TriangleRecord`], a leaf's triangles consecutive
+//! with the last one flagged. A traversal step then fetches exactly one record (4
+//! texels), whether it visits a node or tests a triangle.
 //!
-//! Why a texture: on lavapipe a storage-buffer load runs lane by lane with a bounds
-//! check, a texel fetch does not (about half the cost, measured); elsewhere texel
-//! fetches are as cheap as buffer loads. The CPU twin (`beatnote_bvh::SceneBvh`) walks
-//! the obvhs nodes in the same order, so both pick the same triangle.
+//! Why not a storage buffer: on lavapipe a storage-buffer load runs lane by lane with a
+//! bounds check; a texel fetch costs about half of that, a uniform-buffer load less
+//! still (measured); elsewhere all three are about as cheap. The CPU twin
+//! (`beatnote_bvh::SceneBvh`) uses the same arithmetic and tie rule, so both pick the
+//! same triangle.
 
 use beatnote_bvh::SceneBvh;
 use bytemuck::{Pod, Zeroable};
@@ -149,7 +151,7 @@ impl RecordLayout {
 
 /// The BVH records on the device: the texture and the uniform buffer are both bound
 /// (the shader declares both); the one the layout does not use is a placeholder.
-pub(crate) struct GeometryTexture {
+pub(crate) struct GeometryRecords {
     pub view: wgpu::TextureView,
     pub uniform: wgpu::Buffer,
     pub layout: RecordLayout,
@@ -158,7 +160,7 @@ pub(crate) struct GeometryTexture {
     pub bytes: u64,
 }
 
-impl GeometryTexture {
+impl GeometryRecords {
     /// The records in the layout that suits their count.
     pub fn new(ctx: &GpuContext, bvh: &SceneBvh) -> Result<Self, GpuError> {
         let records = bvh_records(bvh);

@@ -7,7 +7,7 @@ use std::time::Instant;
 use beatnote_bvh::SceneBvh;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
-use crate::geometry::{Binding, GeometryTexture, RecordLayout, bind_mixed};
+use crate::geometry::{Binding, GeometryRecords, RecordLayout, bind_mixed};
 use crate::layout::TraceParams;
 use crate::render::uniform;
 use crate::render::{RenderStats, pipeline_with_constants, read_back, scratch, storage};
@@ -79,7 +79,7 @@ impl TraceStage {
         bvh: &SceneBvh,
         tile: u32,
     ) -> Result<Self, GpuError> {
-        let geometry = GeometryTexture::new(ctx, bvh)?;
+        let geometry = GeometryRecords::new(ctx, bvh)?;
         let constants = trace_constants(setup, geometry.layout, ctx.lanes);
         let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap

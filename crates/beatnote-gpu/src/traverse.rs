@@ -4,7 +4,7 @@ use beatnote_bvh::SceneBvh;
 use glam::Vec3;
 
 pub use crate::geometry::RecordLayout;
-use crate::geometry::{Binding, GeometryTexture, bind_mixed, bvh_records};
+use crate::geometry::{Binding, GeometryRecords, bind_mixed, bvh_records};
 use crate::render::{dispatch, pipeline_with_constants, read_back, wait};
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
@@ -30,7 +30,7 @@ pub fn closest_hits(
 ) -> Result<Vec<Option<(f32, u32)>>, GpuError> {
     let records = bvh_records(bvh);
     let layout = layout.unwrap_or(RecordLayout::for_records(records.len()));
-    let geometry = GeometryTexture::with_layout(ctx, &records, layout)?;
+    let geometry = GeometryRecords::with_layout(ctx, &records, layout)?;
     let constants = [
         layout.constant(),
         ("PACKET_TEST", (tracing == Tracing::Packets) as u32 as f64),
