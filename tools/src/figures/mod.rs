@@ -279,6 +279,18 @@ fn display_scale(width: usize, min_w: usize) -> usize {
     min_w.div_ceil(width).max(1)
 }
 
+/// The render's valid depths on the turbo map over `range` (metres).
+fn depth_raster(r: &Rendered, range: (f64, f64)) -> Raster {
+    Raster::map(
+        r.width(),
+        r.height(),
+        &depth_values(r),
+        range.0,
+        range.1,
+        ColourMap::Turbo,
+    )
+}
+
 fn depth_values(r: &Rendered) -> Vec<Option<f64>> {
     let (z, v) = (r.channel("Z"), r.channel("valid"));
     z.iter()
@@ -342,14 +354,7 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         preview(opts, shot, range)?;
         let profile = measure::key_profile(&shot.scene, &key, &shot.render, KEY_SECTION_X_M);
         let r = &shot.render;
-        let mut raster = Raster::map(
-            r.width(),
-            r.height(),
-            &depth_values(r),
-            range.0,
-            range.1,
-            ColourMap::Turbo,
-        );
+        let mut raster = depth_raster(r, range);
         // Mark the section's column where it runs over the background.
         let v = r.channel("valid");
         for y in 0..r.height() {
@@ -494,15 +499,7 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         if shot.camera.frequency_hz >= 1e9 {
             let r = &shot.render;
             tiles.push(Tile {
-                image: Raster::map(
-                    r.width(),
-                    r.height(),
-                    &depth_values(r),
-                    range.0,
-                    range.1,
-                    ColourMap::Turbo,
-                )
-                .scaled(display_scale(r.width(), 256)),
+                image: depth_raster(r, range).scaled(display_scale(r.width(), 256)),
                 title: format!(
                     "{}\nσ(Z − Z_true) = {}",
                     shot.camera.label,
@@ -657,15 +654,7 @@ fn fig7(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         let r = &shot.render;
         let k = display_scale(r.width(), 192);
         depth_tiles.push(Tile {
-            image: Raster::map(
-                r.width(),
-                r.height(),
-                &depth_values(r),
-                range.0,
-                range.1,
-                ColourMap::Turbo,
-            )
-            .scaled(k),
+            image: depth_raster(r, range).scaled(k),
             title: shot.camera.label.replacen(" (", "\n(", 1),
         });
         let wrapped = if shot.error.wrapped_fraction > 0.0 {
