@@ -10,7 +10,9 @@ use beatnote_transport::{TraceState, TransportSetup, sampling};
 use crate::geometry::{Binding, GeometryRecords, RecordLayout, bind_mixed};
 use crate::layout::TraceParams;
 use crate::render::uniform;
-use crate::render::{RenderStats, pipeline_with_constants, read_back, scratch, storage};
+use crate::render::{
+    RenderStats, buffer_bytes, pipeline_with_constants, read_back, scratch, storage,
+};
 use crate::shaders::Lanes;
 use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
@@ -148,12 +150,9 @@ impl TraceStage {
             ],
         );
         let bytes = geometry.bytes
-            + [
+            + buffer_bytes(&[
                 &uniform, &materials, &lights, &emitters, &histogram, &headers, &states, &status,
-            ]
-            .iter()
-            .map(|b| b.size())
-            .sum::<u64>();
+            ]);
         Ok(Self {
             pipeline,
             params,
