@@ -61,11 +61,12 @@ struct TriangleRecord {
 
 // The records live in `bvh_uniform` instead of the texture (the BVH fits in
 // GEOMETRY_UNIFORM_TEXELS texels): lavapipe gathers uniform-buffer loads in a few
-// instructions, where a texel fetch runs its sampler code per lane (−19 % trace time on
-// a 98-triangle scene). A specialisation, so only one of the two is compiled.
+// instructions per lane, and reading the records from there instead of the texture took
+// 19 % off the trace time of a 98-triangle scene. A specialisation, so only one of the
+// two is compiled.
 override BVH_IN_UNIFORM: bool = false;
-// Keep in sync with beatnote_gpu::geometry::UNIFORM_TEXELS (64 KiB, Vulkan's minimum
-// maxUniformBufferRange guarantee is 16 KiB but every desktop driver and lavapipe give 64).
+// Keep in sync with beatnote_gpu::geometry::UNIFORM_TEXELS (64 KiB: wgpu's default limit;
+// lavapipe allows 64 KiB; GpuContext refuses an adapter that allows less).
 const GEOMETRY_UNIFORM_TEXELS: u32 = 4096u;
 
 fn geometry_texel(i: u32) -> vec4<u32> {

@@ -36,7 +36,7 @@ pub struct BenchRow {
 
 impl BenchRow {
     /// What the setting costs: the GPU seconds of the stages when the adapter times them
-    /// (the per-render setup — pipeline compilation, upload — does not depend on the
+    /// (the rest of a render — setup, submission, readback — hardly depends on the
     /// setting and, on a CPU adapter, would drown the differences), else wall seconds.
     /// The Pareto front and the plot use it.
     pub fn cost_seconds(&self) -> f64 {

@@ -96,7 +96,10 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize) -> Measured {
         )
         .expect(what)
     };
-    // Warm-up on a tiny copy compiles the pipelines (Mesa caches them) outside the timing.
+    // Warm-up on a tiny copy: the process's first render pays one-time device and driver
+    // setup outside the timing. Each render still builds its own pipelines (lavapipe
+    // compiles them again: the compile's heap shows in every render's peak memory), in
+    // `total` and not in `trace`.
     {
         let mut warm = setup.clone();
         warm.camera.width = 8;

@@ -66,13 +66,23 @@ impl GpuContext {
         };
         let adapter_info = adapter.get_info();
         let limits = adapter.limits();
+        // The tracer always binds the 64 KiB uniform form of the BVH records.
+        let uniform_bytes = crate::geometry::UNIFORM_TEXELS * 16;
+        if limits.max_uniform_buffer_binding_size < uniform_bytes as u64 {
+            return Err(GpuError::Device(format!(
+                "{}: uniform buffers of at most {} bytes; beatnote needs {uniform_bytes} \
+                 (pick another adapter with --adapter)",
+                adapter_info.name, limits.max_uniform_buffer_binding_size
+            )));
+        }
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let mut required_features = if timestamps {
             wgpu::Features::TIMESTAMP_QUERY
         } else {
             wgpu::Features::empty()
         };
-        // BEATNOTE_NO_SUBGROUPS: build the one-lane variant anyway (tests compare both).
+        // BEATNOTE_NO_SUBGROUPS: the one-lane build anyway (to compare timings; tests
+        // compare the two builds with `with_lanes`).
         let lanes = if adapter.features().contains(wgpu::Features::SUBGROUP)
             && adapter_info.subgroup_min_size >= 8
             && std::env::var_os("BEATNOTE_NO_SUBGROUPS").is_none()
