@@ -40,9 +40,14 @@ override PACKETS: bool = false;
 // pixels (trace_ray_packet). That needs uniform control flow where rays are traced:
 // every lane runs the same samples in step (lane 0 decides the loop), lanes past the end
 // of the tile run along as ghosts that write nothing, and a lane with no ray to trace
-// follows the packet instead of skipping the call. Path tracing keeps one ray per lane
-// (its paths diverge after the first bounce).
+// follows the packet instead of skipping the call.
 override PACKET_RAYS: bool = PACKETS && MAX_BOUNCES == 1u && !HAS_EMITTERS;
+// Path tracing with subgroups runs in uniform control flow too: every lane takes a step
+// of its path in every iteration (a lane without a path follows), so that the shadow
+// rays, which all head for the same few lights, are traced as packets (Cornell box,
+// 4 bounces: −12 % trace time). Bounce rays stay one per lane: they scatter, and as
+// packets they were no faster.
+override PATH_PACKETS: bool = PACKETS && !PACKET_RAYS;
 
 // Keep in sync with beatnote_gpu::layout::TraceParams.
 struct TraceParams {
@@ -226,14 +231,16 @@ struct SurfaceHit {
     material: u32,
 }
 
-fn closest_surface(origin: vec3<f32>, dir: vec3<f32>) -> SurfaceHit {
+// `packet`: a constant at each call site; every lane calls it (uniform control flow),
+// and a lane with `traced` false traces nothing.
+fn closest_surface(origin: vec3<f32>, dir: vec3<f32>, traced: bool, packet: bool) -> SurfaceHit {
     var out: SurfaceHit;
     out.hit = false;
     var h: Hit;
-    if PACKET_RAYS {
-        h = trace_ray_packet(origin, dir, 0.0, 3.0e38, false, true);
+    if packet {
+        h = trace_ray_packet(origin, dir, 0.0, 3.0e38, false, traced);
     } else {
-        h = trace_ray(origin, dir, 0.0, 3.0e38, false);
+        h = traverse(origin, dir, 0.0, 3.0e38, false, false, traced);
     }
     if h.triangle == NO_HIT {
         return out;
@@ -262,7 +269,7 @@ fn occluded(origin: vec3<f32>, dir: vec3<f32>, t_max: f32, wanted: bool) -> bool
     if wanted {
         st.rays += 1u;
     }
-    if PACKET_RAYS {
+    if PACKETS {
         return trace_ray_packet(origin, dir, 0.0, t_max, true, wanted).triangle != NO_HIT;
     }
     if !wanted {
@@ -345,7 +352,7 @@ fn init_pixel(pixel: u32) {
     st = TraceState(vec2<u32>(NO_BIN), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), 0.0, 0.0, 1u, 0u);
     loop_iterations += 1u;
     let centre_dir = pixel_ray_dir(pixel_xy(pixel), vec2<f32>(0.5));
-    let centre = closest_surface(params.cam_pos, centre_dir);
+    let centre = closest_surface(params.cam_pos, centre_dir, true, PACKETS);
     if centre.hit {
         hdr.truth_depth_m = centre.t_m * dot(centre_dir, params.cam_fwd);
     }
@@ -407,8 +414,9 @@ fn delta_light(l: u32, shadow: bool, x: Vertex, valid: bool, t0: f32, tail: f32,
         fall = falloff_step(light.cos_cutoff, light.cos_beam, dot(light.direction, -wi));
         lit = lit && fall > 0.0;
     }
-    if shadow {
-        let blocked = occluded(x.point + x.lift, wi, dist * (1.0 - 1.0e-6), lit);
+    // Packets: every lane reaches the shadow ray, wanted or not.
+    if shadow || PATH_PACKETS {
+        let blocked = occluded(x.point + x.lift, wi, dist * (1.0 - 1.0e-6), lit && shadow);
         lit = lit && !blocked;
     }
     if !lit {
@@ -423,7 +431,8 @@ fn delta_light(l: u32, shadow: bool, x: Vertex, valid: bool, t0: f32, tail: f32,
 }
 
 // Next-event estimation to one emissive triangle chosen by power (MIS with BSDF sampling).
-fn area_light(u: vec4<f32>, x: Vertex, t0: f32, tail: f32, scale: f32) {
+// Every lane reaches the shadow ray (packets); nothing when `valid` is false.
+fn area_light(u: vec4<f32>, x: Vertex, valid: bool, t0: f32, tail: f32, scale: f32) {
     let e = emitters[pick_emitter(u.x)];
     let b = triangle_barycentrics(u.yz);
     let y = b.x * e.v0 + b.y * e.v1 + (1.0 - b.x - b.y) * e.v2;
@@ -433,15 +442,14 @@ fn area_light(u: vec4<f32>, x: Vertex, t0: f32, tail: f32, scale: f32) {
     let wi = to / dist;
     let cos_i = dot(x.n, wi);
     let cos_l = abs(dot(normalize(cross(e.v1 - e.v0, e.v2 - e.v0)), wi));
-    if !(cos_i > 0.0 && cos_l > 0.0) {
-        return;
-    }
+    let facing = valid && cos_i > 0.0 && cos_l > 0.0;
     let fp = bsdf_eval(x.mat, x.wo, to_local(wi, x.frame));
     let t_max = dist * (1.0 - 1.0e-6) - surface_offset(y) / cos_l;
-    if !(fp.x > 0.0 && t_max > 0.0) {
+    let wanted = facing && fp.x > 0.0 && t_max > 0.0;
+    if !PATH_PACKETS && !wanted {
         return;
     }
-    if occluded(x.point + x.lift, wi, t_max, true) {
+    if occluded(x.point + x.lift, wi, t_max, wanted) || !wanted {
         return;
     }
     let light_pdf = e.radiance_w_m2_sr / params.emitter_power * dist2 / cos_l;
@@ -460,11 +468,11 @@ fn next_event(pixel: u32, s: u32, v: u32, x: Vertex, valid_vertex: bool, t0: f32
         loop_iterations += 1u;
         delta_light(l, true, x, valid, t0, tail, scale);
     }
-    if !valid {
+    if !valid && !PATH_PACKETS {
         return;
     }
     if HAS_EMITTERS {
-        area_light(random4(params.seed, pixel, s, dim_light(v)), x, t0, tail, scale);
+        area_light(random4(params.seed, pixel, s, dim_light(v)), x, valid, t0, tail, scale);
     }
 }
 
@@ -489,7 +497,7 @@ fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>, g
     if !ghost {
         st.rays += 1u;
     }
-    let hit = closest_surface(ray.origin, ray.dir);
+    let hit = closest_surface(ray.origin, ray.dir, true, PACKET_RAYS);
     let t0 = hit.t_m + ray.path_offset_m;
     next_event(pixel, s, 0u, make_vertex(hit, ray.dir), hit.hit && !ghost, t0, 0.0, 1.0 / f32(params.spp));
 }
@@ -520,24 +528,33 @@ fn path_start(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) {
 }
 
 // Vertex `path.v` of the path in flight; clears `path.alive` when the path ends.
-fn path_step(pixel: u32) {
+// `has_path` false (PATH_PACKETS only): this lane has no path and follows the others
+// through the rays of the step.
+fn path_step(pixel: u32, has_path: bool) {
     let inv_spp = 1.0 / f32(params.spp);
     let v = path.v;
     let s = path.s;
-    path.v = v + 1u;
-    st.rays += 1u;
-    let hit = closest_surface(path.origin, path.dir);
-    if !hit.hit {
-        path.alive = false;
-        return;
+    if has_path {
+        path.v = v + 1u;
+        st.rays += 1u;
     }
-    if v == 0u {
-        path.t0 = hit.t_m + path.path_offset_m;
-    } else {
-        path.tail += hit.t_m;
+    let hit = closest_surface(path.origin, path.dir, has_path, false);
+    var live = has_path && hit.hit;
+    if !live {
+        path.alive = false;
+        if !PATH_PACKETS {
+            return;
+        }
+    }
+    if live {
+        if v == 0u {
+            path.t0 = hit.t_m + path.path_offset_m;
+        } else {
+            path.tail += hit.t_m;
+        }
     }
     let x = make_vertex(hit, path.dir);
-    if HAS_EMITTERS && x.mat.emission_w_m2_sr > 0.0 {
+    if live && HAS_EMITTERS && x.mat.emission_w_m2_sr > 0.0 {
         var w = path.beta * x.mat.emission_w_m2_sr;
         if !path.prev_specular {
             let cos_l = -dot(x.n, path.dir);
@@ -548,9 +565,15 @@ fn path_step(pixel: u32) {
     }
     if v == MAX_BOUNCES {
         path.alive = false;
+        live = false;
+        if !PATH_PACKETS {
+            return;
+        }
+    }
+    next_event(pixel, s, v, x, live, path.t0, path.tail, path.beta * inv_spp);
+    if !live {
         return;
     }
-    next_event(pixel, s, v, x, true, path.t0, path.tail, path.beta * inv_spp);
     if v + 1u == MAX_BOUNCES && !HAS_EMITTERS {
         path.alive = false;
         return;
@@ -588,7 +611,7 @@ fn path_step(pixel: u32) {
 fn stage_main(gid: vec3<u32>) {
     let local = gid.x;
     let ghost = local >= params.tile_pixels;
-    if PACKET_RAYS {
+    if PACKETS {
         // A subgroup of ghosts leaves together; a ghost beside real pixels follows the
         // packet as the tile's last pixel and writes nothing.
         if lanes_or(select(0u, 1u, !ghost)) == 0u {
@@ -633,15 +656,20 @@ fn stage_main(gid: vec3<u32>) {
     } else {
         path.alive = false;
         loop {
-            if !path.alive {
-                if s >= params.sample_end || loop_iterations >= params.iteration_budget {
-                    break;
-                }
+            if !path.alive && !ghost && s < params.sample_end && loop_iterations < params.iteration_budget {
                 path_start(pixel, xy, s, rotation);
                 s += 1u;
             }
+            // Packets: the lanes step together while any has a path.
+            var go = path.alive;
+            if PATH_PACKETS {
+                go = lanes_or(select(0u, 1u, path.alive)) != 0u;
+            }
+            if !go {
+                break;
+            }
             loop_iterations += 1u;
-            path_step(pixel);
+            path_step(pixel, path.alive);
         }
     }
     if ghost {

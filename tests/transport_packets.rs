@@ -1,8 +1,8 @@
-//! Packet traversal (direct-light renders trace neighbouring pixels' rays together,
-//! sharing every BVH record fetch) gives exactly the answer of one ray at a time: the
-//! same triangle and the same bits, also where two triangles are hit at the same
-//! distance (the tie rule), with lanes past the end of a tile running as ghosts, and
-//! whatever the tiling.
+//! Packet traversal (direct-light renders trace neighbouring pixels' rays together, path
+//! tracing its shadow rays, sharing every BVH record fetch) gives exactly the answer of
+//! one ray at a time: the same triangle and the same bits, also where two triangles are
+//! hit at the same distance (the tie rule), with lanes past the end of a tile running
+//! as ghosts or without a path, and whatever the tiling.
 
 mod common;
 mod transport_common;
@@ -150,6 +150,41 @@ fn a_direct_render_with_packets_equals_the_one_lane_render_whatever_the_tiling()
         let options = RenderOptions {
             tile_pixels: tile,
             samples_per_pass: Some(4),
+            ..Default::default()
+        };
+        let packets = gpu_render(&ctx, &scene, options.clone());
+        assert!(
+            bits(&packets) == bits(&reference),
+            "tile {tile:?}: packets changed the output"
+        );
+        assert_eq!(packets.stats.rays, reference.stats.rays, "tile {tile:?}");
+    }
+}
+
+#[test]
+fn a_path_traced_render_with_packets_equals_the_one_lane_render_whatever_the_tiling() {
+    let ctx = common::gpu();
+    // Mirror, GGX, an area light (its shadow rays too), a spot away from the camera,
+    // a thin lens, roulette; 19×13 px, so tiles end inside a subgroup.
+    let mut scene = every_path_box(19, 13, 5, 4);
+    scene.integrator.rr_start_bounce = 2;
+    scene.lights.push(Light::Spot {
+        position_m: DVec3::new(0.5, 0.5, -2.6),
+        direction: DVec3::new(-0.3, -1.0, -0.6).normalize(),
+        power_w: 2.0,
+        cutoff_angle_deg: 35.0,
+        beam_width_deg: 20.0,
+    });
+    let single = ctx.with_lanes(Lanes::Single);
+    let reference = gpu_render(&single, &scene, RenderOptions::default());
+    assert!(
+        reference.stats.rays > 2 * reference.stats.paths,
+        "bounce and shadow rays were traced"
+    );
+    for tile in [None, Some(37), Some(100)] {
+        let options = RenderOptions {
+            tile_pixels: tile,
+            samples_per_pass: Some(2),
             ..Default::default()
         };
         let packets = gpu_render(&ctx, &scene, options.clone());
