@@ -8,9 +8,9 @@ mod common;
 mod transport_common;
 
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::RenderOptions;
 use beatnote_gpu::shaders::Lanes;
 use beatnote_gpu::traverse::{RecordLayout, Tracing, closest_hits};
+use beatnote_gpu::{RenderOptions, RenderResult};
 use beatnote_scene::{Light, Scene};
 use beatnote_transport::test_scenes;
 use glam::{DVec3, Vec3};
@@ -132,66 +132,56 @@ fn shadowed_scene() -> Scene {
     s
 }
 
+/// Renders `scene` with packets in each tiling and asserts the output and the ray count
+/// equal those of the one-lane build; returns the one-lane render.
+fn assert_packets_match_one_lane(
+    scene: &Scene,
+    tiles: &[Option<u32>],
+    samples_per_pass: u32,
+) -> RenderResult {
+    let ctx = common::gpu();
+    let single = ctx.with_lanes(Lanes::Single);
+    let reference = gpu_render(&single, scene, RenderOptions::default());
+    for &tile in tiles {
+        let options = RenderOptions {
+            tile_pixels: tile,
+            samples_per_pass: Some(samples_per_pass),
+            ..Default::default()
+        };
+        let packets = gpu_render(&ctx, scene, options);
+        assert!(
+            bits(&packets) == bits(&reference),
+            "tile {tile:?}: packets changed the output"
+        );
+        assert_eq!(packets.stats.rays, reference.stats.rays, "tile {tile:?}");
+    }
+    reference
+}
+
 #[test]
 fn a_direct_render_with_packets_equals_the_one_lane_render_whatever_the_tiling() {
-    let ctx = common::gpu();
     let scene = shadowed_scene();
     assert!(
         scene.integrator.max_bounces == 1,
         "the packet path is direct light"
     );
-    let single = ctx.with_lanes(Lanes::Single);
-    let reference = gpu_render(&single, &scene, RenderOptions::default());
+    let reference =
+        assert_packets_match_one_lane(&scene, &[None, Some(37), Some(64), Some(100)], 4);
     assert!(
         reference.stats.rays > reference.stats.paths,
         "shadow rays were traced"
     );
-    for tile in [None, Some(37), Some(64), Some(100)] {
-        let options = RenderOptions {
-            tile_pixels: tile,
-            samples_per_pass: Some(4),
-            ..Default::default()
-        };
-        let packets = gpu_render(&ctx, &scene, options.clone());
-        assert!(
-            bits(&packets) == bits(&reference),
-            "tile {tile:?}: packets changed the output"
-        );
-        assert_eq!(packets.stats.rays, reference.stats.rays, "tile {tile:?}");
-    }
 }
 
 #[test]
 fn a_path_traced_render_with_packets_equals_the_one_lane_render_whatever_the_tiling() {
-    let ctx = common::gpu();
     // Mirror, GGX, an area light (its shadow rays too), a spot away from the camera,
     // a thin lens, roulette; 19×13 px, so tiles end inside a subgroup.
-    let mut scene = every_path_box(19, 13, 5, 4);
+    let mut scene = every_path_box_with_spot(19, 13, 5, 4);
     scene.integrator.rr_start_bounce = 2;
-    scene.lights.push(Light::Spot {
-        position_m: DVec3::new(0.5, 0.5, -2.6),
-        direction: DVec3::new(-0.3, -1.0, -0.6).normalize(),
-        power_w: 2.0,
-        cutoff_angle_deg: 35.0,
-        beam_width_deg: 20.0,
-    });
-    let single = ctx.with_lanes(Lanes::Single);
-    let reference = gpu_render(&single, &scene, RenderOptions::default());
+    let reference = assert_packets_match_one_lane(&scene, &[None, Some(37), Some(100)], 2);
     assert!(
         reference.stats.rays > 2 * reference.stats.paths,
         "bounce and shadow rays were traced"
     );
-    for tile in [None, Some(37), Some(100)] {
-        let options = RenderOptions {
-            tile_pixels: tile,
-            samples_per_pass: Some(2),
-            ..Default::default()
-        };
-        let packets = gpu_render(&ctx, &scene, options.clone());
-        assert!(
-            bits(&packets) == bits(&reference),
-            "tile {tile:?}: packets changed the output"
-        );
-        assert_eq!(packets.stats.rays, reference.stats.rays, "tile {tile:?}");
-    }
 }

@@ -9,9 +9,8 @@ mod common;
 mod transport_common;
 
 use beatnote_gpu::RenderOptions;
-use beatnote_scene::{Light, Scene};
+use beatnote_scene::Scene;
 use beatnote_transport::test_scenes;
-use glam::DVec3;
 use transport_common::*;
 
 fn compare(scene: &Scene, label: &str) {
@@ -76,13 +75,6 @@ fn path_traced_cornell_box_matches_the_twin() {
 
 #[test]
 fn every_material_light_and_lens_matches_the_twin() {
-    let mut s = every_path_box(16, 12, 6, 3);
-    s.lights.push(Light::Spot {
-        position_m: DVec3::new(0.5, 0.5, -2.6),
-        direction: DVec3::new(-0.3, -1.0, -0.6).normalize(),
-        power_w: 2.0,
-        cutoff_angle_deg: 35.0,
-        beam_width_deg: 20.0,
-    });
+    let s = every_path_box_with_spot(16, 12, 6, 3);
     compare(&s, "ggx + mirror + spot + area light + thin lens");
 }

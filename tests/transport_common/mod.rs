@@ -70,6 +70,19 @@ pub fn bits(out: &RenderResult) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
     )
 }
 
+/// every_path_box with a spot light too, away from the camera.
+pub fn every_path_box_with_spot(w: u32, h: u32, spp: u32, bounces: u32) -> Scene {
+    let mut s = every_path_box(w, h, spp, bounces);
+    s.lights.push(beatnote_scene::Light::Spot {
+        position_m: glam::DVec3::new(0.5, 0.5, -2.6),
+        direction: glam::DVec3::new(-0.3, -1.0, -0.6).normalize(),
+        power_w: 2.0,
+        cutoff_angle_deg: 35.0,
+        beam_width_deg: 20.0,
+    });
+    s
+}
+
 /// Cornell box (`w`×`h`, `spp`, `bounces`) with a glossy floor, a mirror block, an
 /// emissive patch on the ceiling and a thin lens: every code path of the path tracer.
 pub fn every_path_box(w: u32, h: u32, spp: u32, bounces: u32) -> Scene {
