@@ -130,14 +130,25 @@ fn flat_axes(inv_dir: vec3<f32>) -> vec3<bool> {
 // faces included, and never otherwise: a ray running exactly along a face meets the
 // triangles lying on it (the watertight test hits them), where (bmax − o)·1e30 = 0
 // would have ended the slab at t = 0.
+// min/max without NaN handling (no operand here is NaN): lavapipe's min and max
+// spend a compare and a blend on NaN rules.
+fn min_plain(a: f32, b: f32) -> f32 {
+    return select(b, a, a < b);
+}
+
+fn max_plain(a: f32, b: f32) -> f32 {
+    return select(b, a, a > b);
+}
+
 fn box_entry(origin: vec3<f32>, inv_dir: vec3<f32>, flat: vec3<bool>, t_min: f32, t_max: f32, bmin: vec3<f32>, bmax: vec3<f32>) -> f32 {
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
     let inside = (origin >= bmin) & (origin <= bmax);
-    let lo = select(min(t0, t1), select(vec3<f32>(1e38), vec3<f32>(-1e38), inside), flat);
-    let hi = select(max(t0, t1), select(vec3<f32>(-1e38), vec3<f32>(1e38), inside), flat);
-    let near = max(max(max(lo.x, lo.y), lo.z), t_min);
-    let far = min(min(hi.x, hi.y), hi.z) * (1.0 + 4.0 * 1.1920929e-7);
+    let t0_near = t0 < t1;
+    let lo = select(select(t1, t0, t0_near), select(vec3<f32>(1e38), vec3<f32>(-1e38), inside), flat);
+    let hi = select(select(t0, t1, t0_near), select(vec3<f32>(-1e38), vec3<f32>(1e38), inside), flat);
+    let near = max_plain(max_plain(max_plain(lo.x, lo.y), lo.z), t_min);
+    let far = min_plain(min_plain(hi.x, hi.y), hi.z) * (1.0 + 4.0 * 1.1920929e-7);
     return select(BOX_MISS, near, near <= min(far, t_max));
 }
 
