@@ -43,10 +43,10 @@ override PACKETS: bool = false;
 // follows the packet instead of skipping the call.
 override PACKET_RAYS: bool = PACKETS && MAX_BOUNCES == 1u && !HAS_EMITTERS;
 // Path tracing with subgroups runs in uniform control flow too: every lane takes a step
-// of its path in every iteration (a lane without a path follows), so that the shadow
-// rays, which all head for the same few lights, are traced as packets (Cornell box,
-// 4 bounces: −12 % trace time). Bounce rays stay one per lane: they scatter, and as
-// packets they were no faster.
+// of its path in every iteration (a lane without a path follows), so that its rays are
+// traced as packets: the shadow rays, which all head for the same few lights, share
+// most nodes (Cornell box, 4 bounces: −12 % trace time); bounce rays scatter, and as
+// packets they cost about what they cost one per lane (−4 %).
 override PATH_PACKETS: bool = PACKETS && !PACKET_RAYS;
 
 // Keep in sync with beatnote_gpu::layout::TraceParams.
@@ -231,13 +231,13 @@ struct SurfaceHit {
     material: u32,
 }
 
-// `packet`: a constant at each call site; every lane calls it (uniform control flow),
-// and a lane with `traced` false traces nothing.
-fn closest_surface(origin: vec3<f32>, dir: vec3<f32>, traced: bool, packet: bool) -> SurfaceHit {
+// With packets every lane calls it (uniform control flow), and a lane with `traced`
+// false traces nothing.
+fn closest_surface(origin: vec3<f32>, dir: vec3<f32>, traced: bool) -> SurfaceHit {
     var out: SurfaceHit;
     out.hit = false;
     var h: Hit;
-    if packet {
+    if PACKETS {
         h = trace_ray_packet(origin, dir, 0.0, 3.0e38, false, traced);
     } else {
         h = traverse(origin, dir, 0.0, 3.0e38, false, false, traced);
@@ -352,7 +352,7 @@ fn init_pixel(pixel: u32) {
     st = TraceState(vec2<u32>(NO_BIN), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), 0.0, 0.0, 1u, 0u);
     loop_iterations += 1u;
     let centre_dir = pixel_ray_dir(pixel_xy(pixel), vec2<f32>(0.5));
-    let centre = closest_surface(params.cam_pos, centre_dir, true, PACKETS);
+    let centre = closest_surface(params.cam_pos, centre_dir, true);
     if centre.hit {
         hdr.truth_depth_m = centre.t_m * dot(centre_dir, params.cam_fwd);
     }
@@ -501,7 +501,7 @@ fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>, g
     if !ghost {
         st.rays += 1u;
     }
-    let hit = closest_surface(ray.origin, ray.dir, true, PACKET_RAYS);
+    let hit = closest_surface(ray.origin, ray.dir, true);
     let t0 = hit.t_m + ray.path_offset_m;
     next_event(pixel, s, 0u, make_vertex(hit, ray.dir), hit.hit && !ghost, t0, 0.0, 1.0 / f32(params.spp));
 }
@@ -542,7 +542,7 @@ fn path_step(pixel: u32, has_path: bool) {
         path.v = v + 1u;
         st.rays += 1u;
     }
-    let hit = closest_surface(path.origin, path.dir, has_path, false);
+    let hit = closest_surface(path.origin, path.dir, has_path);
     var live = has_path && hit.hit;
     if !live {
         path.alive = false;
