@@ -16,23 +16,23 @@ const BVH_STACK_SIZE: u32 = 64u;
 var<private> loop_iterations: u32;
 
 // The GPU form of the BVH: one rgba32uint texture (`bvh_tex`, declared by the stage) of
-// 64-byte records, 4 texels each, GEOMETRY_TEXTURE_WIDTH texels a row (texture fetches
-// cost about half a storage-buffer load on lavapipe, whose buffer loads go lane by lane
-// with bounds checks). Record 0 is a virtual root whose child 0 is the real root. An
-// inner node is a NodeRecord holding both children's boxes and references, so a
-// traversal step costs exactly one record fetch whether it visits a node or tests a
-// triangle; a leaf's triangles are consecutive TriangleRecords, the last one flagged.
-// Built from the obvhs BVH2 by beatnote_gpu::geometry; the CPU twin
-// (beatnote_bvh::SceneBvh::traverse) visits in the same order.
+// 128-byte records, RECORD_TEXELS texels each, GEOMETRY_TEXTURE_WIDTH texels a row
+// (texture fetches cost about half a storage-buffer load on lavapipe, whose buffer
+// loads go lane by lane with bounds checks), or the uniform buffer (BVH_IN_UNIFORM).
+// Every record is an inner node and a triangle: both children's boxes and references,
+// and one triangle of its subtree hoisted into it, so a traversal step fetches one
+// record and runs one triangle test and two box tests, all useful (lavapipe runs both
+// sides of every branch: a step that either visited a node or tested a triangle paid for
+// both). Record 0 is a virtual root whose child 0 is the real root.
+// Built from the obvhs BVH2 by beatnote_gpu::geometry::bvh_records; the CPU twin
+// (beatnote_bvh::SceneBvh::traverse) traverses the obvhs tree with the same arithmetic
+// and tie rule.
 // Keep in sync with beatnote_gpu::geometry.
 const GEOMETRY_TEXTURE_SHIFT: u32 = 12u;
 const GEOMETRY_TEXTURE_WIDTH: u32 = 4096u;
-// A child reference with this bit starts a run of triangle records.
-const REF_TRIANGLES: u32 = 0x80000000u;
-// No child (the virtual root's second).
+const RECORD_TEXELS: u32 = 8u;
+// No child.
 const REF_NONE: u32 = 0x7fffffffu;
-// TriangleRecord.flags: the last triangle of its leaf.
-const TRIANGLE_LAST: u32 = 1u;
 
 // Keep in sync with beatnote_gpu::geometry::NodeRecord.
 struct NodeRecord {
@@ -53,7 +53,8 @@ struct TriangleRecord {
     v1: vec3<f32>,
     source_index: u32,
     v2: vec3<f32>,
-    flags: u32,
+    // Index in the CPU twin's triangle order: the tie rule's key.
+    order: u32,
     // cross(v1 − v0, v2 − v0), computed once on the CPU (so both twins use the same bits).
     n: vec3<f32>,
     pad: u32,
@@ -66,7 +67,7 @@ struct TriangleRecord {
 // two is compiled.
 override BVH_IN_UNIFORM: bool = false;
 // Keep in sync with beatnote_gpu::geometry::UNIFORM_TEXELS (64 KiB: wgpu's default limit;
-// lavapipe allows 64 KiB; GpuContext refuses an adapter that allows less).
+// lavapipe allows 64 KiB; GpuContext refuses an adapter that allows less): 512 records.
 const GEOMETRY_UNIFORM_TEXELS: u32 = 4096u;
 
 fn geometry_texel(i: u32) -> vec4<u32> {
@@ -76,24 +77,35 @@ fn geometry_texel(i: u32) -> vec4<u32> {
     return textureLoad(bvh_tex, vec2<u32>(i & (GEOMETRY_TEXTURE_WIDTH - 1u), i >> GEOMETRY_TEXTURE_SHIFT), 0);
 }
 
+// Texels 0–3: the NodeRecord; 4–7: the TriangleRecord.
 struct Record {
     a: vec4<u32>,
     b: vec4<u32>,
     c: vec4<u32>,
     d: vec4<u32>,
+    e: vec4<u32>,
+    f: vec4<u32>,
+    g: vec4<u32>,
+    h: vec4<u32>,
 }
 
 fn fetch_record(r: u32) -> Record {
-    return Record(geometry_texel(4u * r), geometry_texel(4u * r + 1u), geometry_texel(4u * r + 2u), geometry_texel(4u * r + 3u));
+    let i = RECORD_TEXELS * r;
+    return Record(geometry_texel(i), geometry_texel(i + 1u), geometry_texel(i + 2u), geometry_texel(i + 3u),
+        geometry_texel(i + 4u), geometry_texel(i + 5u), geometry_texel(i + 6u), geometry_texel(i + 7u));
 }
 
 fn fetch_triangle(r: u32) -> TriangleRecord {
-    let x = fetch_record(r);
+    let i = RECORD_TEXELS * r + 4u;
+    let e = geometry_texel(i);
+    let f = geometry_texel(i + 1u);
+    let g = geometry_texel(i + 2u);
+    let h = geometry_texel(i + 3u);
     return TriangleRecord(
-        bitcast<vec3<f32>>(x.a.xyz), x.a.w,
-        bitcast<vec3<f32>>(x.b.xyz), x.b.w,
-        bitcast<vec3<f32>>(x.c.xyz), x.c.w,
-        bitcast<vec3<f32>>(x.d.xyz), x.d.w,
+        bitcast<vec3<f32>>(e.xyz), e.w,
+        bitcast<vec3<f32>>(f.xyz), f.w,
+        bitcast<vec3<f32>>(g.xyz), g.w,
+        bitcast<vec3<f32>>(h.xyz), h.w,
     );
 }
 
@@ -251,24 +263,24 @@ fn trace_ray_packet(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, a
     return traverse(origin, dir, t_min, t_max, any_hit, true, lane_active);
 }
 
-// Ordered traversal: a node record's two children are tested together, the nearer
-// (child 0 on a tie; for a packet, lane 0's nearer) is visited next and the farther
-// pushed with its entry distance; a lone ray drops a popped entry beyond its closest hit.
-// Every step fetches one record: on lavapipe, where both sides of every branch run,
-// that keeps a step cheap. The stack never holds more than the tree depth (checked
-// when the BVH is built). `packet` is a constant at every call site, so each caller
-// compiles only its own variant.
+// Ordered traversal: a record's triangle is tested, then its two children together;
+// the nearer (child 0 on a tie; for a packet, lane 0's nearer) is visited next and the
+// farther pushed with its entry distance; a lone ray drops a popped entry beyond its
+// closest hit. The stack never holds more than the tree depth (checked when the BVH is
+// built). `packet` is a constant at every call site, so each caller compiles only its
+// own variant.
 //
-// Tie rule: of two hits at the same distance the lower record wins. With the culling
-// margin this makes the answer independent of the visiting order, so a packet (which
-// visits in its own order) and a lone ray, and the CPU twin, pick the same triangle.
+// Tie rule: of two hits at the same distance the lower key (TriangleRecord.order) wins.
+// With the culling margin this makes the answer independent of the visiting order, so a
+// packet (which visits in its own order) and a lone ray, and the CPU twin, pick the same
+// triangle.
 fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool, packet: bool, lane_active: bool) -> Hit {
     var best: Hit;
     best.triangle = NO_HIT;
     best.t = t_max;
-    // The record of the closest hit so far; 0 before the first, so that a hit at exactly
+    // The key of the closest hit so far; 0 before the first, so that a hit at exactly
     // t_max is refused (the interval stays open).
-    var best_r = 0u;
+    var best_key = 0u;
     if scene_node_count() == 0u || (!packet && !lane_active) {
         return best;
     }
@@ -277,7 +289,6 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
     let shear = ray_shear(dir);
     var sp = 0u;
     var r = 0u;
-    var in_triangles = false;
     // Packet: this lane has its answer (or none to find) and follows the others.
     var done = !lane_active;
     loop {
@@ -288,60 +299,55 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
         } else {
             x = fetch_record(r);
         }
-        var next = REF_NONE;
-        if in_triangles {
-            if !done {
-                let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t),
-                    bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz), bitcast<vec3<f32>>(x.c.xyz),
-                    bitcast<vec3<f32>>(x.d.xyz));
-                // h.t ≤ best.t here; equal distances go to the lower record.
-                if h.triangle != NO_HIT && (h.t < best.t || r < best_r) {
-                    best = Hit(h.t, h.u, h.v, r);
-                    best_r = r;
-                    if any_hit {
-                        if !packet {
-                            return best;
-                        }
-                        done = true;
+        if !done {
+            let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t),
+                bitcast<vec3<f32>>(x.e.xyz), bitcast<vec3<f32>>(x.f.xyz), bitcast<vec3<f32>>(x.g.xyz),
+                bitcast<vec3<f32>>(x.h.xyz));
+            // h.t ≤ best.t here; equal distances go to the lower key.
+            let key = x.g.w;
+            if h.triangle != NO_HIT && (h.t < best.t || key < best_key) {
+                best = Hit(h.t, h.u, h.v, r);
+                best_key = key;
+                if any_hit {
+                    if !packet {
+                        return best;
                     }
+                    done = true;
                 }
             }
-            if (x.c.w & TRIANGLE_LAST) == 0u {
-                next = (r + 1u) | REF_TRIANGLES;
-            }
-            if packet && any_hit && lanes_or(select(1u, 0u, done)) == 0u {
-                break;
-            }
-        } else {
-            let ref0 = x.a.w;
-            let ref1 = x.b.w;
-            let cull = best.t * CULL_MARGIN;
-            var t0 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz));
-            var t1 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.c.xyz), bitcast<vec3<f32>>(x.d.xyz));
-            if ref1 == REF_NONE || done {
-                t1 = BOX_MISS;
-            }
-            if done {
-                t0 = BOX_MISS;
-            }
-            var hit0 = t0 != BOX_MISS;
-            var hit1 = t1 != BOX_MISS;
-            var near0 = t0 <= t1;
-            if packet {
-                let bits = lanes_or(select(0u, 1u, hit0) | select(0u, 2u, hit1));
-                hit0 = (bits & 1u) != 0u;
-                hit1 = (bits & 2u) != 0u;
-                near0 = lanes_first(select(0u, 1u, near0)) != 0u;
-            }
-            if hit0 && hit1 {
-                next = select(ref1, ref0, near0);
-                bvh_stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
-                sp = min(sp + 1u, BVH_STACK_SIZE - 1u);
-            } else if hit0 {
-                next = ref0;
-            } else if hit1 {
-                next = ref1;
-            }
+        }
+        if packet && any_hit && lanes_or(select(1u, 0u, done)) == 0u {
+            break;
+        }
+        let ref0 = x.a.w;
+        let ref1 = x.b.w;
+        let cull = best.t * CULL_MARGIN;
+        var t0 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz));
+        var t1 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.c.xyz), bitcast<vec3<f32>>(x.d.xyz));
+        if ref0 == REF_NONE || done {
+            t0 = BOX_MISS;
+        }
+        if ref1 == REF_NONE || done {
+            t1 = BOX_MISS;
+        }
+        var hit0 = t0 != BOX_MISS;
+        var hit1 = t1 != BOX_MISS;
+        var near0 = t0 <= t1;
+        if packet {
+            let bits = lanes_or(select(0u, 1u, hit0) | select(0u, 2u, hit1));
+            hit0 = (bits & 1u) != 0u;
+            hit1 = (bits & 2u) != 0u;
+            near0 = lanes_first(select(0u, 1u, near0)) != 0u;
+        }
+        var next = REF_NONE;
+        if hit0 && hit1 {
+            next = select(ref1, ref0, near0);
+            bvh_stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
+            sp = min(sp + 1u, BVH_STACK_SIZE - 1u);
+        } else if hit0 {
+            next = ref0;
+        } else if hit1 {
+            next = ref1;
         }
         if next == REF_NONE {
             if packet {
@@ -366,8 +372,7 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
                 break;
             }
         }
-        in_triangles = (next & REF_TRIANGLES) != 0u;
-        r = next & ~REF_TRIANGLES;
+        r = next;
     }
     return best;
 }

@@ -27,29 +27,41 @@ fn lanes_first(x: u32) -> u32 {
     return subgroupBroadcast(x, 0u);
 }
 
-// The 16 words of record r, for every lane. Lanes share the load: from the uniform
-// buffer lanes 0..7 load two words each, from the texture lanes 0..3 one texel each,
-// and broadcast them. On lavapipe every load is a per-lane scalar load, so a traversal
-// step costs each lane 2 loads instead of 16.
+// The 32 words of record r, for every lane. Lanes share the load: from the uniform
+// buffer lanes 0..7 load four words each, from the texture one texel each, and
+// broadcast them. On lavapipe every load is a per-lane scalar load, so a traversal
+// step costs each lane 4 loads instead of 32.
 fn fetch_record_shared(r: u32) -> Record {
+    let l = lane_id & 7u;
     if BVH_IN_UNIFORM {
-        let l = lane_id & 7u;
-        let w0 = bvh_uniform[4u * r + (l >> 2u)][l & 3u];
-        let w1 = bvh_uniform[4u * r + 2u + (l >> 2u)][l & 3u];
+        // Word j of lane l: texel 2j + l / 4, component l % 4.
+        let base = RECORD_TEXELS * r + (l >> 2u);
+        let c = l & 3u;
+        let w0 = bvh_uniform[base][c];
+        let w1 = bvh_uniform[base + 2u][c];
+        let w2 = bvh_uniform[base + 4u][c];
+        let w3 = bvh_uniform[base + 6u][c];
         return Record(
-            vec4<u32>(subgroupBroadcast(w0, 0u), subgroupBroadcast(w0, 1u), subgroupBroadcast(w0, 2u), subgroupBroadcast(w0, 3u)),
-            vec4<u32>(subgroupBroadcast(w0, 4u), subgroupBroadcast(w0, 5u), subgroupBroadcast(w0, 6u), subgroupBroadcast(w0, 7u)),
-            vec4<u32>(subgroupBroadcast(w1, 0u), subgroupBroadcast(w1, 1u), subgroupBroadcast(w1, 2u), subgroupBroadcast(w1, 3u)),
-            vec4<u32>(subgroupBroadcast(w1, 4u), subgroupBroadcast(w1, 5u), subgroupBroadcast(w1, 6u), subgroupBroadcast(w1, 7u)),
+            lanes_0_3(w0), lanes_4_7(w0), lanes_0_3(w1), lanes_4_7(w1),
+            lanes_0_3(w2), lanes_4_7(w2), lanes_0_3(w3), lanes_4_7(w3),
         );
     }
-    let texel = geometry_texel(4u * r + (lane_id & 3u));
+    let texel = geometry_texel(RECORD_TEXELS * r + l);
     return Record(
-        subgroupBroadcast(texel, 0u),
-        subgroupBroadcast(texel, 1u),
-        subgroupBroadcast(texel, 2u),
-        subgroupBroadcast(texel, 3u),
+        subgroupBroadcast(texel, 0u), subgroupBroadcast(texel, 1u),
+        subgroupBroadcast(texel, 2u), subgroupBroadcast(texel, 3u),
+        subgroupBroadcast(texel, 4u), subgroupBroadcast(texel, 5u),
+        subgroupBroadcast(texel, 6u), subgroupBroadcast(texel, 7u),
     );
+}
+
+// The texel whose components lanes 0..3 (4..7) hold in `w`.
+fn lanes_0_3(w: u32) -> vec4<u32> {
+    return vec4<u32>(subgroupBroadcast(w, 0u), subgroupBroadcast(w, 1u), subgroupBroadcast(w, 2u), subgroupBroadcast(w, 3u));
+}
+
+fn lanes_4_7(w: u32) -> vec4<u32> {
+    return vec4<u32>(subgroupBroadcast(w, 4u), subgroupBroadcast(w, 5u), subgroupBroadcast(w, 6u), subgroupBroadcast(w, 7u));
 }
 
 // The entry point of a stage that uses lanes (64 invocations a workgroup): records the

@@ -1,33 +1,33 @@
-//! The GPU form of the BVH (what shaders/shared/geometry.wgsl reads): 64-byte records,
-//! in a 64 KiB uniform buffer when at most 1024 of them, else in an rgba32uint texture
-//! ([`RecordLayout`]). Record 0 is a virtual root whose child 0 is the real root; every
-//! inner node of the obvhs BVH2 becomes a [`NodeRecord`] holding both children's boxes
-//! and references; every triangle a [`TriangleRecord`], a leaf's triangles consecutive
-//! with the last one flagged. A traversal step then fetches exactly one record (4
-//! texels), whether it visits a node or tests a triangle.
+//! The GPU form of the BVH (what shaders/shared/geometry.wgsl reads): 128-byte records,
+//! in a 64 KiB uniform buffer when at most 512 of them, else in an rgba32uint texture
+//! ([`RecordLayout`]). Every record is an inner node *and* a triangle: its
+//! [`NodeRecord`] holds both children's boxes and references, its [`TriangleRecord`]
+//! one triangle of its subtree, hoisted there from a leaf ([`bvh_records`]). A traversal
+//! step fetches one record (8 texels) and runs one triangle test and two box tests, all
+//! of them useful: on lavapipe both sides of a branch run, so a step that either visits
+//! a node or tests a triangle paid for both and used one. Record 0 is a virtual root
+//! whose child 0 is the real root.
 //!
 //! Why not a storage buffer: on lavapipe a storage-buffer load runs lane by lane with a
 //! bounds check; a texel fetch costs about half of that, a uniform-buffer load less
 //! still (measured); elsewhere all three are about as cheap. The CPU twin
-//! (`beatnote_bvh::SceneBvh`) uses the same arithmetic and tie rule, so both pick the
-//! same triangle.
+//! (`beatnote_bvh::SceneBvh`) traverses the obvhs tree itself with the same arithmetic
+//! and tie rule (keyed by the same triangle order), so both pick the same triangle.
 
-use beatnote_bvh::SceneBvh;
+use beatnote_bvh::{GpuTriangle, SceneBvh};
 use bytemuck::{Pod, Zeroable};
 
 use crate::{GpuContext, GpuError};
 
 /// Texels per row. Keep in sync with `GEOMETRY_TEXTURE_WIDTH` in geometry.wgsl.
 pub const TEXTURE_WIDTH: u32 = 4096;
-/// Texels of the uniform-buffer form (64 KiB, 1024 records). Keep in sync with
+/// Texels of the uniform-buffer form (64 KiB, 512 records). Keep in sync with
 /// `GEOMETRY_UNIFORM_TEXELS` in geometry.wgsl.
 pub const UNIFORM_TEXELS: u32 = 4096;
-/// A child reference with this bit starts a run of triangle records.
-pub const REF_TRIANGLES: u32 = 0x8000_0000;
+/// Texels per record. Keep in sync with `RECORD_TEXELS` in geometry.wgsl.
+pub const RECORD_TEXELS: u32 = 8;
 /// No child.
 pub const REF_NONE: u32 = 0x7fff_ffff;
-/// `TriangleRecord::flags`: the last triangle of its leaf.
-pub const TRIANGLE_LAST: u32 = 1;
 
 /// Keep in sync with `NodeRecord` in shaders/shared/geometry.wgsl.
 #[repr(C)]
@@ -52,76 +52,195 @@ pub struct TriangleRecord {
     pub v1: [f32; 3],
     pub source_index: u32,
     pub v2: [f32; 3],
-    pub flags: u32,
+    /// Index in `SceneBvh::triangles`: the tie rule's key, the one the CPU twin uses.
+    pub order: u32,
     /// cross(v1 − v0, v2 − v0) in f32, exactly as the CPU twin computes it.
     pub n: [f32; 3],
     pub _pad: u32,
 }
 
-/// The records of `bvh` (empty for an empty scene).
-pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 16]> {
+/// One record: a node and the triangle hoisted into it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Record {
+    pub node: NodeRecord,
+    pub triangle: TriangleRecord,
+}
+
+fn triangle_record(bvh: &SceneBvh, order: u32) -> TriangleRecord {
+    let t = &bvh.triangles[order as usize];
+    let [v0, v1, v2] = t.vertices();
+    TriangleRecord {
+        v0: t.v0,
+        material: t.material,
+        v1: t.v1,
+        source_index: t.source_index,
+        v2: t.v2,
+        order,
+        n: (v1 - v0).cross(v2 - v0).into(),
+        _pad: 0,
+    }
+}
+
+/// Axis-aligned bounds, empty until a triangle is added.
+#[derive(Clone, Copy, Debug)]
+struct Bounds {
+    min: [f32; 3],
+    max: [f32; 3],
+}
+
+impl Bounds {
+    const EMPTY: Self = Self {
+        min: [f32::INFINITY; 3],
+        max: [f32::NEG_INFINITY; 3],
+    };
+
+    fn of(t: &GpuTriangle) -> Self {
+        let mut b = Self::EMPTY;
+        for v in t.vertices() {
+            for k in 0..3 {
+                b.min[k] = b.min[k].min(v[k]);
+                b.max[k] = b.max[k].max(v[k]);
+            }
+        }
+        b
+    }
+
+    fn union(self, o: Self) -> Self {
+        let mut b = self;
+        for k in 0..3 {
+            b.min[k] = b.min[k].min(o.min[k]);
+            b.max[k] = b.max[k].max(o.max[k]);
+        }
+        b
+    }
+
+    fn half_area(&self) -> f32 {
+        let d: Vec<f32> = (0..3)
+            .map(|k| (self.max[k] - self.min[k]).max(0.0))
+            .collect();
+        d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
+    }
+}
+
+/// What a subtree hands its parent: its record (REF_NONE for a bare leaf), the bounds
+/// of the triangles placed in its records, and the one triangle left over.
+struct Subtree {
+    reference: u32,
+    bounds: Bounds,
+    spare: u32,
+}
+
+/// Builds the records of the subtree under obvhs node `n` (preorder, so a record's
+/// children follow it closely). A subtree of m triangles has m − 1 inner nodes: each
+/// keeps one triangle and passes one up, the larger-boxed of its children's two spares
+/// going up, so big triangles rise toward the root and the boxes below stay tight.
+fn build(bvh: &SceneBvh, n: usize, out: &mut Vec<Record>) -> Subtree {
+    let node = &bvh.nodes[n];
+    if node.prim_count > 0 {
+        // A leaf of k triangles: a chain of k − 1 records, the last triangle spare.
+        let first = node.first_index;
+        let last = first + node.prim_count - 1;
+        let mut bounds = Bounds::EMPTY;
+        let reference = if node.prim_count > 1 {
+            out.len() as u32
+        } else {
+            REF_NONE
+        };
+        for i in first..last {
+            let tail = (i + 1..last).fold(Bounds::EMPTY, |b, j| {
+                b.union(Bounds::of(&bvh.triangles[j as usize]))
+            });
+            let child = if i + 1 < last {
+                out.len() as u32 + 1
+            } else {
+                REF_NONE
+            };
+            out.push(Record {
+                node: NodeRecord {
+                    c0_min: tail.min,
+                    c0_ref: child,
+                    c0_max: tail.max,
+                    c1_ref: REF_NONE,
+                    ..Default::default()
+                },
+                triangle: triangle_record(bvh, i),
+            });
+            bounds = bounds.union(Bounds::of(&bvh.triangles[i as usize]));
+        }
+        return Subtree {
+            reference,
+            bounds,
+            spare: last,
+        };
+    }
+    let me = out.len();
+    out.push(Record::default());
+    let a = build(bvh, node.first_index as usize, out);
+    let b = build(bvh, node.first_index as usize + 1, out);
+    let area = |i: u32| Bounds::of(&bvh.triangles[i as usize]).half_area();
+    let (kept, spare) = if area(a.spare) >= area(b.spare) {
+        (b.spare, a.spare)
+    } else {
+        (a.spare, b.spare)
+    };
+    let child = |s: &Subtree| {
+        if s.reference == REF_NONE {
+            (REF_NONE, [0.0; 3], [0.0; 3])
+        } else {
+            (s.reference, s.bounds.min, s.bounds.max)
+        }
+    };
+    let (r0, min0, max0) = child(&a);
+    let (r1, min1, max1) = child(&b);
+    out[me] = Record {
+        node: NodeRecord {
+            c0_min: min0,
+            c0_ref: r0,
+            c0_max: max0,
+            c1_ref: r1,
+            c1_min: min1,
+            _pad0: 0,
+            c1_max: max1,
+            _pad1: 0,
+        },
+        triangle: triangle_record(bvh, kept),
+    };
+    Subtree {
+        reference: me as u32,
+        bounds: a
+            .bounds
+            .union(b.bounds)
+            .union(Bounds::of(&bvh.triangles[kept as usize])),
+        spare,
+    }
+}
+
+/// The records of `bvh`: one per triangle (empty for an empty scene). Record 0, the
+/// virtual root, holds the triangle left over at the top.
+pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 32]> {
     if bvh.nodes.is_empty() {
         return Vec::new();
     }
-    // Record index of every inner node, in obvhs order, after the virtual root.
-    let mut record = vec![u32::MAX; bvh.nodes.len()];
-    let mut inner = 0u32;
-    for (i, n) in bvh.nodes.iter().enumerate() {
-        if n.prim_count == 0 {
-            inner += 1;
-            record[i] = inner;
-        }
-    }
-    let first_triangle = 1 + inner;
-    let reference = |i: usize| {
-        let n = &bvh.nodes[i];
-        if n.prim_count == 0 {
-            record[i]
-        } else {
-            REF_TRIANGLES | (first_triangle + n.first_index)
-        }
+    let mut out = vec![Record::default()];
+    let top = build(bvh, 0, &mut out);
+    let (r0, min0, max0) = if top.reference == REF_NONE {
+        (REF_NONE, [0.0; 3], [0.0; 3])
+    } else {
+        (top.reference, top.bounds.min, top.bounds.max)
     };
-    let mut out: Vec<[u32; 16]> = Vec::with_capacity(1 + inner as usize + bvh.triangles.len());
-    let root = &bvh.nodes[0];
-    out.push(bytemuck::cast(NodeRecord {
-        c0_min: root.min,
-        c0_ref: reference(0),
-        c0_max: root.max,
-        c1_ref: REF_NONE,
-        ..Default::default()
-    }));
-    for n in bvh.nodes.iter().filter(|n| n.prim_count == 0) {
-        let (l, r) = (n.first_index as usize, n.first_index as usize + 1);
-        let (a, b) = (&bvh.nodes[l], &bvh.nodes[r]);
-        out.push(bytemuck::cast(NodeRecord {
-            c0_min: a.min,
-            c0_ref: reference(l),
-            c0_max: a.max,
-            c1_ref: reference(r),
-            c1_min: b.min,
-            _pad0: 0,
-            c1_max: b.max,
-            _pad1: 0,
-        }));
-    }
-    let mut last = vec![false; bvh.triangles.len()];
-    for n in bvh.nodes.iter().filter(|n| n.prim_count > 0) {
-        last[(n.first_index + n.prim_count - 1) as usize] = true;
-    }
-    for (t, &is_last) in bvh.triangles.iter().zip(&last) {
-        let [v0, v1, v2] = t.vertices();
-        out.push(bytemuck::cast(TriangleRecord {
-            v0: t.v0,
-            material: t.material,
-            v1: t.v1,
-            source_index: t.source_index,
-            v2: t.v2,
-            flags: if is_last { TRIANGLE_LAST } else { 0 },
-            n: (v1 - v0).cross(v2 - v0).into(),
-            _pad: 0,
-        }));
-    }
-    out
+    out[0] = Record {
+        node: NodeRecord {
+            c0_min: min0,
+            c0_ref: r0,
+            c0_max: max0,
+            c1_ref: REF_NONE,
+            ..Default::default()
+        },
+        triangle: triangle_record(bvh, top.spare),
+    };
+    debug_assert_eq!(out.len(), bvh.triangles.len());
+    out.iter().map(|r| bytemuck::cast(*r)).collect()
 }
 
 /// Where the shader reads the records from (the `BVH_IN_UNIFORM` specialisation).
@@ -129,14 +248,14 @@ pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 16]> {
 pub enum RecordLayout {
     /// An rgba32uint texture: any size.
     Texture,
-    /// A 64 KiB uniform buffer: at most 1024 records, cheaper to read on lavapipe.
+    /// A 64 KiB uniform buffer: at most 512 records, cheaper to read on lavapipe.
     Uniform,
 }
 
 impl RecordLayout {
     /// The uniform buffer when the records fit in it, else the texture.
     pub fn for_records(records: usize) -> Self {
-        if records * 4 <= UNIFORM_TEXELS as usize {
+        if records * RECORD_TEXELS as usize <= UNIFORM_TEXELS as usize {
             Self::Uniform
         } else {
             Self::Texture
@@ -170,7 +289,7 @@ impl GeometryRecords {
     /// The records in `layout` (tests run both layouts on the same scene).
     pub fn with_layout(
         ctx: &GpuContext,
-        records: &[[u32; 16]],
+        records: &[[u32; 32]],
         layout: RecordLayout,
     ) -> Result<Self, GpuError> {
         let mut uniform_bytes = vec![0u8; UNIFORM_TEXELS as usize * 16];
@@ -181,7 +300,7 @@ impl GeometryRecords {
                     return Err(GpuError::TooLarge(format!(
                         "{} BVH records do not fit the {}-record uniform buffer",
                         records.len(),
-                        UNIFORM_TEXELS / 4
+                        UNIFORM_TEXELS / RECORD_TEXELS
                     )));
                 }
                 uniform_bytes[..bytes.len()].copy_from_slice(bytes);
@@ -274,7 +393,7 @@ mod tests {
     use glam::Vec3;
 
     #[test]
-    fn records_reference_every_triangle_once_and_flag_leaf_ends() {
+    fn every_triangle_sits_in_one_record_inside_every_box_above_it() {
         let tris: Vec<[Vec3; 3]> = (0..37)
             .map(|i| {
                 let x = i as f32;
@@ -286,31 +405,40 @@ mod tests {
             })
             .collect();
         let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
-        let recs = bvh_records(&bvh);
-        let inner = bvh.nodes.iter().filter(|n| n.prim_count == 0).count();
-        assert_eq!(recs.len(), 1 + inner + tris.len());
-        let node = |r: usize| -> NodeRecord { bytemuck::cast(recs[r]) };
-        let tri = |r: usize| -> TriangleRecord { bytemuck::cast(recs[r]) };
-        // Walk every reference from the virtual root: each triangle is reached once.
+        let recs: Vec<Record> = bvh_records(&bvh)
+            .iter()
+            .map(|r| bytemuck::cast(*r))
+            .collect();
+        assert_eq!(recs.len(), tris.len());
+        // Walk from the virtual root, carrying the boxes of the path: each record is
+        // reached once, its triangle lies in every box above it, and the tie key is
+        // the triangle's place in the CPU twin's order.
         let mut seen = vec![0; tris.len()];
-        let mut todo = vec![node(0).c0_ref];
-        while let Some(r) = todo.pop() {
-            if r & REF_TRIANGLES != 0 {
-                let mut i = (r & !REF_TRIANGLES) as usize;
-                loop {
-                    seen[tri(i).source_index as usize] += 1;
-                    if tri(i).flags & TRIANGLE_LAST != 0 {
-                        break;
-                    }
-                    i += 1;
+        let mut todo = vec![(0u32, Vec::<([f32; 3], [f32; 3])>::new())];
+        while let Some((r, boxes)) = todo.pop() {
+            let rec = recs[r as usize];
+            let t = rec.triangle;
+            seen[t.source_index as usize] += 1;
+            assert_eq!(bvh.triangles[t.order as usize].source_index, t.source_index);
+            for v in [t.v0, t.v1, t.v2] {
+                for (lo, hi) in &boxes {
+                    assert!((0..3).all(|k| lo[k] <= v[k] && v[k] <= hi[k]), "record {r}");
                 }
-            } else {
-                let n = node(r as usize);
-                todo.extend([n.c0_ref, n.c1_ref]);
+            }
+            let n = rec.node;
+            for (child, lo, hi) in [
+                (n.c0_ref, n.c0_min, n.c0_max),
+                (n.c1_ref, n.c1_min, n.c1_max),
+            ] {
+                if child != REF_NONE {
+                    let mut b = boxes.clone();
+                    b.push((lo, hi));
+                    todo.push((child, b));
+                }
             }
         }
         assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
-        assert_eq!(node(0).c1_ref, REF_NONE);
+        assert_eq!(recs[0].node.c1_ref, REF_NONE);
         assert!(bvh_records(&SceneBvh::build(&[], &[]).unwrap()).is_empty());
     }
 }

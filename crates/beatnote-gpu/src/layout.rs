@@ -230,7 +230,7 @@ mod tests {
         check!(&trace, "NodeRecord", NodeRecord, [c0_min => "c0_min", c0_ref => "c0_ref", c0_max => "c0_max",
             c1_ref => "c1_ref", c1_min => "c1_min", c1_max => "c1_max"]);
         check!(&trace, "TriangleRecord", TriangleRecord, [v0 => "v0", material => "material", v1 => "v1",
-            source_index => "source_index", v2 => "v2", flags => "flags", n => "n"]);
+            source_index => "source_index", v2 => "v2", order => "order", n => "n"]);
         use beatnote_transport::PixelHeader;
         for stage in [
             &trace,
