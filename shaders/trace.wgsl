@@ -156,6 +156,36 @@ struct TraceState {
 // ran past twice its iteration budget.
 @group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>, 2>;
 @group(0) @binding(9) var<uniform> bvh_uniform: array<vec4<u32>, GEOMETRY_UNIFORM_TEXELS>;
+@group(0) @binding(10) var<uniform> tables: SceneTables;
+
+// The lights and materials live in `tables` (a uniform buffer) instead of the storage
+// buffers when they fit: on lavapipe a storage load runs lane by lane with a bounds
+// check, and the light and material reads of every path vertex cost 12 % and 7 % of a
+// direct-light render (measured, scene (a)). A specialisation, like BVH_IN_UNIFORM.
+override TABLES_IN_UNIFORM: bool = false;
+// Keep in sync with beatnote_gpu::trace::{UNIFORM_LIGHTS, UNIFORM_MATERIALS}
+// (256 · 48 B + 3072 · 16 B = 60 KiB of the 64 KiB a uniform binding may hold).
+const UNIFORM_LIGHTS: u32 = 256u;
+const UNIFORM_MATERIALS: u32 = 3072u;
+
+struct SceneTables {
+    lights: array<Light, UNIFORM_LIGHTS>,
+    materials: array<Material, UNIFORM_MATERIALS>,
+}
+
+fn light_at(l: u32) -> Light {
+    if TABLES_IN_UNIFORM {
+        return tables.lights[l];
+    }
+    return lights[l];
+}
+
+fn material_at(m: u32) -> Material {
+    if TABLES_IN_UNIFORM {
+        return tables.materials[m];
+    }
+    return materials[m];
+}
 
 const PATH_QUANTA_PER_M: f32 = 1048576.0;
 // R2 low-discrepancy sequence (Roberts 2018).
@@ -363,9 +393,9 @@ fn init_pixel(pixel: u32) {
         var shortest = 3.0e38;
         for (var l = 0u; l < params.light_count; l++) {
             loop_iterations += 1u;
-            shortest = min(shortest, centre.t_m + distance(lights[l].position, centre.point));
+            shortest = min(shortest, centre.t_m + distance(light_at(l).position, centre.point));
         }
-        if HAS_EMITTERS && materials[centre.material].emission_w_m2_sr > 0.0 {
+        if HAS_EMITTERS && material_at(centre.material).emission_w_m2_sr > 0.0 {
             shortest = min(shortest, centre.t_m);
         }
         if shortest < 3.0e38 {
@@ -392,7 +422,7 @@ fn make_vertex(hit: SurfaceHit, dir: vec3<f32>) -> Vertex {
         hit.normal * surface_offset(hit.point),
         frame,
         to_local(-dir, frame),
-        materials[hit.material],
+        material_at(hit.material),
     );
 }
 
@@ -400,7 +430,7 @@ fn make_vertex(hit: SurfaceHit, dir: vec3<f32>) -> Vertex {
 // `shadow` false skips the shadow ray (light 0 at a pinhole camera, seen from the camera
 // ray's own hit). Every lane reaches the shadow ray (packets).
 fn delta_light(l: u32, shadow: bool, x: Vertex, valid: bool, t0: f32, tail: f32, scale: f32) {
-    let light = lights[l];
+    let light = light_at(l);
     let to_light = light.position - x.point;
     let dist = length(to_light);
     var lit = valid && dist > 0.0;

@@ -78,3 +78,34 @@ fn every_material_light_and_lens_matches_the_twin() {
     let s = every_path_box_with_spot(16, 12, 6, 3);
     compare(&s, "ggx + mirror + spot + area light + thin lens");
 }
+
+#[test]
+fn more_lights_and_materials_than_the_uniform_tables_hold_match_the_twin() {
+    use beatnote_gpu::trace::{UNIFORM_LIGHTS, UNIFORM_MATERIALS, tables_in_uniform};
+    use beatnote_scene::Material;
+    use beatnote_transport::TransportSetup;
+    // A floor of UNIFORM_MATERIALS + 2 triangles, each its own mesh and albedo, under the
+    // box's blocks: the trace stage reads its materials from the storage buffer.
+    let mut s = test_scenes::cornell_box(16, 16, 4, 2);
+    let floor = test_scenes::grid_plane(-4.4, 1.8, UNIFORM_MATERIALS + 2, 0.0);
+    assert!(floor.len() > UNIFORM_MATERIALS);
+    for (i, t) in floor.into_iter().enumerate() {
+        let albedo = 0.3 + 0.5 * (i % 7) as f32 / 7.0;
+        test_scenes::add_mesh(&mut s, vec![t], Material::lambertian(albedo));
+    }
+    assert!(!tables_in_uniform(&TransportSetup::new(&s)));
+    assert!(tables_in_uniform(&TransportSetup::new(
+        &test_scenes::cornell_box(4, 4, 1, 1)
+    )));
+    compare(&s, "materials in storage");
+    // And more delta lights than the table holds (the materials fit).
+    let mut s = test_scenes::cornell_box(8, 8, 2, 1);
+    s.lights = (0..=UNIFORM_LIGHTS)
+        .map(|k| beatnote_scene::Light::Point {
+            position_m: glam::DVec3::new(0.5 * (k as f64 / UNIFORM_LIGHTS as f64 - 0.5), 0.3, -1.0),
+            power_w: 0.01,
+        })
+        .collect();
+    assert!(!tables_in_uniform(&TransportSetup::new(&s)));
+    compare(&s, "lights in storage");
+}

@@ -20,6 +20,33 @@ use crate::{GpuContext, GpuError, shaders};
 /// Keep in sync with `@workgroup_size` of `main` in shaders/shared/lanes*.wgsl.
 pub const TRACE_WORKGROUP: u32 = 64;
 
+/// Lights and materials the uniform-buffer tables hold (60 KiB). Keep in sync with
+/// `UNIFORM_LIGHTS` and `UNIFORM_MATERIALS` in shaders/trace.wgsl.
+pub const UNIFORM_LIGHTS: usize = 256;
+pub const UNIFORM_MATERIALS: usize = 3072;
+
+/// Whether the trace stage reads `setup`'s lights and materials from the uniform-buffer
+/// tables (cheaper on lavapipe) rather than from storage buffers (any number).
+pub fn tables_in_uniform(setup: &TransportSetup) -> bool {
+    setup.lights.len() <= UNIFORM_LIGHTS && setup.materials.len() <= UNIFORM_MATERIALS
+}
+
+/// The uniform tables' bytes: the lights, then the materials, each padded to its
+/// capacity (zeros when the tables are not used: the binding is declared either way).
+fn uniform_tables(setup: &TransportSetup) -> Vec<u8> {
+    let light = std::mem::size_of::<beatnote_transport::DeltaLight>();
+    let material = std::mem::size_of::<beatnote_transport::SurfaceMaterial>();
+    let mut bytes = vec![0u8; UNIFORM_LIGHTS * light + UNIFORM_MATERIALS * material];
+    if tables_in_uniform(setup) {
+        let l: &[u8] = bytemuck::cast_slice(&setup.lights);
+        let m: &[u8] = bytemuck::cast_slice(&setup.materials);
+        bytes[..l.len()].copy_from_slice(l);
+        let at = UNIFORM_LIGHTS * light;
+        bytes[at..at + m.len()].copy_from_slice(m);
+    }
+    bytes
+}
+
 /// Bytes of per-pixel trace memory besides the histogram: header + accumulator state.
 pub const TRACE_BYTES_PER_PIXEL: u64 = 16 + std::mem::size_of::<TraceState>() as u64;
 
@@ -70,6 +97,7 @@ pub fn trace_constants(
         ("HAS_GGX", has(sampling::KIND_GGX)),
         ("HAS_MIRROR", has(sampling::KIND_MIRROR)),
         layout.constant(),
+        ("TABLES_IN_UNIFORM", tables_in_uniform(setup) as u32 as f64),
         ("PACKETS", (lanes != Lanes::Single) as u32 as f64),
     ]
 }
@@ -91,6 +119,14 @@ impl TraceStage {
         let materials = storage(ctx, "materials", &setup.materials, 1);
         let lights = storage(ctx, "lights", &setup.lights, 1);
         let emitters = storage(ctx, "emitters", &setup.emitters, 1);
+        let tables = wgpu::util::DeviceExt::create_buffer_init(
+            &ctx.device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("trace_tables"),
+                contents: &uniform_tables(setup),
+                usage: wgpu::BufferUsages::UNIFORM,
+            },
+        );
         let histogram = scratch(ctx, "histogram", tile as u64 * stride * 8);
         let headers = scratch(ctx, "headers", tile as u64 * 16);
         let states = scratch(
@@ -147,11 +183,13 @@ impl TraceStage {
                 Buffer(&states),
                 Buffer(&status),
                 Buffer(&geometry.uniform),
+                Buffer(&tables),
             ],
         );
         let bytes = geometry.bytes
             + buffer_bytes(&[
-                &uniform, &materials, &lights, &emitters, &histogram, &headers, &states, &status,
+                &uniform, &materials, &lights, &emitters, &tables, &histogram, &headers, &states,
+                &status,
             ]);
         Ok(Self {
             pipeline,
