@@ -195,8 +195,6 @@ fn ray_shear(dir: vec3<f32>) -> RayShear {
 // Woop, Benthin, Wald (JCGT 2013): no ray slips between triangles sharing an edge.
 // `n` = cross(v1 − v0, v2 − v0).
 fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32, t_max: f32, v0: vec3<f32>, v1: vec3<f32>, v2: vec3<f32>, n: vec3<f32>) -> Hit {
-    var miss: Hit;
-    miss.triangle = NO_HIT;
     let a = v0 - origin;
     let b = v1 - origin;
     let c = v2 - origin;
@@ -209,22 +207,18 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32
     let u = cx * by - cy * bx;
     let v = ax * cy - ay * cx;
     let w = bx * ay - by * ax;
-    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-        return miss;
-    }
+    // Branch-free: lavapipe runs both sides of every branch, and each early return
+    // costs a mask and a blend of every result.
+    let straddles = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
     let det = u + v + w;
     // det != det catches NaN; abs(det) > 3.4e38 catches ±inf.
-    if det == 0.0 || det != det || abs(det) > 3.4e38 {
-        return miss;
-    }
+    let degenerate = (det == 0.0) | (det != det) | (abs(det) > 3.4e38);
     let inv_det = 1.0 / det;
     // The edge tests above decide hit or miss (watertight); the distance comes from
     // the plane equation, whose rounding does not grow with the shear (grazing rays).
     let t = dot(n, a) / dot(n, dir);
-    if !(t > t_min && t < t_max) {
-        return miss;
-    }
-    return Hit(t, v * inv_det, w * inv_det, 0u);
+    let hit = !straddles & !degenerate & (t > t_min) & (t < t_max);
+    return Hit(t, v * inv_det, w * inv_det, select(NO_HIT, 0u, hit));
 }
 
 // A box or stack entry is skipped only when its entry distance exceeds the closest hit
@@ -299,22 +293,21 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
         } else {
             x = fetch_record(r);
         }
-        if !done {
-            let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t),
-                bitcast<vec3<f32>>(x.e.xyz), bitcast<vec3<f32>>(x.f.xyz), bitcast<vec3<f32>>(x.g.xyz),
-                bitcast<vec3<f32>>(x.h.xyz));
-            // h.t ≤ best.t here; equal distances go to the lower key.
-            let key = x.g.w;
-            if h.triangle != NO_HIT && (h.t < best.t || key < best_key) {
-                best = Hit(h.t, h.u, h.v, r);
-                best_key = key;
-                if any_hit {
-                    if !packet {
-                        return best;
-                    }
-                    done = true;
-                }
+        let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t),
+            bitcast<vec3<f32>>(x.e.xyz), bitcast<vec3<f32>>(x.f.xyz), bitcast<vec3<f32>>(x.g.xyz),
+            bitcast<vec3<f32>>(x.h.xyz));
+        // h.t ≤ best.t here; equal distances go to the lower key. Selects, not a branch
+        // (a lane that is done ignores the test).
+        let key = x.g.w;
+        let better = !done & (h.triangle != NO_HIT) & ((h.t < best.t) | (key < best_key));
+        best = Hit(select(best.t, h.t, better), select(best.u, h.u, better), select(best.v, h.v, better),
+            select(best.triangle, r, better));
+        best_key = select(best_key, key, better);
+        if any_hit {
+            if !packet && better {
+                return best;
             }
+            done = done | better;
         }
         if packet && any_hit && lanes_or(select(1u, 0u, done)) == 0u {
             break;
@@ -324,12 +317,8 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
         let cull = best.t * CULL_MARGIN;
         var t0 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.a.xyz), bitcast<vec3<f32>>(x.b.xyz));
         var t1 = box_entry(origin, inv_dir, flat, t_min, cull, bitcast<vec3<f32>>(x.c.xyz), bitcast<vec3<f32>>(x.d.xyz));
-        if ref0 == REF_NONE || done {
-            t0 = BOX_MISS;
-        }
-        if ref1 == REF_NONE || done {
-            t1 = BOX_MISS;
-        }
+        t0 = select(t0, BOX_MISS, (ref0 == REF_NONE) | done);
+        t1 = select(t1, BOX_MISS, (ref1 == REF_NONE) | done);
         var hit0 = t0 != BOX_MISS;
         var hit1 = t1 != BOX_MISS;
         var near0 = t0 <= t1;
@@ -339,33 +328,29 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
             hit1 = (bits & 2u) != 0u;
             near0 = lanes_first(select(0u, 1u, near0)) != 0u;
         }
-        var next = REF_NONE;
-        if hit0 && hit1 {
-            next = select(ref1, ref0, near0);
-            bvh_stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
-            sp = min(sp + 1u, BVH_STACK_SIZE - 1u);
-        } else if hit0 {
-            next = ref0;
-        } else if hit1 {
-            next = ref1;
-        }
-        if next == REF_NONE {
-            if packet {
-                // No culling on pop: the lanes disagree on it, and the children's box
-                // tests cull per lane anyway.
-                if sp > 0u {
-                    sp -= 1u;
-                    next = bvh_stack[sp].x;
-                }
-            } else {
-                while sp > 0u {
-                    loop_iterations += 1u;
-                    sp -= 1u;
-                    let e = bvh_stack[sp];
-                    if bitcast<f32>(e.y) <= best.t * CULL_MARGIN {
-                        next = e.x;
-                        break;
-                    }
+        // Branch-free (lavapipe runs both sides of a branch, masked): the farther child is
+        // always written above the top of the stack and kept only when both are visited.
+        let both = hit0 & hit1;
+        bvh_stack[sp] = vec2<u32>(select(ref0, ref1, near0), bitcast<u32>(select(t0, t1, near0)));
+        sp = min(sp + select(0u, 1u, both), BVH_STACK_SIZE - 1u);
+        var next = select(select(select(REF_NONE, ref1, hit1), ref0, hit0), select(ref1, ref0, near0), both);
+        if packet {
+            // No culling on pop: the lanes disagree on it, and the children's box tests
+            // cull per lane anyway.
+            let pop = (next == REF_NONE) & (sp > 0u);
+            sp -= select(0u, 1u, pop);
+            next = select(next, bvh_stack[sp].x, pop);
+            if next == REF_NONE {
+                break;
+            }
+        } else if next == REF_NONE {
+            while sp > 0u {
+                loop_iterations += 1u;
+                sp -= 1u;
+                let e = bvh_stack[sp];
+                if bitcast<f32>(e.y) <= best.t * CULL_MARGIN {
+                    next = e.x;
+                    break;
                 }
             }
             if next == REF_NONE {
