@@ -265,18 +265,16 @@ struct SurfaceHit {
 // false traces nothing.
 fn closest_surface(origin: vec3<f32>, dir: vec3<f32>, traced: bool) -> SurfaceHit {
     var out: SurfaceHit;
-    out.hit = false;
     var h: Hit;
     if PACKETS {
         h = trace_ray_packet(origin, dir, 0.0, 3.0e38, false, traced);
     } else {
         h = traverse(origin, dir, 0.0, 3.0e38, false, false, traced);
     }
-    if h.triangle == NO_HIT {
-        return out;
-    }
-    let tri = fetch_triangle(h.triangle);
-    out.hit = true;
+    // Without a branch (lavapipe runs both sides): a miss reads record 0 and reports
+    // no hit.
+    out.hit = h.triangle != NO_HIT;
+    let tri = fetch_triangle(select(0u, h.triangle, out.hit));
     out.t_m = h.t;
     // Barycentric reconstruction: error bounded by the vertices' magnitude, not t.
     out.point = (1.0 - h.u - h.v) * tri.v0 + h.u * tri.v1 + h.v * tri.v2;
@@ -511,10 +509,7 @@ fn next_event(pixel: u32, s: u32, v: u32, x: Vertex, valid_vertex: bool, t0: f32
 }
 
 fn camera_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>) -> CameraRay {
-    var offset = vec2<f32>(0.5);
-    if params.sampling != 0u {
-        offset = fract(rotation + f32(s) * R2);
-    }
+    let offset = select(vec2<f32>(0.5), fract(rotation + f32(s) * R2), params.sampling != 0u);
     var lens_u = vec2<f32>(0.0);
     if THIN_LENS {
         lens_u = random4(params.seed, pixel, s, DIM_LENS).xy;
