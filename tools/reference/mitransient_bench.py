@@ -108,7 +108,6 @@ def render_once(case, spp, variant):
 
     build, bounces, bins, start_opl = CASES[case]
     meshes, fov = build()
-    tmp = tempfile.mkdtemp(prefix="mitransient_bench_")
     scene = {
         "type": "scene",
         "integrator": {
@@ -138,17 +137,18 @@ def render_once(case, spp, variant):
         "light": {"type": "point", "position": [0, 0, 0], "intensity": 1.0},
     }
     triangles = 0
-    for i, (tris, albedo) in enumerate(meshes):
-        path = os.path.join(tmp, f"mesh{i}.obj")
-        write_obj(path, tris)
-        triangles += len(tris)
-        scene[f"mesh{i}"] = {
-            "type": "obj",
-            "filename": path,
-            "face_normals": True,
-            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": albedo}},
-        }
-    scene = mi.load_dict(scene)
+    with tempfile.TemporaryDirectory(prefix="mitransient_bench_") as tmp:
+        for i, (tris, albedo) in enumerate(meshes):
+            path = os.path.join(tmp, f"mesh{i}.obj")
+            write_obj(path, tris)
+            triangles += len(tris)
+            scene[f"mesh{i}"] = {
+                "type": "obj",
+                "filename": path,
+                "face_normals": True,
+                "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": albedo}},
+            }
+        scene = mi.load_dict(scene)
 
     def render(n):
         steady, transient = mi.render(scene, spp=n)
@@ -161,7 +161,7 @@ def render_once(case, spp, variant):
     steady = render(spp)
     seconds = time.perf_counter() - t0
     # The steady image's mean: a check that the scene rendered (lit, in view).
-    steady_mean = float(sum(steady.numpy().ravel()) / steady.numpy().size)
+    steady_mean = float(steady.numpy().mean())
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {
         "case": case,

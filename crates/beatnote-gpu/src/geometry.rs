@@ -14,8 +14,10 @@
 //! (`beatnote_bvh::SceneBvh`) traverses the obvhs tree itself with the same arithmetic
 //! and tie rule (keyed by the same triangle order), so both pick the same triangle.
 
-use beatnote_bvh::{GpuTriangle, SceneBvh};
+use beatnote_bvh::SceneBvh;
 use bytemuck::{Pod, Zeroable};
+use glam::Vec3A;
+use obvhs::aabb::Aabb;
 
 use crate::{GpuContext, GpuError};
 
@@ -82,53 +84,31 @@ fn triangle_record(bvh: &SceneBvh, order: u32) -> TriangleRecord {
     }
 }
 
-/// Axis-aligned bounds, empty until a triangle is added.
-#[derive(Clone, Copy, Debug)]
-struct Bounds {
-    min: [f32; 3],
-    max: [f32; 3],
-}
-
-impl Bounds {
-    const EMPTY: Self = Self {
-        min: [f32::INFINITY; 3],
-        max: [f32::NEG_INFINITY; 3],
-    };
-
-    fn of(t: &GpuTriangle) -> Self {
-        let mut b = Self::EMPTY;
-        for v in t.vertices() {
-            for k in 0..3 {
-                b.min[k] = b.min[k].min(v[k]);
-                b.max[k] = b.max[k].max(v[k]);
-            }
-        }
-        b
-    }
-
-    fn union(self, o: Self) -> Self {
-        let mut b = self;
-        for k in 0..3 {
-            b.min[k] = b.min[k].min(o.min[k]);
-            b.max[k] = b.max[k].max(o.max[k]);
-        }
-        b
-    }
-
-    fn half_area(&self) -> f32 {
-        let d: Vec<f32> = (0..3)
-            .map(|k| (self.max[k] - self.min[k]).max(0.0))
-            .collect();
-        d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
-    }
+fn triangle_box(bvh: &SceneBvh, i: u32) -> Aabb {
+    Aabb::from_points(&bvh.triangles[i as usize].vertices().map(Vec3A::from))
 }
 
 /// What a subtree hands its parent: its record (REF_NONE for a bare leaf), the bounds
 /// of the triangles placed in its records, and the one triangle left over.
 struct Subtree {
     reference: u32,
-    bounds: Bounds,
+    bounds: Aabb,
     spare: u32,
+}
+
+impl Subtree {
+    /// The parent's (reference, box min, box max) for this child.
+    fn child(&self) -> (u32, [f32; 3], [f32; 3]) {
+        if self.reference == REF_NONE {
+            (REF_NONE, [0.0; 3], [0.0; 3])
+        } else {
+            (
+                self.reference,
+                self.bounds.min.into(),
+                self.bounds.max.into(),
+            )
+        }
+    }
 }
 
 /// Builds the records of the subtree under obvhs node `n` (preorder, so a record's
@@ -141,16 +121,14 @@ fn build(bvh: &SceneBvh, n: usize, out: &mut Vec<Record>) -> Subtree {
         // A leaf of k triangles: a chain of k − 1 records, the last triangle spare.
         let first = node.first_index;
         let last = first + node.prim_count - 1;
-        let mut bounds = Bounds::EMPTY;
+        let mut bounds = Aabb::INVALID;
         let reference = if node.prim_count > 1 {
             out.len() as u32
         } else {
             REF_NONE
         };
         for i in first..last {
-            let tail = (i + 1..last).fold(Bounds::EMPTY, |b, j| {
-                b.union(Bounds::of(&bvh.triangles[j as usize]))
-            });
+            let tail = (i + 1..last).fold(Aabb::INVALID, |b, j| b.union(&triangle_box(bvh, j)));
             let child = if i + 1 < last {
                 out.len() as u32 + 1
             } else {
@@ -158,15 +136,15 @@ fn build(bvh: &SceneBvh, n: usize, out: &mut Vec<Record>) -> Subtree {
             };
             out.push(Record {
                 node: NodeRecord {
-                    c0_min: tail.min,
+                    c0_min: tail.min.into(),
                     c0_ref: child,
-                    c0_max: tail.max,
+                    c0_max: tail.max.into(),
                     c1_ref: REF_NONE,
                     ..Default::default()
                 },
                 triangle: triangle_record(bvh, i),
             });
-            bounds = bounds.union(Bounds::of(&bvh.triangles[i as usize]));
+            bounds = bounds.union(&triangle_box(bvh, i));
         }
         return Subtree {
             reference,
@@ -178,21 +156,14 @@ fn build(bvh: &SceneBvh, n: usize, out: &mut Vec<Record>) -> Subtree {
     out.push(Record::default());
     let a = build(bvh, node.first_index as usize, out);
     let b = build(bvh, node.first_index as usize + 1, out);
-    let area = |i: u32| Bounds::of(&bvh.triangles[i as usize]).half_area();
+    let area = |i: u32| triangle_box(bvh, i).half_area();
     let (kept, spare) = if area(a.spare) >= area(b.spare) {
         (b.spare, a.spare)
     } else {
         (a.spare, b.spare)
     };
-    let child = |s: &Subtree| {
-        if s.reference == REF_NONE {
-            (REF_NONE, [0.0; 3], [0.0; 3])
-        } else {
-            (s.reference, s.bounds.min, s.bounds.max)
-        }
-    };
-    let (r0, min0, max0) = child(&a);
-    let (r1, min1, max1) = child(&b);
+    let (r0, min0, max0) = a.child();
+    let (r1, min1, max1) = b.child();
     out[me] = Record {
         node: NodeRecord {
             c0_min: min0,
@@ -208,10 +179,7 @@ fn build(bvh: &SceneBvh, n: usize, out: &mut Vec<Record>) -> Subtree {
     };
     Subtree {
         reference: me as u32,
-        bounds: a
-            .bounds
-            .union(b.bounds)
-            .union(Bounds::of(&bvh.triangles[kept as usize])),
+        bounds: a.bounds.union(&b.bounds).union(&triangle_box(bvh, kept)),
         spare,
     }
 }
@@ -224,11 +192,7 @@ pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 32]> {
     }
     let mut out = vec![Record::default()];
     let top = build(bvh, 0, &mut out);
-    let (r0, min0, max0) = if top.reference == REF_NONE {
-        (REF_NONE, [0.0; 3], [0.0; 3])
-    } else {
-        (top.reference, top.bounds.min, top.bounds.max)
-    };
+    let (r0, min0, max0) = top.child();
     out[0] = Record {
         node: NodeRecord {
             c0_min: min0,
