@@ -218,6 +218,14 @@ mod tests {
             direction => "direction", cos_cutoff => "cos_cutoff", cos_beam => "cos_beam"]);
         check!(&trace, "Material", SurfaceMaterial, [kind => "kind", albedo => "albedo", alpha => "alpha",
             emission_w_m2_sr => "emission_w_m2_sr"]);
+        // The uniform tables: capacities as trace.rs fills them.
+        let (span, members) = wgsl_layout(&trace, "SceneTables");
+        let lights_bytes = crate::trace::UNIFORM_LIGHTS * size_of::<DeltaLight>();
+        assert_eq!(members[1], ("materials".to_string(), lights_bytes as u32));
+        assert_eq!(
+            span as usize,
+            lights_bytes + crate::trace::UNIFORM_MATERIALS * size_of::<SurfaceMaterial>()
+        );
         check!(&trace, "Emitter", Emitter, [v0 => "v0", cdf => "cdf", v1 => "v1", area_m2 => "area_m2",
             v2 => "v2", radiance_w_m2_sr => "radiance_w_m2_sr"]);
         check!(&trace, "TraceState", TraceState, [pending_bin => "pending_bin", pending_w => "pending_w",
