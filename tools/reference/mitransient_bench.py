@@ -17,7 +17,8 @@ as the bench binary, so both can be run back to back on one idle machine:
 Matching choices: 128x128 pixels, box pixel filter, independent sampler; one isotropic
 point light at the camera; Lambertian albedos as in test_scenes; beatnote's
 `max_bounces` = n is Mitsuba's `max_depth` = n + 1 (depth 1 is the emitter seen
-directly); Russian roulette from the same bounce (`rr_depth` = 3 for (b)); 1 mm bins,
+directly); Russian roulette for (b) from `rr_depth` = 3, beatnote's rr_start_bounce (the
+two may count depth one apart; not checked path by path); 1 mm bins,
 2048 for (a), 8192 for (b), starting just before the first returns (beatnote's
 histogram starts at each pixel's first hit). Each render runs in a fresh process
 (peak memory is per process) after a warm-up render in that process at 1 spp, so
