@@ -33,6 +33,20 @@ struct PixelHeader {
 @group(0) @binding(4) var<storage, read> headers: array<PixelHeader>;
 @group(0) @binding(5) var<storage, read_write> frames: array<f32>;
 
+// Lines whose phasors one pass over the histogram accumulates (1–4; the host sets it
+// to the measurement's line count, at most 4). On lavapipe a storage load runs lane by
+// lane, and reading each bin once per line was three quarters of this stage's time
+// (two lines, 8193 bins: measured with tools/profile/jit_profile.sh).
+override LINE_GROUP: u32 = 1u;
+
+// Adds Re(C_kj H_j) to the frames (line j's phasor h).
+fn add_line(out_base: u32, j: u32, h: vec2<f32>) {
+    for (var k = 0u; k < params.frames; k++) {
+        let c = coeff[k * params.lines + j];
+        frames[out_base + k] += c.x * h.x - c.y * h.y;
+    }
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = gid.x;
@@ -48,21 +62,49 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let base = local * (params.bins + 1u);
-    for (var j = 0u; j < params.lines; j++) {
-        let line = lines[j];
-        var h = vec2<f32>(0.0);
+    let last = params.lines - 1u;
+    for (var j = 0u; j < params.lines; j += LINE_GROUP) {
+        // Past the last line a slot repeats it, and its sum is dropped.
+        let line0 = lines[j];
+        let line1 = lines[min(j + 1u, last)];
+        let line2 = lines[min(j + 2u, last)];
+        let line3 = lines[min(j + 3u, last)];
+        var h0 = vec2<f32>(0.0);
+        var h1 = vec2<f32>(0.0);
+        var h2 = vec2<f32>(0.0);
+        var h3 = vec2<f32>(0.0);
         for (var b = 0u; b <= params.bins; b++) {
             let wm = histogram[base + b];
             if wm.x == 0.0 {
                 continue;
             }
-            let cs = cos_sin_cycles(phase_cycles(line, origin, b, wm.y / wm.x));
-            // e^{-iφ}
-            h += wm.x * vec2<f32>(cs.x, -cs.y);
+            let residual_m = wm.y / wm.x;
+            // e^{-iφ}, one line per slot.
+            let cs0 = cos_sin_cycles(phase_cycles(line0, origin, b, residual_m));
+            h0 += wm.x * vec2<f32>(cs0.x, -cs0.y);
+            if LINE_GROUP > 1u {
+                let cs = cos_sin_cycles(phase_cycles(line1, origin, b, residual_m));
+                h1 += wm.x * vec2<f32>(cs.x, -cs.y);
+            }
+            if LINE_GROUP > 2u {
+                let cs = cos_sin_cycles(phase_cycles(line2, origin, b, residual_m));
+                h2 += wm.x * vec2<f32>(cs.x, -cs.y);
+            }
+            if LINE_GROUP > 3u {
+                let cs = cos_sin_cycles(phase_cycles(line3, origin, b, residual_m));
+                h3 += wm.x * vec2<f32>(cs.x, -cs.y);
+            }
         }
-        for (var k = 0u; k < params.frames; k++) {
-            let c = coeff[k * params.lines + j];
-            frames[out_base + k] += c.x * h.x - c.y * h.y;
+        // In line order, as one line at a time would add them.
+        add_line(out_base, j, h0);
+        if LINE_GROUP > 1u && j + 1u < params.lines {
+            add_line(out_base, j + 1u, h1);
+        }
+        if LINE_GROUP > 2u && j + 2u < params.lines {
+            add_line(out_base, j + 2u, h2);
+        }
+        if LINE_GROUP > 3u && j + 3u < params.lines {
+            add_line(out_base, j + 3u, h3);
         }
     }
 }

@@ -129,3 +129,54 @@ fn multi_frequency_unwrapping_on_the_gpu_across_the_range() {
 }
 
 // 100 GHz at 20 m of path: tests/hard_cases.rs.
+
+/// The modulation stage accumulates several lines per pass over a histogram
+/// (modulate.wgsl, LINE_GROUP); every line of a measurement with more lines than one pass
+/// holds, and not a multiple of it, must reach the frames with its own coefficients.
+#[test]
+fn every_line_of_a_wide_measurement_reaches_the_frames() {
+    let mut cfg = SensorConfig::mz_cascade(&[1.0e9, 1.5e9, 2.5e9], &[1.0, 2.0, 4.0], 32.0, 32);
+    cfg.harmonics = 2;
+    cfg.range_min_m = 0.2;
+    let model = cfg.model().unwrap();
+    let lines: Vec<usize> = model.tables.iter().map(|t| t.lines()).collect();
+    assert!(
+        lines.iter().any(|&l| l > 4 && l % 4 != 0),
+        "lines per measurement {lines:?}"
+    );
+    // Several returns per pixel at different weights and sub-bin positions.
+    let paths = [0.45, 0.8, 1.3, 1.75, 2.2];
+    let mut tr = common::single_paths(&paths);
+    let stride = tr.bins as usize + 1;
+    for (i, bins) in tr.histogram.chunks_mut(stride).enumerate() {
+        for (b, bin) in bins.iter_mut().enumerate().skip(5).step_by(3) {
+            let w = 0.1 + 0.07 * (b + i) as f32;
+            *bin = [w, w * 1e-4 * ((b * 7 + i) % 10) as f32];
+        }
+    }
+    let ctx = common::gpu();
+    let scene = common::plane_scene(1.0, paths.len() as u32, 1, 1, PixelSampling::Center);
+    let setup = TransportSetup::new(&scene);
+    let (_, got) = modulate_and_decode(&ctx, &setup, &tr, &model).unwrap();
+    let per_pixel = model.frames_per_pixel();
+    for i in 0..paths.len() {
+        let h = PixelHistogram {
+            origin_quanta: tr.headers[i].origin_quanta,
+            bin_width_m: tr.bin_width_m,
+            bins: tr.pixel_bins(i),
+        };
+        let mut offset = 0;
+        for (m, table) in model.tables.iter().enumerate() {
+            let want = frames(table, &h);
+            let scale = want.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+            for (k, &w) in want.iter().enumerate() {
+                let g = got[i * per_pixel + offset + k] as f64;
+                assert!(
+                    (g - w).abs() <= 2e-6 * scale,
+                    "pixel {i}, measurement {m}, frame {k}: GPU {g} vs f64 {w}"
+                );
+            }
+            offset += table.frames;
+        }
+    }
+}

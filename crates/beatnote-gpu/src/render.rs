@@ -282,10 +282,25 @@ pub(crate) fn pipeline_with_constants(
         }))
 }
 
+/// Most lines the modulation stage accumulates in one pass over a histogram. Keep in
+/// sync with `LINE_GROUP` in shaders/modulate.wgsl.
+const MAX_LINE_GROUP: usize = 4;
+
+/// Lines per pass over the histogram for `sensor`: all of its widest measurement's, up
+/// to MAX_LINE_GROUP (more would spend registers on slots few sensors fill).
+fn line_group(sensor: &SensorModel) -> u32 {
+    let lines = sensor.tables.iter().map(|t| t.lines()).max().unwrap_or(1);
+    lines.clamp(1, MAX_LINE_GROUP) as u32
+}
+
 impl Pipelines {
-    pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
+    pub fn new(ctx: &GpuContext, sensor: &SensorModel) -> Result<Self, GpuError> {
         Ok(Self {
-            modulate: pipeline(ctx, &shaders::MODULATE)?,
+            modulate: pipeline_with_constants(
+                ctx,
+                &shaders::MODULATE,
+                &[("LINE_GROUP", line_group(sensor) as f64)],
+            )?,
             decode: pipeline(ctx, &shaders::DECODE)?,
         })
     }
@@ -381,14 +396,16 @@ fn measurement_buffers(
 }
 
 /// llvmpipe silently ends any shader loop after 65535 iterations per invocation (found
-/// by the 2²⁰-sample tracer test). The modulation loops over lines × (bins + 1) per
-/// pixel, so refuse, with the fix, what would be cut short instead of decoding garbage.
+/// by the 2²⁰-sample tracer test). The modulation loops over ⌈lines / group⌉ × (bins + 1)
+/// per pixel, so refuse, with the fix, what would be cut short instead of decoding
+/// garbage.
 fn check_modulate_loop(ctx: &GpuContext, sensor: &SensorModel, bins: u32) -> Result<(), GpuError> {
     let lines = sensor.tables.iter().map(|t| t.lines()).max().unwrap_or(0) as u64;
-    let iterations = lines * (bins as u64 + 1);
+    let passes = lines.div_ceil(line_group(sensor) as u64);
+    let iterations = passes * (bins as u64 + 1);
     if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu && iterations > 65_000 {
         return Err(GpuError::TooLarge(format!(
-            "the modulation stage would loop {iterations} times per pixel ({lines} spectral lines × {} bins), past              the 65535 iterations a software Vulkan driver runs per invocation; lower film.temporal_bins or              sensor.harmonics (fewer lines), or render on a hardware GPU",
+            "the modulation stage would loop {iterations} times per pixel ({lines} spectral lines in {passes} passes × {} bins), past              the 65535 iterations a software Vulkan driver runs per invocation; lower film.temporal_bins or              sensor.harmonics (fewer lines), or render on a hardware GPU",
             bins + 1
         )));
     }
@@ -492,7 +509,7 @@ pub fn render(
 ) -> Result<RenderResult, GpuError> {
     let start = Instant::now();
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let pipelines = Pipelines::new(ctx)?;
+    let pipelines = Pipelines::new(ctx, sensor)?;
     let width = setup.camera.width;
     let height = setup.camera.height;
     let total = width * height;
@@ -730,7 +747,7 @@ pub fn modulate_and_decode(
     sensor: &SensorModel,
 ) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let pipelines = Pipelines::new(ctx)?;
+    let pipelines = Pipelines::new(ctx, sensor)?;
     let count = transient.headers.len() as u32;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
     let histogram = storage(ctx, "histogram", &transient.histogram, 1);
