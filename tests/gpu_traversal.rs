@@ -151,3 +151,63 @@ fn gpu_traversal_of_empty_scene_misses() {
     .unwrap();
     assert_eq!(hits, vec![None]);
 }
+
+/// Rays exactly parallel to two axes, running along a face of the unit cube (and so along
+/// the faces of the boxes around it) meet the edge of the face ahead of them: the slab test
+/// must not end the parallel axes' slab at t = 0 there ((bmax − o)·1e30 = 0), on the GPU
+/// (both tracings, both layouts) or in the CPU twin.
+#[test]
+fn rays_running_along_a_box_face_hit_the_edge_ahead() {
+    let ctx = common::gpu();
+    let corner = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let mut tris = Vec::new();
+    for axis in 0..3 {
+        for side in [0.0, 1.0] {
+            let at = |u: f32, v: f32| {
+                let mut p = [0.0; 3];
+                p[axis] = side;
+                p[(axis + 1) % 3] = u;
+                p[(axis + 2) % 3] = v;
+                corner(p[0], p[1], p[2])
+            };
+            tris.push([at(0.0, 0.0), at(1.0, 0.0), at(1.0, 1.0)]);
+            tris.push([at(0.0, 0.0), at(1.0, 1.0), at(0.0, 1.0)]);
+        }
+    }
+    let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
+    let mut rays = Vec::new();
+    for face_axis in 0..3 {
+        for side in [0.0, 1.0] {
+            for travel in (0..3).filter(|&a| a != face_axis) {
+                let third = 3 - face_axis - travel;
+                let mut o = [0.0f32; 3];
+                o[face_axis] = side;
+                o[travel] = -1.0;
+                o[third] = 0.5;
+                let mut d = [0.0f32; 3];
+                d[travel] = 1.0;
+                rays.push((Vec3::from(o), Vec3::from(d)));
+            }
+        }
+    }
+    for (o, d) in &rays {
+        let cpu = bvh.closest_hit(*o, *d, 0.0, f32::INFINITY);
+        assert!(
+            cpu.is_some_and(|h| (h.t - 1.0).abs() < 1e-6),
+            "CPU twin, o={o} d={d}: {cpu:?}"
+        );
+    }
+    for layout in [RecordLayout::Texture, RecordLayout::Uniform] {
+        for tracing in [Tracing::PerRay, Tracing::Packets] {
+            let hits =
+                beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, Some(layout), tracing)
+                    .unwrap();
+            for ((o, d), hit) in rays.iter().zip(&hits) {
+                assert!(
+                    hit.is_some_and(|(t, _)| (t - 1.0).abs() < 1e-6),
+                    "{layout:?} {tracing:?}, o={o} d={d}: {hit:?}"
+                );
+            }
+        }
+    }
+}

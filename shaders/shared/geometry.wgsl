@@ -138,10 +138,11 @@ fn flat_axes(inv_dir: vec3<f32>) -> vec3<bool> {
 // Slab test: the entry distance (≥ t_min) when the ray meets the box within
 // (t_min, t_max), else BOX_MISS. The far distance is widened by 4 ulp so that rounding
 // never culls a box the watertight triangle test would hit. On an axis the ray is
-// parallel to (`flat`), the slab holds the ray for every t when the origin lies in it,
-// faces included, and never otherwise: a ray running exactly along a face meets the
-// triangles lying on it (the watertight test hits them), where (bmax − o)·1e30 = 0
-// would have ended the slab at t = 0.
+// parallel to (`flat`) the slab is taken to hold the ray for every t: conservative (the
+// triangle test decides), and a ray running exactly along a face still meets the
+// triangles touching it, where (bmax − o)·1e30 = 0 would have ended the slab at t = 0.
+// (Deciding it exactly, origin inside the slab or not, cost 11 % of a path-traced
+// render in compares and selects; only rays parallel to an axis lose culling.)
 // min/max without NaN handling (no operand here is NaN): lavapipe's min and max
 // spend a compare and a blend on NaN rules.
 fn min_plain(a: f32, b: f32) -> f32 {
@@ -155,10 +156,9 @@ fn max_plain(a: f32, b: f32) -> f32 {
 fn box_entry(origin: vec3<f32>, inv_dir: vec3<f32>, flat: vec3<bool>, t_min: f32, t_max: f32, bmin: vec3<f32>, bmax: vec3<f32>) -> f32 {
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
-    let inside = (origin >= bmin) & (origin <= bmax);
     let t0_near = t0 < t1;
-    let lo = select(select(t1, t0, t0_near), select(vec3<f32>(1e38), vec3<f32>(-1e38), inside), flat);
-    let hi = select(select(t0, t1, t0_near), select(vec3<f32>(-1e38), vec3<f32>(1e38), inside), flat);
+    let lo = select(select(t1, t0, t0_near), vec3<f32>(-1e38), flat);
+    let hi = select(select(t0, t1, t0_near), vec3<f32>(1e38), flat);
     let near = max_plain(max_plain(max_plain(lo.x, lo.y), lo.z), t_min);
     let far = min_plain(min_plain(hi.x, hi.y), hi.z) * (1.0 + 4.0 * 1.1920929e-7);
     return select(BOX_MISS, near, near <= min(far, t_max));
