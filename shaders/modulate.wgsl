@@ -1,5 +1,6 @@
 // Stage 2 — modulation: each pixel's histogram → phasors H(ν_j) at the emitted lines
-// that reach the detector → frames I_k = Σ_j Re(C_kj H(ν_j)) (SPEC §5).
+// that reach the detector → frames I_k = Σ_j Re(C_kj H(ν_j)) (SPEC §5), every
+// measurement's in one dispatch.
 // CPU twin: beatnote_sensor::decode::{phasor, frames} (f64) and
 // beatnote_gpu::reference::modulate_pixel (same f32 arithmetic).
 // Prepended: shared/phase.wgsl.
@@ -8,13 +9,9 @@
 struct ModulateParams {
     tile_pixels: u32,
     bins: u32,
+    // Lines of every measurement, measurement after measurement.
     lines: u32,
-    frames: u32,
-    // Offset of this measurement's frames inside a pixel's frame record.
-    frame_offset: u32,
     frames_per_pixel: u32,
-    pad0: u32,
-    pad1: u32,
 }
 
 // Keep in sync with beatnote_gpu::layout::PixelHeader (only the origin is read).
@@ -27,23 +24,24 @@ struct PixelHeader {
 
 @group(0) @binding(0) var<uniform> params: ModulateParams;
 @group(0) @binding(1) var<storage, read> lines: array<Line>;
-// C_kj, row-major [frame][line], (re, im).
+// C_kj, (re, im): line after line, a line's frames in order (Line.coeff_first).
 @group(0) @binding(2) var<storage, read> coeff: array<vec2<f32>>;
 @group(0) @binding(3) var<storage, read> histogram: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read> headers: array<PixelHeader>;
 @group(0) @binding(5) var<storage, read_write> frames: array<f32>;
 
 // Lines whose phasors one pass over the histogram accumulates (1–4; the host sets it
-// to the measurement's line count, at most 4). On lavapipe a storage load runs lane by
-// lane, and reading each bin once per line was three quarters of this stage's time
-// (two lines, 8193 bins: measured with tools/profile/jit_profile.sh).
+// to the sensor's line count, every measurement's together, at most 4). On lavapipe a
+// storage load runs lane by lane, and reading each bin once per line was three quarters
+// of this stage's time (two lines, 8193 bins: measured with tools/profile/jit_profile.sh).
 override LINE_GROUP: u32 = 1u;
 
-// Adds Re(C_kj H_j) to the frames (line j's phasor h).
-fn add_line(out_base: u32, j: u32, h: vec2<f32>) {
-    for (var k = 0u; k < params.frames; k++) {
-        let c = coeff[k * params.lines + j];
-        frames[out_base + k] += c.x * h.x - c.y * h.y;
+// Adds Re(C_kj H_j) to line j's frames (h: its phasor).
+fn add_line(pixel_base: u32, j: u32, h: vec2<f32>) {
+    let line = lines[j];
+    for (var k = 0u; k < line.frame_count; k++) {
+        let c = coeff[line.coeff_first + k];
+        frames[pixel_base + line.frame_offset + k] += c.x * h.x - c.y * h.y;
     }
 }
 
@@ -53,8 +51,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if local >= params.tile_pixels {
         return;
     }
-    let out_base = local * params.frames_per_pixel + params.frame_offset;
-    for (var k = 0u; k < params.frames; k++) {
+    let out_base = local * params.frames_per_pixel;
+    for (var k = 0u; k < params.frames_per_pixel; k++) {
         frames[out_base + k] = 0.0;
     }
     let origin = headers[local].origin_quanta;
@@ -73,29 +71,44 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         var h1 = vec2<f32>(0.0);
         var h2 = vec2<f32>(0.0);
         var h3 = vec2<f32>(0.0);
+        // Bin b's fixed-point phase per slot, stepped by per_bin (exact: integer sums).
+        var f0 = bin_phase_fixed(line0, origin, 0u);
+        var f1 = bin_phase_fixed(line1, origin, 0u);
+        var f2 = bin_phase_fixed(line2, origin, 0u);
+        var f3 = bin_phase_fixed(line3, origin, 0u);
         for (var b = 0u; b <= params.bins; b++) {
             let wm = histogram[base + b];
-            if wm.x == 0.0 {
-                continue;
+            if wm.x != 0.0 {
+                let residual_m = wm.y / wm.x;
+                // e^{-iφ}, one line per slot.
+                let cs0 = cos_sin_cycles(phase_of_fixed(f0, line0.per_metre, residual_m));
+                h0 += wm.x * vec2<f32>(cs0.x, -cs0.y);
+                if LINE_GROUP > 1u {
+                    let cs = cos_sin_cycles(phase_of_fixed(f1, line1.per_metre, residual_m));
+                    h1 += wm.x * vec2<f32>(cs.x, -cs.y);
+                }
+                if LINE_GROUP > 2u {
+                    let cs = cos_sin_cycles(phase_of_fixed(f2, line2.per_metre, residual_m));
+                    h2 += wm.x * vec2<f32>(cs.x, -cs.y);
+                }
+                if LINE_GROUP > 3u {
+                    let cs = cos_sin_cycles(phase_of_fixed(f3, line3.per_metre, residual_m));
+                    h3 += wm.x * vec2<f32>(cs.x, -cs.y);
+                }
             }
-            let residual_m = wm.y / wm.x;
-            // e^{-iφ}, one line per slot.
-            let cs0 = cos_sin_cycles(phase_cycles(line0, origin, b, residual_m));
-            h0 += wm.x * vec2<f32>(cs0.x, -cs0.y);
+            f0 = add_fixed(f0, line0.per_bin);
             if LINE_GROUP > 1u {
-                let cs = cos_sin_cycles(phase_cycles(line1, origin, b, residual_m));
-                h1 += wm.x * vec2<f32>(cs.x, -cs.y);
+                f1 = add_fixed(f1, line1.per_bin);
             }
             if LINE_GROUP > 2u {
-                let cs = cos_sin_cycles(phase_cycles(line2, origin, b, residual_m));
-                h2 += wm.x * vec2<f32>(cs.x, -cs.y);
+                f2 = add_fixed(f2, line2.per_bin);
             }
             if LINE_GROUP > 3u {
-                let cs = cos_sin_cycles(phase_cycles(line3, origin, b, residual_m));
-                h3 += wm.x * vec2<f32>(cs.x, -cs.y);
+                f3 = add_fixed(f3, line3.per_bin);
             }
         }
-        // In line order, as one line at a time would add them.
+        // In line order, as one line at a time would add them (a frame's lines are
+        // consecutive: its measurement's).
         add_line(out_base, j, h0);
         if LINE_GROUP > 1u && j + 1u < params.lines {
             add_line(out_base, j + 1u, h1);

@@ -82,9 +82,10 @@ fn every_stage_that_ran_reports_its_passes_gpu_time_and_memory() {
     let measurements = sensor.tables.len() as u32;
 
     // Compute passes: one trace pass per sample at least (more where the loop budget
-    // splits one), one modulation and one noise pass per measurement, one decode pass.
+    // splits one), one modulation pass (every measurement), one noise pass per
+    // measurement, one decode pass.
     assert!(stage(&out, "trace").dispatches >= tiles * spp);
-    assert_eq!(stage(&out, "modulate").dispatches, tiles * measurements);
+    assert_eq!(stage(&out, "modulate").dispatches, tiles);
     assert_eq!(stage(&out, "noise").dispatches, tiles * measurements);
     assert_eq!(stage(&out, "decode").dispatches, tiles);
     assert_eq!(stage(&out, "upload").dispatches, 0);
@@ -115,19 +116,16 @@ fn every_stage_that_ran_reports_its_passes_gpu_time_and_memory() {
         "trace: {trace} bytes cannot hold the histograms, headers and states"
     );
     let frames_per_pixel = sensor.frames_per_pixel() as u64;
-    let per_measurement: u64 = sensor
+    // Every measurement's lines and coefficients in one table, one uniform.
+    let tables: u64 = sensor
         .tables
         .iter()
-        .map(|t| {
-            (t.line_hz.len() * size_of::<GpuLine>()
-                + t.coeff.len() * 8
-                + size_of::<ModulateParams>()) as u64
-        })
+        .map(|t| (t.line_hz.len() * size_of::<GpuLine>() + t.coeff.len() * 8) as u64)
         .sum();
     assert_eq!(
         stage(&out, "modulate").device_bytes,
-        tile * frames_per_pixel * 4 + per_measurement,
-        "modulate: frames + lines + coefficients + uniforms"
+        tile * frames_per_pixel * 4 + tables + size_of::<ModulateParams>() as u64,
+        "modulate: frames + lines + coefficients + uniform"
     );
     let noise: u64 = sensor
         .noise

@@ -9,9 +9,12 @@ struct Line {
     per_bin: vec2<u32>,
     // f/c in cycles per metre, for the sub-bin residual.
     per_metre: f32,
-    pad0: u32,
-    pad1: u32,
-    pad2: u32,
+    // Where the line's contributions go (the modulation stage): its measurement's first
+    // frame in a pixel's frame record and its frame count, and C_kj for frame k at
+    // coeff[coeff_first + k].
+    frame_offset: u32,
+    frame_count: u32,
+    coeff_first: u32,
 }
 
 // High word of the 64-bit product of two u32.
@@ -43,10 +46,20 @@ fn add_fixed(a: vec2<u32>, b: vec2<u32>) -> vec2<u32> {
 
 // Phase in cycles, [0, 1), of the path origin·q + bin·Δ + residual_m.
 fn phase_cycles(line: Line, origin_quanta: u32, bin: u32, residual_m: f32) -> f32 {
-    let fixed = add_fixed(mul_fixed(origin_quanta, line.per_quantum), mul_fixed(bin, line.per_bin));
+    return phase_of_fixed(bin_phase_fixed(line, origin_quanta, bin), line.per_metre, residual_m);
+}
+
+// frac(f·(origin·q + bin·Δ)/c) in 64-bit fixed point. Exact, so bin + 1's is this plus
+// per_bin (the modulation stage steps through the bins that way).
+fn bin_phase_fixed(line: Line, origin_quanta: u32, bin: u32) -> vec2<u32> {
+    return add_fixed(mul_fixed(origin_quanta, line.per_quantum), mul_fixed(bin, line.per_bin));
+}
+
+// The phase in cycles, [0, 1), of a bin's fixed-point phase plus the sub-bin residual.
+fn phase_of_fixed(fixed: vec2<u32>, per_metre: f32, residual_m: f32) -> f32 {
     // The high word alone: an f32 near c then holds c to half an ulp of itself.
     let coarse = f32(fixed.y) * (1.0 / 4294967296.0);
-    let c = coarse + line.per_metre * residual_m;
+    let c = coarse + per_metre * residual_m;
     return c - floor(c);
 }
 

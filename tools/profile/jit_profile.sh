@@ -25,7 +25,11 @@ for l in sys.stdin:
 pid=$!
 sleep "${WARM:-6}"
 perf record -q -o "$out/perf.data" -F 4000 -p "$pid" -- sleep "${SECONDS_SAMPLED:-4}" 2>/dev/null
-grep -E 'r-xp 00000000 00:00 0 *$' "/proc/$pid/maps" | awk '{print $1}' | while read -r range; do
+if ! kill -0 "$pid" 2>/dev/null; then
+    echo "the benchmark ended before its code could be dumped: sample earlier (WARM) or longer renders (--spp)" >&2
+    exit 1
+fi
+{ grep -E 'r-xp 00000000 00:00 0 *$' "/proc/$pid/maps" || true; } | awk '{print $1}' | while read -r range; do
     echo "dump memory $out/jit_${range%-*}.bin 0x${range%-*} 0x${range#*-}"
 done >"$out/gdb.cmds"
 gdb -q -p "$pid" -batch -x "$out/gdb.cmds" >/dev/null 2>&1

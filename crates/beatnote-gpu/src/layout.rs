@@ -60,7 +60,12 @@ pub struct GpuLine {
     /// frac(f·Δ/c), 64-bit fixed point as (lo, hi).
     pub per_bin: [u32; 2],
     pub per_metre: f32,
-    pub _pad: [u32; 3],
+    /// The line's measurement's first frame in a pixel's frame record.
+    pub frame_offset: u32,
+    /// Frames of the line's measurement.
+    pub frame_count: u32,
+    /// Index of C_0j in the coefficient buffer (C_kj follows at + k).
+    pub coeff_first: u32,
 }
 
 impl From<beatnote_sensor::phase::PhaseKey> for GpuLine {
@@ -70,7 +75,9 @@ impl From<beatnote_sensor::phase::PhaseKey> for GpuLine {
             per_quantum: split(k.per_quantum),
             per_bin: split(k.per_bin),
             per_metre: k.per_metre,
-            _pad: [0; 3],
+            frame_offset: 0,
+            frame_count: 0,
+            coeff_first: 0,
         }
     }
 }
@@ -81,11 +88,9 @@ impl From<beatnote_sensor::phase::PhaseKey> for GpuLine {
 pub struct ModulateParams {
     pub tile_pixels: u32,
     pub bins: u32,
+    /// Lines of every measurement together.
     pub lines: u32,
-    pub frames: u32,
-    pub frame_offset: u32,
     pub frames_per_pixel: u32,
-    pub _pad: [u32; 2],
 }
 
 /// Keep in sync with `DecodeParams` in shaders/decode.wgsl.
@@ -249,9 +254,10 @@ mod tests {
                 truth_depth_m => "truth_depth_m", overflow_samples => "overflow_samples", lit_samples => "lit_samples"]);
         }
         let modulate = shaders::MODULATE.validate().unwrap();
-        check!(&modulate, "Line", GpuLine, [per_quantum => "per_quantum", per_bin => "per_bin", per_metre => "per_metre"]);
+        check!(&modulate, "Line", GpuLine, [per_quantum => "per_quantum", per_bin => "per_bin", per_metre => "per_metre",
+            frame_offset => "frame_offset", frame_count => "frame_count", coeff_first => "coeff_first"]);
         check!(&modulate, "ModulateParams", ModulateParams, [tile_pixels => "tile_pixels", bins => "bins",
-            lines => "lines", frames => "frames", frame_offset => "frame_offset", frames_per_pixel => "frames_per_pixel"]);
+            lines => "lines", frames_per_pixel => "frames_per_pixel"]);
         let decode = shaders::DECODE.validate().unwrap();
         check!(&decode, "DecodeParams", DecodeParams, [cam_fwd => "cam_fwd", width => "width", cam_right => "cam_right",
             height => "height", cam_up => "cam_up", tile_start => "tile_start", light_offset => "light_offset",

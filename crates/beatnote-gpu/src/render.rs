@@ -286,11 +286,15 @@ pub(crate) fn pipeline_with_constants(
 /// sync with `LINE_GROUP` in shaders/modulate.wgsl.
 const MAX_LINE_GROUP: usize = 4;
 
-/// Lines per pass over the histogram for `sensor`: all of its widest measurement's, up
+/// Lines per pass over the histogram for `sensor`: all of them (every measurement's), up
 /// to MAX_LINE_GROUP (more would spend registers on slots few sensors fill).
 fn line_group(sensor: &SensorModel) -> u32 {
-    let lines = sensor.tables.iter().map(|t| t.lines()).max().unwrap_or(1);
-    lines.clamp(1, MAX_LINE_GROUP) as u32
+    total_lines(sensor).clamp(1, MAX_LINE_GROUP) as u32
+}
+
+/// Spectral lines of every measurement together (the modulation stage's loop).
+fn total_lines(sensor: &SensorModel) -> usize {
+    sensor.tables.iter().map(|t| t.lines()).sum()
 }
 
 impl Pipelines {
@@ -357,42 +361,39 @@ pub(crate) fn dispatch_timed(
     ctx.queue.submit([enc.finish()]);
 }
 
-/// Per-measurement modulation tables (lines, coefficients).
-struct MeasurementBuffers {
+/// The modulation tables of every measurement together: the lines one after another,
+/// each with where its frames go, and their coefficients line by line.
+struct ModulationTables {
     lines: wgpu::Buffer,
     coeff: wgpu::Buffer,
     line_count: u32,
-    frames: u32,
-    frame_offset: u32,
 }
 
-fn measurement_buffers(
-    ctx: &GpuContext,
-    sensor: &SensorModel,
-    bin_width_m: f32,
-) -> Vec<MeasurementBuffers> {
-    let mut offset = 0;
-    sensor
-        .tables
-        .iter()
-        .map(|t| {
-            let lines: Vec<GpuLine> = t
-                .line_hz
-                .iter()
-                .map(|&f| PhaseKey::new(f, bin_width_m).into())
-                .collect();
-            let coeff: Vec<[f32; 2]> = t.coeff.iter().map(|c| [c.re as f32, c.im as f32]).collect();
-            let m = MeasurementBuffers {
-                lines: storage(ctx, "lines", &lines, 1),
-                coeff: storage(ctx, "coeff", &coeff, 1),
-                line_count: lines.len() as u32,
-                frames: t.frames as u32,
-                frame_offset: offset,
-            };
-            offset += t.frames as u32;
-            m
-        })
-        .collect()
+fn modulation_tables(ctx: &GpuContext, sensor: &SensorModel, bin_width_m: f32) -> ModulationTables {
+    let mut lines: Vec<GpuLine> = Vec::new();
+    let mut coeff: Vec<[f32; 2]> = Vec::new();
+    let mut frame_offset = 0;
+    for t in &sensor.tables {
+        for (j, &f) in t.line_hz.iter().enumerate() {
+            lines.push(GpuLine {
+                frame_offset,
+                frame_count: t.frames as u32,
+                coeff_first: coeff.len() as u32,
+                ..PhaseKey::new(f, bin_width_m).into()
+            });
+            // t.coeff is row-major [frame][line].
+            coeff.extend((0..t.frames).map(|k| {
+                let c = t.coeff[k * t.line_hz.len() + j];
+                [c.re as f32, c.im as f32]
+            }));
+        }
+        frame_offset += t.frames as u32;
+    }
+    ModulationTables {
+        lines: storage(ctx, "lines", &lines, 1),
+        coeff: storage(ctx, "coeff", &coeff, 1),
+        line_count: lines.len() as u32,
+    }
 }
 
 /// llvmpipe silently ends any shader loop after 65535 iterations per invocation (found
@@ -400,7 +401,7 @@ fn measurement_buffers(
 /// per pixel, so refuse, with the fix, what would be cut short instead of decoding
 /// garbage.
 fn check_modulate_loop(ctx: &GpuContext, sensor: &SensorModel, bins: u32) -> Result<(), GpuError> {
-    let lines = sensor.tables.iter().map(|t| t.lines()).max().unwrap_or(0) as u64;
+    let lines = total_lines(sensor) as u64;
     let passes = lines.div_ceil(line_group(sensor) as u64);
     let iterations = passes * (bins as u64 + 1);
     if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu && iterations > 65_000 {
@@ -550,19 +551,20 @@ pub fn render(
         range.end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
     check_modulate_loop(ctx, sensor, setup.bins)?;
-    let measurements = measurement_buffers(ctx, sensor, setup.bin_width_m);
-    let mod_uniforms: Vec<(wgpu::Buffer, wgpu::BindGroup)> = measurements
-        .iter()
-        .map(|m| {
-            let u = uniform(ctx, "modulate_params", &ModulateParams::default());
-            let g = bind(
-                ctx,
-                &pipelines.modulate,
-                &[&u, &m.lines, &m.coeff, &histogram, &headers, &frames],
-            );
-            (u, g)
-        })
-        .collect();
+    let modulation = modulation_tables(ctx, sensor, setup.bin_width_m);
+    let mod_uniform = uniform(ctx, "modulate_params", &ModulateParams::default());
+    let mod_group = bind(
+        ctx,
+        &pipelines.modulate,
+        &[
+            &mod_uniform,
+            &modulation.lines,
+            &modulation.coeff,
+            &histogram,
+            &headers,
+            &frames,
+        ],
+    );
     let noise = NoiseStage::new(ctx, sensor, setup.seed, &frames)?;
     let dec = decode_tables(ctx, setup, sensor);
     let dec_uniform = uniform(ctx, "decode_params", &dec.params);
@@ -578,12 +580,8 @@ pub fn render(
             &decoded,
         ],
     );
-    let modulate_bytes = buffer_bytes(&[&frames])
-        + measurements
-            .iter()
-            .zip(&mod_uniforms)
-            .map(|(m, (u, _))| buffer_bytes(&[&m.lines, &m.coeff, u]))
-            .sum::<u64>();
+    let modulate_bytes =
+        buffer_bytes(&[&frames, &modulation.lines, &modulation.coeff, &mod_uniform]);
     let decode_bytes = buffer_bytes(&[&decoded, &dec.measurements, &dec.weights, &dec_uniform]);
     let mut timer = PassTimer::new(ctx);
     stats.add("upload", upload.elapsed().as_secs_f64(), 0);
@@ -630,26 +628,18 @@ pub fn render(
             st.extend(states.iter().map(|st| st.steady_w - st.steady_c));
         }
         let t = Instant::now();
-        for (m, (u, g)) in measurements.iter().zip(&mod_uniforms) {
-            let p = ModulateParams {
-                tile_pixels: count,
-                bins: setup.bins,
-                lines: m.line_count,
-                frames: m.frames,
-                frame_offset: m.frame_offset,
-                frames_per_pixel,
-                _pad: [0; 2],
-            };
-            ctx.queue.write_buffer(u, 0, bytemuck::bytes_of(&p));
-            let writes = timer.writes(ctx, "modulate")?;
-            dispatch_timed(ctx, &pipelines.modulate, g, count, writes);
-        }
+        let p = ModulateParams {
+            tile_pixels: count,
+            bins: setup.bins,
+            lines: modulation.line_count,
+            frames_per_pixel,
+        };
+        ctx.queue
+            .write_buffer(&mod_uniform, 0, bytemuck::bytes_of(&p));
+        let writes = timer.writes(ctx, "modulate")?;
+        dispatch_timed(ctx, &pipelines.modulate, &mod_group, count, writes);
         wait(ctx)?;
-        stats.add(
-            "modulate",
-            t.elapsed().as_secs_f64(),
-            measurements.len() as u32,
-        );
+        stats.add("modulate", t.elapsed().as_secs_f64(), 1);
         if let Some(noise) = &noise {
             let t = Instant::now();
             noise.run_tile(ctx, tile_start, count, &mut timer)?;
@@ -759,25 +749,27 @@ pub fn modulate_and_decode(
         count as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
     check_modulate_loop(ctx, sensor, transient.bins)?;
-    let measurements = measurement_buffers(ctx, sensor, transient.bin_width_m);
-    for m in &measurements {
-        let p = ModulateParams {
-            tile_pixels: count,
-            bins: transient.bins,
-            lines: m.line_count,
-            frames: m.frames,
-            frame_offset: m.frame_offset,
-            frames_per_pixel,
-            _pad: [0; 2],
-        };
-        let u = uniform(ctx, "modulate_params", &p);
-        let g = bind(
-            ctx,
-            &pipelines.modulate,
-            &[&u, &m.lines, &m.coeff, &histogram, &headers, &frames],
-        );
-        dispatch(ctx, &pipelines.modulate, &g, count);
-    }
+    let modulation = modulation_tables(ctx, sensor, transient.bin_width_m);
+    let p = ModulateParams {
+        tile_pixels: count,
+        bins: transient.bins,
+        lines: modulation.line_count,
+        frames_per_pixel,
+    };
+    let u = uniform(ctx, "modulate_params", &p);
+    let g = bind(
+        ctx,
+        &pipelines.modulate,
+        &[
+            &u,
+            &modulation.lines,
+            &modulation.coeff,
+            &histogram,
+            &headers,
+            &frames,
+        ],
+    );
+    dispatch(ctx, &pipelines.modulate, &g, count);
     if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
         noise.run_tile(ctx, transient.first_pixel, count, &mut PassTimer::off())?;
     }
