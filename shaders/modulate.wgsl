@@ -1,8 +1,9 @@
 // Stage 2 — modulation: each pixel's histogram → phasors H(ν_j) at the emitted lines
 // that reach the detector → frames I_k = Σ_j Re(C_kj H(ν_j)) (SPEC §5), every
 // measurement's in one dispatch.
-// CPU twin: beatnote_sensor::decode::{phasor, frames} (f64) and
-// beatnote_gpu::reference::modulate_pixel (same f32 arithmetic).
+// CPU twin: beatnote_sensor::decode::{phasor, frames} (f64; tests/cascade_gpu.rs and
+// tests/analytic_plane.rs hold the GPU's frames to it), and beatnote_sensor::phase for
+// the fixed-point phase and cos_sin_cycles.
 // Prepended: shared/phase.wgsl.
 
 // Keep in sync with beatnote_gpu::layout::ModulateParams.
@@ -36,9 +37,8 @@ struct PixelHeader {
 // of this stage's time (two lines, 8193 bins: measured with tools/profile/jit_profile.sh).
 override LINE_GROUP: u32 = 1u;
 
-// Adds Re(C_kj H_j) to line j's frames (h: its phasor).
-fn add_line(pixel_base: u32, j: u32, h: vec2<f32>) {
-    let line = lines[j];
+// Adds Re(C_kj H_j) to the frames of `line` (h: its phasor).
+fn add_line(pixel_base: u32, line: Line, h: vec2<f32>) {
     for (var k = 0u; k < line.frame_count; k++) {
         let c = coeff[line.coeff_first + k];
         frames[pixel_base + line.frame_offset + k] += c.x * h.x - c.y * h.y;
@@ -109,15 +109,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         // In line order, as one line at a time would add them (a frame's lines are
         // consecutive: its measurement's).
-        add_line(out_base, j, h0);
+        add_line(out_base, line0, h0);
         if LINE_GROUP > 1u && j + 1u < params.lines {
-            add_line(out_base, j + 1u, h1);
+            add_line(out_base, line1, h1);
         }
         if LINE_GROUP > 2u && j + 2u < params.lines {
-            add_line(out_base, j + 2u, h2);
+            add_line(out_base, line2, h2);
         }
         if LINE_GROUP > 3u && j + 3u < params.lines {
-            add_line(out_base, j + 3u, h3);
+            add_line(out_base, line3, h3);
         }
     }
 }
