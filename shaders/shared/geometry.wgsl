@@ -141,8 +141,9 @@ fn flat_axes(inv_dir: vec3<f32>) -> vec3<bool> {
 // parallel to (`flat`) the slab is taken to hold the ray for every t: conservative (the
 // triangle test decides), and a ray running exactly along a face still meets the
 // triangles touching it, where (bmax − o)·1e30 = 0 would have ended the slab at t = 0.
-// (Deciding it exactly, origin inside the slab or not, cost 11 % of a path-traced
-// render in compares and selects; only rays parallel to an axis lose culling.)
+// (Deciding it exactly, origin inside the slab or not, cost 5.7 % of scene (a)'s trace
+// time and 3.7 % of (b)'s in compares and selects; only rays parallel to an axis lose
+// culling.)
 // min/max without NaN handling (no operand here is NaN): lavapipe's min and max
 // spend a compare and a blend on NaN rules.
 fn min_plain(a: f32, b: f32) -> f32 {

@@ -396,6 +396,27 @@ fn modulation_tables(ctx: &GpuContext, sensor: &SensorModel, bin_width_m: f32) -
     }
 }
 
+impl ModulationTables {
+    /// The stage's uniform (holding `params`) and its bind group over these tables.
+    fn bind(
+        &self,
+        ctx: &GpuContext,
+        pipelines: &Pipelines,
+        params: &ModulateParams,
+        histogram: &wgpu::Buffer,
+        headers: &wgpu::Buffer,
+        frames: &wgpu::Buffer,
+    ) -> (wgpu::Buffer, wgpu::BindGroup) {
+        let u = uniform(ctx, "modulate_params", params);
+        let g = bind(
+            ctx,
+            &pipelines.modulate,
+            &[&u, &self.lines, &self.coeff, histogram, headers, frames],
+        );
+        (u, g)
+    }
+}
+
 /// llvmpipe silently ends any shader loop after 65535 iterations per invocation (found
 /// by the 2²⁰-sample tracer test). The modulation loops over ⌈lines / group⌉ × (bins + 1)
 /// per pixel, so refuse, with the fix, what would be cut short instead of decoding
@@ -552,18 +573,14 @@ pub fn render(
     );
     check_modulate_loop(ctx, sensor, setup.bins)?;
     let modulation = modulation_tables(ctx, sensor, setup.bin_width_m);
-    let mod_uniform = uniform(ctx, "modulate_params", &ModulateParams::default());
-    let mod_group = bind(
+    // Written per tile (its pixel count).
+    let (mod_uniform, mod_group) = modulation.bind(
         ctx,
-        &pipelines.modulate,
-        &[
-            &mod_uniform,
-            &modulation.lines,
-            &modulation.coeff,
-            &histogram,
-            &headers,
-            &frames,
-        ],
+        &pipelines,
+        &ModulateParams::default(),
+        &histogram,
+        &headers,
+        &frames,
     );
     let noise = NoiseStage::new(ctx, sensor, setup.seed, &frames)?;
     let dec = decode_tables(ctx, setup, sensor);
@@ -756,19 +773,7 @@ pub fn modulate_and_decode(
         lines: modulation.line_count,
         frames_per_pixel,
     };
-    let u = uniform(ctx, "modulate_params", &p);
-    let g = bind(
-        ctx,
-        &pipelines.modulate,
-        &[
-            &u,
-            &modulation.lines,
-            &modulation.coeff,
-            &histogram,
-            &headers,
-            &frames,
-        ],
-    );
+    let (_uniform, g) = modulation.bind(ctx, &pipelines, &p, &histogram, &headers, &frames);
     dispatch(ctx, &pipelines.modulate, &g, count);
     if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
         noise.run_tile(ctx, transient.first_pixel, count, &mut PassTimer::off())?;
