@@ -20,10 +20,10 @@ var<private> loop_iterations: u32;
 // (texture fetches cost about half a storage-buffer load on lavapipe, whose buffer
 // loads go lane by lane with bounds checks), or the uniform buffer (BVH_IN_UNIFORM).
 // Every record is an inner node and a triangle: both children's boxes and references,
-// and one triangle of its subtree hoisted into it, so a traversal step fetches one
+// and the largest triangle left in its subtree, so a traversal step fetches one
 // record and runs one triangle test and two box tests, all useful (lavapipe runs both
 // sides of every branch: a step that either visited a node or tested a triangle paid for
-// both). Record 0 is a virtual root whose child 0 is the real root.
+// both). Record 0 is the root.
 // Built from the obvhs BVH2 by beatnote_gpu::geometry::bvh_records; the CPU twin
 // (beatnote_bvh::SceneBvh::traverse) traverses the obvhs tree with the same arithmetic
 // and tie rule.

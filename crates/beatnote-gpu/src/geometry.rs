@@ -2,11 +2,11 @@
 //! in a 64 KiB uniform buffer when at most 512 of them, else in an rgba32uint texture
 //! ([`RecordLayout`]). Every record is an inner node *and* a triangle: its
 //! [`NodeRecord`] holds both children's boxes and references, its [`TriangleRecord`]
-//! one triangle of its subtree, hoisted there from a leaf ([`bvh_records`]). A traversal
-//! step fetches one record (8 texels) and runs one triangle test and two box tests, all
-//! of them useful: on lavapipe both sides of a branch run, so a step that either visits
-//! a node or tests a triangle paid for both and used one. Record 0 is a virtual root
-//! whose child 0 is the real root.
+//! one triangle of its subtree, the largest one left there ([`bvh_records`]). A
+//! traversal step fetches one record (8 texels) and runs one triangle test and two box
+//! tests, all of them useful: on lavapipe both sides of a branch run, so a step that
+//! either visits a node or tests a triangle paid for both and used one. Record 0 is the
+//! root.
 //!
 //! Why not a storage buffer: on lavapipe a storage-buffer load runs lane by lane with a
 //! bounds check; a texel fetch costs about half of that, a uniform-buffer load less
@@ -88,121 +88,212 @@ fn triangle_box(bvh: &SceneBvh, i: u32) -> Aabb {
     Aabb::from_points(&bvh.triangles[i as usize].vertices().map(Vec3A::from))
 }
 
-/// What a subtree hands its parent: its record (REF_NONE for a bare leaf), the bounds
-/// of the triangles placed in its records, and the one triangle left over.
-struct Subtree {
-    reference: u32,
-    bounds: Aabb,
-    spare: u32,
+/// Top-down hoisting over the obvhs tree: every record takes the largest (by area)
+/// triangle still left in its obvhs subtree, then its two children are built from what
+/// is left. Big triangles (walls, floors) are tested near the root, where every ray
+/// passes, and the boxes below stay tight around what remains. (Bottom-up, keeping the
+/// smaller of the children's spares and passing the larger up, a Cornell box packet took
+/// 14.4 steps per bounce ray and 7.1 per shadow ray; top-down, 12.7 and 6.6.)
+struct Hoister<'a> {
+    bvh: &'a SceneBvh,
+    /// obvhs node → its parent (`NONE` for the root).
+    parent: Vec<u32>,
+    /// obvhs node → the largest triangle not yet placed in its subtree (`NONE`: empty).
+    largest: Vec<u32>,
+    /// Triangle → the obvhs leaf holding it.
+    leaf_of: Vec<u32>,
+    placed: Vec<bool>,
+    area: Vec<f32>,
 }
 
-impl Subtree {
-    /// The parent's (reference, box min, box max) for this child.
-    fn child(&self) -> (u32, [f32; 3], [f32; 3]) {
-        if self.reference == REF_NONE {
-            (REF_NONE, [0.0; 3], [0.0; 3])
-        } else {
-            (
-                self.reference,
-                self.bounds.min.into(),
-                self.bounds.max.into(),
-            )
-        }
-    }
-}
+const NONE: u32 = u32::MAX;
 
-/// Builds the records of the subtree under obvhs node `n` (preorder, so a record's
-/// children follow it closely). A subtree of m triangles has m − 1 inner nodes: each
-/// keeps one triangle and passes one up, the larger-boxed of its children's two spares
-/// going up, so big triangles rise toward the root and the boxes below stay tight.
-fn build(bvh: &SceneBvh, n: usize, out: &mut Vec<Record>) -> Subtree {
-    let node = &bvh.nodes[n];
-    if node.prim_count > 0 {
-        // A leaf of k triangles: a chain of k − 1 records, the last triangle spare.
-        let first = node.first_index;
-        let last = first + node.prim_count - 1;
-        let mut bounds = Aabb::INVALID;
-        let reference = if node.prim_count > 1 {
-            out.len() as u32
-        } else {
-            REF_NONE
+impl<'a> Hoister<'a> {
+    fn new(bvh: &'a SceneBvh) -> Self {
+        let area = bvh
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.vertices();
+                (b - a).cross(c - a).length()
+            })
+            .collect();
+        let mut h = Self {
+            bvh,
+            parent: vec![NONE; bvh.nodes.len()],
+            largest: vec![NONE; bvh.nodes.len()],
+            leaf_of: vec![NONE; bvh.triangles.len()],
+            placed: vec![false; bvh.triangles.len()],
+            area,
         };
-        for i in first..last {
-            let tail = (i + 1..last).fold(Aabb::INVALID, |b, j| b.union(&triangle_box(bvh, j)));
-            let child = if i + 1 < last {
-                out.len() as u32 + 1
+        // Children before parents: reverse preorder.
+        let mut order = Vec::with_capacity(bvh.nodes.len());
+        let mut todo = vec![0u32];
+        while let Some(n) = todo.pop() {
+            order.push(n);
+            let node = &bvh.nodes[n as usize];
+            if node.prim_count == 0 {
+                for c in [node.first_index, node.first_index + 1] {
+                    h.parent[c as usize] = n;
+                    todo.push(c);
+                }
             } else {
-                REF_NONE
-            };
-            out.push(Record {
-                node: NodeRecord {
-                    c0_min: tail.min.into(),
-                    c0_ref: child,
-                    c0_max: tail.max.into(),
-                    c1_ref: REF_NONE,
-                    ..Default::default()
-                },
-                triangle: triangle_record(bvh, i),
-            });
-            bounds = bounds.union(&triangle_box(bvh, i));
+                for i in node.first_index..node.first_index + node.prim_count {
+                    h.leaf_of[i as usize] = n;
+                }
+            }
         }
-        return Subtree {
-            reference,
-            bounds,
-            spare: last,
-        };
+        for &n in order.iter().rev() {
+            h.largest[n as usize] = h.recount(n);
+        }
+        h
     }
-    let me = out.len();
-    out.push(Record::default());
-    let a = build(bvh, node.first_index as usize, out);
-    let b = build(bvh, node.first_index as usize + 1, out);
-    let area = |i: u32| triangle_box(bvh, i).half_area();
-    let (kept, spare) = if area(a.spare) >= area(b.spare) {
-        (b.spare, a.spare)
-    } else {
-        (a.spare, b.spare)
-    };
-    let (r0, min0, max0) = a.child();
-    let (r1, min1, max1) = b.child();
-    out[me] = Record {
-        node: NodeRecord {
-            c0_min: min0,
-            c0_ref: r0,
-            c0_max: max0,
-            c1_ref: r1,
-            c1_min: min1,
-            _pad0: 0,
-            c1_max: max1,
-            _pad1: 0,
-        },
-        triangle: triangle_record(bvh, kept),
-    };
-    Subtree {
-        reference: me as u32,
-        bounds: a.bounds.union(&b.bounds).union(&triangle_box(bvh, kept)),
-        spare,
+
+    /// The larger of two triangles (`NONE` loses); equal areas go to the lower index, so
+    /// the records do not depend on anything but the tree.
+    fn larger(&self, a: u32, b: u32) -> u32 {
+        match (a, b) {
+            (NONE, _) => b,
+            (_, NONE) => a,
+            _ if self.area[b as usize] > self.area[a as usize]
+                || (self.area[b as usize] == self.area[a as usize] && b < a) =>
+            {
+                b
+            }
+            _ => a,
+        }
+    }
+
+    /// `largest` of node n from its children (inner) or its triangles (leaf).
+    fn recount(&self, n: u32) -> u32 {
+        let node = &self.bvh.nodes[n as usize];
+        if node.prim_count == 0 {
+            self.larger(
+                self.largest[node.first_index as usize],
+                self.largest[node.first_index as usize + 1],
+            )
+        } else {
+            (node.first_index..node.first_index + node.prim_count)
+                .filter(|&i| !self.placed[i as usize])
+                .fold(NONE, |best, i| self.larger(best, i))
+        }
+    }
+
+    /// Places the largest triangle left under node n and updates the nodes above it.
+    fn take(&mut self, n: u32) -> u32 {
+        let t = self.largest[n as usize];
+        self.placed[t as usize] = true;
+        let mut m = self.leaf_of[t as usize];
+        while m != NONE {
+            let now = self.recount(m);
+            if now == self.largest[m as usize] {
+                break;
+            }
+            self.largest[m as usize] = now;
+            m = self.parent[m as usize];
+        }
+        t
+    }
+
+    /// The records of what is left under obvhs node n (preorder, so a record's first
+    /// child follows it): its reference and the bounds of its triangles, or None.
+    fn build(&mut self, n: u32, out: &mut Vec<Record>) -> Option<(u32, Aabb)> {
+        if self.largest[n as usize] == NONE {
+            return None;
+        }
+        let node = self.bvh.nodes[n as usize];
+        let inner = node.prim_count == 0;
+        let (a, b) = (node.first_index, node.first_index + 1);
+        if inner && self.largest[a as usize] == NONE {
+            return self.build(b, out);
+        }
+        if inner && self.largest[b as usize] == NONE {
+            return self.build(a, out);
+        }
+        if !inner {
+            let mut left: Vec<u32> = (node.first_index..node.first_index + node.prim_count)
+                .filter(|&i| !self.placed[i as usize])
+                .collect();
+            return self.build_set(&mut left, out);
+        }
+        let me = out.len();
+        out.push(Record::default());
+        let t = self.take(n);
+        let (c0, c1) = (self.build(a, out), self.build(b, out));
+        Some(self.finish(me, t, c0, c1, out))
+    }
+
+    /// The records of the triangles `set` left in a leaf: the largest placed first, the
+    /// rest halved at the median along the longest axis of their centroids (balanced,
+    /// so a leaf adds at most log2 of its size to the traversal stack).
+    fn build_set(&mut self, set: &mut [u32], out: &mut Vec<Record>) -> Option<(u32, Aabb)> {
+        let first = *set.first()?;
+        let top = set.iter().fold(first, |best, &i| self.larger(best, i));
+        let k = set.iter().position(|&i| i == top).unwrap();
+        set.swap(0, k);
+        self.placed[top as usize] = true;
+        let me = out.len();
+        out.push(Record::default());
+        let rest = &mut set[1..];
+        let centroid = |i: u32| triangle_box(self.bvh, i).center();
+        let bounds = rest
+            .iter()
+            .fold(Aabb::INVALID, |mut b, &i| *b.extend(centroid(i)));
+        let axis = bounds.diagonal().max_position();
+        rest.sort_by(|&i, &j| {
+            centroid(i)[axis]
+                .total_cmp(&centroid(j)[axis])
+                .then(i.cmp(&j))
+        });
+        let (l, r) = rest.split_at_mut(rest.len().div_ceil(2));
+        let c0 = self.build_set(l, out);
+        let c1 = self.build_set(r, out);
+        Some(self.finish(me, top, c0, c1, out))
+    }
+
+    /// Writes record `me` (triangle t, children c0 and c1): its reference and bounds.
+    fn finish(
+        &self,
+        me: usize,
+        t: u32,
+        c0: Option<(u32, Aabb)>,
+        c1: Option<(u32, Aabb)>,
+        out: &mut [Record],
+    ) -> (u32, Aabb) {
+        let mut bounds = triangle_box(self.bvh, t);
+        let mut child = |c: Option<(u32, Aabb)>| match c {
+            Some((r, b)) => {
+                bounds = bounds.union(&b);
+                (r, b.min.into(), b.max.into())
+            }
+            None => (REF_NONE, [0.0; 3], [0.0; 3]),
+        };
+        let (r0, min0, max0) = child(c0);
+        let (r1, min1, max1) = child(c1);
+        out[me] = Record {
+            node: NodeRecord {
+                c0_min: min0,
+                c0_ref: r0,
+                c0_max: max0,
+                c1_ref: r1,
+                c1_min: min1,
+                _pad0: 0,
+                c1_max: max1,
+                _pad1: 0,
+            },
+            triangle: triangle_record(self.bvh, t),
+        };
+        (me as u32, bounds)
     }
 }
 
-/// The records of `bvh`: one per triangle (empty for an empty scene). Record 0, the
-/// virtual root, holds the triangle left over at the top.
+/// The records of `bvh`: one per triangle (empty for an empty scene), record 0 the root.
 pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 32]> {
-    if bvh.nodes.is_empty() {
+    if bvh.nodes.is_empty() || bvh.triangles.is_empty() {
         return Vec::new();
     }
-    let mut out = vec![Record::default()];
-    let top = build(bvh, 0, &mut out);
-    let (r0, min0, max0) = top.child();
-    out[0] = Record {
-        node: NodeRecord {
-            c0_min: min0,
-            c0_ref: r0,
-            c0_max: max0,
-            c1_ref: REF_NONE,
-            ..Default::default()
-        },
-        triangle: triangle_record(bvh, top.spare),
-    };
+    let mut out = Vec::with_capacity(bvh.triangles.len());
+    Hoister::new(bvh).build(0, &mut out);
     debug_assert_eq!(out.len(), bvh.triangles.len());
     out.iter().map(|r| bytemuck::cast(*r)).collect()
 }
@@ -356,6 +447,15 @@ mod tests {
     use super::*;
     use glam::Vec3;
 
+    fn records_of(tris: &[[Vec3; 3]]) -> (SceneBvh, Vec<Record>) {
+        let bvh = SceneBvh::build(tris, &vec![0; tris.len()]).unwrap();
+        let recs = bvh_records(&bvh)
+            .iter()
+            .map(|r| bytemuck::cast(*r))
+            .collect();
+        (bvh, recs)
+    }
+
     #[test]
     fn every_triangle_sits_in_one_record_inside_every_box_above_it() {
         let tris: Vec<[Vec3; 3]> = (0..37)
@@ -368,13 +468,9 @@ mod tests {
                 ]
             })
             .collect();
-        let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
-        let recs: Vec<Record> = bvh_records(&bvh)
-            .iter()
-            .map(|r| bytemuck::cast(*r))
-            .collect();
+        let (bvh, recs) = records_of(&tris);
         assert_eq!(recs.len(), tris.len());
-        // Walk from the virtual root, carrying the boxes of the path: each record is
+        // Walk from the root, carrying the boxes of the path: each record is
         // reached once, its triangle lies in every box above it, and the tie key is
         // the triangle's place in the CPU twin's order.
         let mut seen = vec![0; tris.len()];
@@ -402,7 +498,49 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
-        assert_eq!(recs[0].node.c1_ref, REF_NONE);
         assert!(bvh_records(&SceneBvh::build(&[], &[]).unwrap()).is_empty());
+    }
+
+    #[test]
+    fn every_record_holds_the_largest_triangle_left_below_it() {
+        // Sizes that differ (a scrambled order of scales), scattered along a line.
+        let tris: Vec<[Vec3; 3]> = (0..61)
+            .map(|i| {
+                let x = ((i * 37) % 61) as f32;
+                let size = 0.1 + ((i * 17) % 23) as f32 * 0.05;
+                [
+                    Vec3::new(x, 0.0, 0.0),
+                    Vec3::new(x + size, 0.0, 0.0),
+                    Vec3::new(x, size, 0.2 * (i % 5) as f32),
+                ]
+            })
+            .collect();
+        let (_, recs) = records_of(&tris);
+        let area = |t: &TriangleRecord| {
+            let (a, b, c) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
+            (b - a).cross(c - a).length()
+        };
+        // The largest area below each record, children after their parent (preorder).
+        fn below(recs: &[Record], r: u32, area: &dyn Fn(&TriangleRecord) -> f32) -> f32 {
+            let rec = &recs[r as usize];
+            let mut m = area(&rec.triangle);
+            for c in [rec.node.c0_ref, rec.node.c1_ref] {
+                if c != REF_NONE {
+                    assert!(c > r, "record {r}: child {c} before its parent");
+                    let child_max = below(recs, c, area);
+                    assert!(
+                        area(&rec.triangle) >= child_max,
+                        "record {r}: a larger triangle sits below it"
+                    );
+                    m = m.max(child_max);
+                }
+            }
+            m
+        }
+        let top = below(&recs, 0, &area);
+        assert_eq!(
+            top,
+            recs.iter().map(|r| area(&r.triangle)).fold(0.0, f32::max)
+        );
     }
 }
