@@ -25,16 +25,21 @@ use beatnote_gpu::traverse::{RecordLayout, Tracing};
 #[test]
 fn gpu_traversal_matches_obvhs_from_the_texture() {
     for tracing in [Tracing::PerRay, Tracing::Packets] {
-        traversal_matches_obvhs(40, Some(RecordLayout::Texture), tracing);
+        for per_record in [1, 2] {
+            traversal_matches_obvhs(40, Some(RecordLayout::Texture), per_record, tracing);
+        }
     }
 }
 
 #[test]
 fn gpu_traversal_matches_obvhs_from_the_uniform_buffer() {
-    // 450 triangles: 900 records, within the uniform buffer's 1024.
+    // 450 triangles: 3600 texels with one triangle a record, 2475 with two, within the
+    // uniform buffer's 4096.
     for tracing in [Tracing::PerRay, Tracing::Packets] {
-        traversal_matches_obvhs(15, Some(RecordLayout::Uniform), tracing);
-        traversal_matches_obvhs(15, Some(RecordLayout::Texture), tracing);
+        for per_record in [1, 2] {
+            traversal_matches_obvhs(15, Some(RecordLayout::Uniform), per_record, tracing);
+            traversal_matches_obvhs(15, Some(RecordLayout::Texture), per_record, tracing);
+        }
     }
 }
 
@@ -49,17 +54,24 @@ fn a_bvh_too_large_for_the_uniform_buffer_is_refused_or_placed_in_the_texture() 
         &bvh,
         &rays,
         Some(RecordLayout::Uniform),
+        None,
         Tracing::PerRay,
     )
     .unwrap_err();
     assert!(err.to_string().contains("uniform buffer"), "{err}");
     // The automatic choice takes the texture and hits.
     let hits =
-        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, None, Tracing::Packets).unwrap();
+        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, None, None, Tracing::Packets)
+            .unwrap();
     assert!(hits[0].is_some());
 }
 
-fn traversal_matches_obvhs(grid: usize, layout: Option<RecordLayout>, tracing: Tracing) {
+fn traversal_matches_obvhs(
+    grid: usize,
+    layout: Option<RecordLayout>,
+    per_record: usize,
+    tracing: Tracing,
+) {
     let ctx = common::gpu();
     let tris = bumpy_grid(grid);
     let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
@@ -92,7 +104,8 @@ fn traversal_matches_obvhs(grid: usize, layout: Option<RecordLayout>, tracing: T
         })
         .collect();
     let gpu_hits =
-        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, layout, tracing).unwrap();
+        beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, layout, Some(per_record), tracing)
+            .unwrap();
     let mut hits = 0;
     let mut edge_cases = 0;
     for (i, ((o, d), ours)) in rays.iter().zip(&gpu_hits).enumerate() {
@@ -145,6 +158,7 @@ fn gpu_traversal_of_empty_scene_misses() {
         &ctx,
         &bvh,
         &[(Vec3::ZERO, Vec3::Z)],
+        None,
         None,
         Tracing::Packets,
     )
@@ -199,14 +213,22 @@ fn rays_running_along_a_box_face_hit_the_edge_ahead() {
     }
     for layout in [RecordLayout::Texture, RecordLayout::Uniform] {
         for tracing in [Tracing::PerRay, Tracing::Packets] {
-            let hits =
-                beatnote_gpu::traverse::closest_hits(&ctx, &bvh, &rays, Some(layout), tracing)
-                    .unwrap();
-            for ((o, d), hit) in rays.iter().zip(&hits) {
-                assert!(
-                    hit.is_some_and(|(t, _)| (t - 1.0).abs() < 1e-6),
-                    "{layout:?} {tracing:?}, o={o} d={d}: {hit:?}"
-                );
+            for per_record in [1, 2] {
+                let hits = beatnote_gpu::traverse::closest_hits(
+                    &ctx,
+                    &bvh,
+                    &rays,
+                    Some(layout),
+                    Some(per_record),
+                    tracing,
+                )
+                .unwrap();
+                for ((o, d), hit) in rays.iter().zip(&hits) {
+                    assert!(
+                        hit.is_some_and(|(t, _)| (t - 1.0).abs() < 1e-6),
+                        "{layout:?} {per_record} {tracing:?}, o={o} d={d}: {hit:?}"
+                    );
+                }
             }
         }
     }

@@ -63,9 +63,15 @@ fn packets_give_the_per_ray_answer_bit_for_bit_and_so_does_the_cpu_twin() {
     let tris = grid(n);
     let bvh = SceneBvh::build(&tris, &vec![0; tris.len()]).unwrap();
     let rays = tie_rays(n);
-    for layout in [RecordLayout::Uniform, RecordLayout::Texture] {
-        let per_ray = closest_hits(&ctx, &bvh, &rays, Some(layout), Tracing::PerRay).unwrap();
-        let packets = closest_hits(&ctx, &bvh, &rays, Some(layout), Tracing::Packets).unwrap();
+    for (layout, per_record) in [
+        (RecordLayout::Uniform, 1),
+        (RecordLayout::Uniform, 2),
+        (RecordLayout::Texture, 1),
+        (RecordLayout::Texture, 2),
+    ] {
+        let per = Some(per_record);
+        let per_ray = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::PerRay).unwrap();
+        let packets = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::Packets).unwrap();
         let bits = |h: &Option<(f32, u32)>| h.map(|(t, id)| (t.to_bits(), id));
         let mut ties = 0;
         for (k, (o, d)) in rays.iter().enumerate() {

@@ -16,12 +16,12 @@ const BVH_STACK_SIZE: u32 = 64u;
 var<private> loop_iterations: u32;
 
 // The GPU form of the BVH: one rgba32uint texture (`bvh_tex`, declared by the stage) of
-// 128-byte records, RECORD_TEXELS texels each, GEOMETRY_TEXTURE_WIDTH texels a row
+// records of record_texels() texels each, then one texel of attributes per record, GEOMETRY_TEXTURE_WIDTH texels a row
 // (texture fetches cost about half a storage-buffer load on lavapipe, whose buffer
 // loads go lane by lane with bounds checks), or the uniform buffer (BVH_IN_UNIFORM).
-// Every record is an inner node and a triangle: both children's boxes and references,
-// and the largest triangle left in its subtree, so a traversal step fetches one
-// record and runs one triangle test and two box tests, all useful (lavapipe runs both
+// Every record is an inner node and RECORD_TRIANGLES triangles: both children's boxes and
+// references, and the largest triangles left in its subtree, so a traversal step fetches
+// one record and runs its triangle tests and two box tests, all useful (lavapipe runs both
 // sides of every branch: a step that either visited a node or tested a triangle paid for
 // both). Record 0 is the root.
 // Built from the obvhs BVH2 by beatnote_gpu::geometry::bvh_records; the CPU twin
@@ -30,34 +30,24 @@ var<private> loop_iterations: u32;
 // Keep in sync with beatnote_gpu::geometry.
 const GEOMETRY_TEXTURE_SHIFT: u32 = 12u;
 const GEOMETRY_TEXTURE_WIDTH: u32 = 4096u;
-const RECORD_TEXELS: u32 = 8u;
+// Triangles a record holds: 1 or 2, chosen per scene (beatnote_gpu::geometry::bvh_records).
+override RECORD_TRIANGLES: u32 = 2u;
+
+fn record_texels() -> u32 {
+    return 4u + 3u * RECORD_TRIANGLES;
+}
 // No child.
 const REF_NONE: u32 = 0x7fffffffu;
 
-// Keep in sync with beatnote_gpu::geometry::NodeRecord.
-struct NodeRecord {
-    c0_min: vec3<f32>,
-    c0_ref: u32,
-    c0_max: vec3<f32>,
-    c1_ref: u32,
-    c1_min: vec3<f32>,
-    pad0: u32,
-    c1_max: vec3<f32>,
-    pad1: u32,
-}
-
-// Keep in sync with beatnote_gpu::geometry::TriangleRecord.
+// A triangle as the tracer uses a hit on it (fetch_triangle).
 struct TriangleRecord {
     v0: vec3<f32>,
-    material: u32,
     v1: vec3<f32>,
-    source_index: u32,
     v2: vec3<f32>,
-    // Index in the CPU twin's triangle order: the tie rule's key.
-    order: u32,
     // cross(v1 − v0, v2 − v0), computed once on the CPU (so both twins use the same bits).
     n: vec3<f32>,
-    pad: u32,
+    material: u32,
+    source_index: u32,
 }
 
 // The records live in `bvh_uniform` instead of the texture (the BVH fits in
@@ -67,7 +57,8 @@ struct TriangleRecord {
 // two is compiled.
 override BVH_IN_UNIFORM: bool = false;
 // Keep in sync with beatnote_gpu::geometry::UNIFORM_TEXELS (64 KiB: wgpu's default limit;
-// lavapipe allows 64 KiB; GpuContext refuses an adapter that allows less): 512 records.
+// lavapipe allows 64 KiB; GpuContext refuses an adapter that allows less): 512 records of
+// one triangle, 372 of two, with their attributes.
 const GEOMETRY_UNIFORM_TEXELS: u32 = 4096u;
 
 fn geometry_texel(i: u32) -> vec4<u32> {
@@ -77,7 +68,14 @@ fn geometry_texel(i: u32) -> vec4<u32> {
     return textureLoad(bvh_tex, vec2<u32>(i & (GEOMETRY_TEXTURE_WIDTH - 1u), i >> GEOMETRY_TEXTURE_SHIFT), 0);
 }
 
-// Texels 0–3: the NodeRecord; 4–7: the TriangleRecord.
+// A record's texels (beatnote_gpu::geometry::Record):
+//   a: child 0's box min, child 0    b: child 0's box max, child 1
+//   c: child 1's box min, key 0      d: child 1's box max, key 1
+//   e, f, g: slot 0's v0, v1, v2, with its n in their w components
+//   h, i, j: slot 1's, the same (two triangles a record; with one, the record ends at g)
+// (an empty slot is all zeros: degenerate, never hit). Keys are the tie rule's: the
+// triangle's index in the CPU twin's order. After the records, one texel a record: its
+// slots' (material, source index) pairs, read only for a hit.
 struct Record {
     a: vec4<u32>,
     b: vec4<u32>,
@@ -87,25 +85,36 @@ struct Record {
     f: vec4<u32>,
     g: vec4<u32>,
     h: vec4<u32>,
+    i: vec4<u32>,
+    j: vec4<u32>,
 }
 
 fn fetch_record(r: u32) -> Record {
-    let i = RECORD_TEXELS * r;
-    return Record(geometry_texel(i), geometry_texel(i + 1u), geometry_texel(i + 2u), geometry_texel(i + 3u),
-        geometry_texel(i + 4u), geometry_texel(i + 5u), geometry_texel(i + 6u), geometry_texel(i + 7u));
+    let i = record_texels() * r;
+    var x = Record(geometry_texel(i), geometry_texel(i + 1u), geometry_texel(i + 2u), geometry_texel(i + 3u),
+        geometry_texel(i + 4u), geometry_texel(i + 5u), geometry_texel(i + 6u), vec4<u32>(), vec4<u32>(),
+        vec4<u32>());
+    if RECORD_TRIANGLES == 2u {
+        x.h = geometry_texel(i + 7u);
+        x.i = geometry_texel(i + 8u);
+        x.j = geometry_texel(i + 9u);
+    }
+    return x;
 }
 
-fn fetch_triangle(r: u32) -> TriangleRecord {
-    let i = RECORD_TEXELS * r + 4u;
+// The triangle in `slot` (Hit.triangle: RECORD_TRIANGLES · record + its slot).
+fn fetch_triangle(slot: u32) -> TriangleRecord {
+    let r = slot / RECORD_TRIANGLES;
+    let k = slot % RECORD_TRIANGLES;
+    let i = record_texels() * r + 4u + 3u * k;
     let e = geometry_texel(i);
     let f = geometry_texel(i + 1u);
     let g = geometry_texel(i + 2u);
-    let h = geometry_texel(i + 3u);
+    let attributes = geometry_texel(record_texels() * scene_node_count() + r);
+    let pair = select(attributes.xy, attributes.zw, k == 1u);
     return TriangleRecord(
-        bitcast<vec3<f32>>(e.xyz), e.w,
-        bitcast<vec3<f32>>(f.xyz), f.w,
-        bitcast<vec3<f32>>(g.xyz), g.w,
-        bitcast<vec3<f32>>(h.xyz), h.w,
+        bitcast<vec3<f32>>(e.xyz), bitcast<vec3<f32>>(f.xyz), bitcast<vec3<f32>>(g.xyz),
+        bitcast<vec3<f32>>(vec3<u32>(e.w, f.w, g.w)), pair.x, pair.y,
     );
 }
 
@@ -114,6 +123,7 @@ struct Hit {
     // Barycentric weights of v1 and v2.
     u: f32,
     v: f32,
+    // The triangle's slot (fetch_triangle).
     triangle: u32,
 }
 
@@ -236,6 +246,12 @@ fn next_above(t: f32) -> f32 {
     return t;
 }
 
+// `h` (the triangle in `slot`) when `better`, else `best`.
+fn closer(best: Hit, h: Hit, slot: u32, better: bool) -> Hit {
+    return Hit(select(best.t, h.t, better), select(best.u, h.u, better), select(best.v, h.v, better),
+        select(best.triangle, slot, better));
+}
+
 // The traversal stack: a private global, not a local of traverse, because WGSL
 // zero-initialises a local array on every call, and lavapipe spends longer clearing 64
 // entries per ray than traversing a small BVH (measured: about −30 % trace time).
@@ -243,7 +259,7 @@ fn next_above(t: f32) -> f32 {
 var<private> bvh_stack: array<vec2<u32>, BVH_STACK_SIZE>;
 
 // Closest hit in (t_min, t_max) of one ray per invocation; Hit.triangle == NO_HIT when
-// nothing is hit, else the triangle's record. `any_hit` stops at the first hit (shadow
+// nothing is hit, else the triangle's slot. `any_hit` stops at the first hit (shadow
 // rays).
 fn trace_ray(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
     return traverse(origin, dir, t_min, t_max, any_hit, false, true);
@@ -258,7 +274,7 @@ fn trace_ray_packet(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, a
     return traverse(origin, dir, t_min, t_max, any_hit, true, lane_active);
 }
 
-// Ordered traversal: a record's triangle is tested, then its two children together;
+// Ordered traversal: a record's triangles are tested, then its two children together;
 // the nearer (child 0 on a tie; for a packet, lane 0's nearer) is visited next and the
 // farther pushed with its entry distance; a lone ray drops a popped entry beyond its
 // closest hit. The stack never holds more than the tree depth (checked when the BVH is
@@ -294,21 +310,32 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
         } else {
             x = fetch_record(r);
         }
-        let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t),
-            bitcast<vec3<f32>>(x.e.xyz), bitcast<vec3<f32>>(x.f.xyz), bitcast<vec3<f32>>(x.g.xyz),
-            bitcast<vec3<f32>>(x.h.xyz));
         // h.t ≤ best.t here; equal distances go to the lower key. Selects, not a branch
         // (a lane that is done ignores the test).
-        let key = x.g.w;
-        let better = !done & (h.triangle != NO_HIT) & ((h.t < best.t) | (key < best_key));
-        best = Hit(select(best.t, h.t, better), select(best.u, h.u, better), select(best.v, h.v, better),
-            select(best.triangle, r, better));
-        best_key = select(best_key, key, better);
+        // Both tests against the same t_max, so they run side by side (the step is a
+        // chain of dependent instructions otherwise); h1 is then taken only when it is
+        // still no farther than the closest hit.
+        let t_max_step = next_above(best.t);
+        let h0 = intersect_triangle(origin, dir, shear, t_min, t_max_step,
+            bitcast<vec3<f32>>(x.e.xyz), bitcast<vec3<f32>>(x.f.xyz), bitcast<vec3<f32>>(x.g.xyz),
+            bitcast<vec3<f32>>(vec3<u32>(x.e.w, x.f.w, x.g.w)));
+        // With one triangle a record, slot 1 is all zeros: degenerate, never hit (and a
+        // constant the compiler folds away).
+        let h1 = intersect_triangle(origin, dir, shear, t_min, t_max_step,
+            bitcast<vec3<f32>>(x.h.xyz), bitcast<vec3<f32>>(x.i.xyz), bitcast<vec3<f32>>(x.j.xyz),
+            bitcast<vec3<f32>>(vec3<u32>(x.h.w, x.i.w, x.j.w)));
+        let better0 = !done & (h0.triangle != NO_HIT) & ((h0.t < best.t) | (x.c.w < best_key));
+        best = closer(best, h0, RECORD_TRIANGLES * r, better0);
+        best_key = select(best_key, x.c.w, better0);
+        let better1 = RECORD_TRIANGLES == 2u & !done & (h1.triangle != NO_HIT) & (h1.t <= best.t) & ((h1.t < best.t) | (x.d.w < best_key));
+        best = closer(best, h1, RECORD_TRIANGLES * r + 1u, better1);
+        best_key = select(best_key, x.d.w, better1);
         if any_hit {
-            if !packet && better {
+            let found = better0 | better1;
+            if !packet && found {
                 return best;
             }
-            done = done | better;
+            done = done | found;
         }
         if packet && any_hit && lanes_or(select(1u, 0u, done)) == 0u {
             break;

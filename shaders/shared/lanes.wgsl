@@ -27,32 +27,51 @@ fn lanes_first(x: u32) -> u32 {
     return subgroupBroadcast(x, 0u);
 }
 
-// The 32 words of record r, for every lane. Lanes share the load: from the uniform
-// buffer lanes 0..7 load four words each, from the texture one texel each, and
-// broadcast them. On lavapipe every load is a per-lane scalar load, so a traversal
-// step costs each lane 4 loads instead of 32.
+// The 28 or 40 words of record r, for every lane. Lanes share the load: from the
+// uniform buffer lanes 0..7 load four or five words each, from the texture one or two
+// texels each, and broadcast them. On lavapipe every load is a per-lane scalar load, so
+// a traversal step costs each lane 4 or 5 loads instead of 28 or 40. (With one triangle
+// a record, the eighth texel read is the next record's or the attributes' first: never
+// past the end, never used.)
 fn fetch_record_shared(r: u32) -> Record {
     let l = lane_id & 7u;
+    var x: Record;
     if BVH_IN_UNIFORM {
         // Word j of lane l: texel 2j + l / 4, component l % 4.
-        let base = RECORD_TEXELS * r + (l >> 2u);
+        let base = record_texels() * r + (l >> 2u);
         let c = l & 3u;
         let w0 = bvh_uniform[base][c];
         let w1 = bvh_uniform[base + 2u][c];
         let w2 = bvh_uniform[base + 4u][c];
         let w3 = bvh_uniform[base + 6u][c];
-        return Record(
+        x = Record(
             lanes_0_3(w0), lanes_4_7(w0), lanes_0_3(w1), lanes_4_7(w1),
-            lanes_0_3(w2), lanes_4_7(w2), lanes_0_3(w3), lanes_4_7(w3),
+            lanes_0_3(w2), lanes_4_7(w2), lanes_0_3(w3), vec4<u32>(), vec4<u32>(), vec4<u32>(),
         );
+        if RECORD_TRIANGLES == 2u {
+            let w4 = bvh_uniform[base + 8u][c];
+            x.h = lanes_4_7(w3);
+            x.i = lanes_0_3(w4);
+            x.j = lanes_4_7(w4);
+        }
+        return x;
     }
-    let texel = geometry_texel(RECORD_TEXELS * r + l);
-    return Record(
+    // Texels 0..7 from lanes 0..7, texels 8 and 9 from lanes 0 and 1 (the others repeat
+    // them).
+    let texel = geometry_texel(record_texels() * r + l);
+    x = Record(
         subgroupBroadcast(texel, 0u), subgroupBroadcast(texel, 1u),
         subgroupBroadcast(texel, 2u), subgroupBroadcast(texel, 3u),
         subgroupBroadcast(texel, 4u), subgroupBroadcast(texel, 5u),
-        subgroupBroadcast(texel, 6u), subgroupBroadcast(texel, 7u),
+        subgroupBroadcast(texel, 6u), vec4<u32>(), vec4<u32>(), vec4<u32>(),
     );
+    if RECORD_TRIANGLES == 2u {
+        let tail = geometry_texel(record_texels() * r + 8u + (l & 1u));
+        x.h = subgroupBroadcast(texel, 7u);
+        x.i = subgroupBroadcast(tail, 0u);
+        x.j = subgroupBroadcast(tail, 1u);
+    }
+    return x;
 }
 
 // The texel whose components lanes 0..3 (4..7) hold in `w`.

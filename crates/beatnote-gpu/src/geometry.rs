@@ -1,12 +1,12 @@
-//! The GPU form of the BVH (what shaders/shared/geometry.wgsl reads): 128-byte records,
-//! in a 64 KiB uniform buffer when at most 512 of them, else in an rgba32uint texture
-//! ([`RecordLayout`]). Every record is an inner node *and* a triangle: its
-//! [`NodeRecord`] holds both children's boxes and references, its [`TriangleRecord`]
-//! one triangle of its subtree, the largest one left there ([`bvh_records`]). A
-//! traversal step fetches one record (8 texels) and runs one triangle test and two box
-//! tests, all of them useful: on lavapipe both sides of a branch run, so a step that
-//! either visits a node or tests a triangle paid for both and used one. Record 0 is the
-//! root.
+//! The GPU form of the BVH (what shaders/shared/geometry.wgsl reads): records of one or
+//! two triangles (112 or 160 bytes, [`bvh_records`] picks per scene) and a 16-byte
+//! attribute texel per record, in a 64 KiB uniform buffer when they fit, else in an
+//! rgba32uint texture ([`RecordLayout`]). Every record ([`Record`]) is an inner node *and*
+//! its triangles: both children's boxes and references, and the largest triangles left
+//! in its subtree. A traversal step fetches one record and runs its triangle tests and
+//! two box tests, all of them useful: on lavapipe both sides of a branch run, so a step
+//! that either visits a node or tests a triangle paid for both and used one. Record 0 is
+//! the root.
 //!
 //! Why not a storage buffer: on lavapipe a storage-buffer load runs lane by lane with a
 //! bounds check; a texel fetch costs about half of that, a uniform-buffer load less
@@ -23,64 +23,142 @@ use crate::{GpuContext, GpuError};
 
 /// Texels per row. Keep in sync with `GEOMETRY_TEXTURE_WIDTH` in geometry.wgsl.
 pub const TEXTURE_WIDTH: u32 = 4096;
-/// Texels of the uniform-buffer form (64 KiB, 512 records). Keep in sync with
+/// Texels of the uniform-buffer form (64 KiB: 512 one-triangle or 372 two-triangle
+/// records with their attributes). Keep in sync with
 /// `GEOMETRY_UNIFORM_TEXELS` in geometry.wgsl.
 pub const UNIFORM_TEXELS: u32 = 4096;
-/// Texels per record. Keep in sync with `RECORD_TEXELS` in geometry.wgsl.
-pub const RECORD_TEXELS: u32 = 8;
+/// The most triangles a record holds (the shader's `RECORD_TRIANGLES` is 1 or 2, chosen
+/// per scene by [`bvh_records`]).
+pub const MAX_RECORD_TRIANGLES: usize = 2;
+/// Texels of a record of `per_record` triangles: the node (with the triangles' tie keys),
+/// then three per triangle. Keep in sync with `record_texels` in geometry.wgsl.
+pub const fn record_texels(per_record: usize) -> usize {
+    4 + 3 * per_record
+}
+/// What a traversal step costs with two triangles a record, relative to one: 885 x86
+/// instructions instead of 673 in the Cornell box's closest-hit loop, and more in time
+/// (measured: the steps two triangles a record save pay off only when they are at least
+/// 30 % fewer).
+const STEP_COST_TWO: f64 = 1.45;
 /// No child.
 pub const REF_NONE: u32 = 0x7fff_ffff;
 
-/// Keep in sync with `NodeRecord` in shaders/shared/geometry.wgsl.
+/// A triangle as a traversal step reads it: vertices and cross(v1 − v0, v2 − v0) (in f32,
+/// exactly as the CPU twin computes it), the normal's components in the spare lanes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct NodeRecord {
+pub struct RecordTriangle {
+    pub v0: [f32; 3],
+    pub n_x: f32,
+    pub v1: [f32; 3],
+    pub n_y: f32,
+    pub v2: [f32; 3],
+    pub n_z: f32,
+}
+
+/// One record: an inner node and the triangles placed in it, the larger first; a slot
+/// with no triangle is all zeros (degenerate: no ray hits it). Only what a traversal step
+/// tests is here (28 or 40 words on the device); the triangles' material and source index
+/// are in [`BvhRecords::attributes`], read once per hit.
+/// Keep in sync with the texel layout in geometry.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Record {
     pub c0_min: [f32; 3],
     pub c0_ref: u32,
     pub c0_max: [f32; 3],
     pub c1_ref: u32,
     pub c1_min: [f32; 3],
-    pub _pad0: u32,
+    /// Slot 0's index in `SceneBvh::triangles`: the tie rule's key, the one the CPU twin
+    /// uses.
+    pub order0: u32,
     pub c1_max: [f32; 3],
-    pub _pad1: u32,
+    /// Slot 1's key.
+    pub order1: u32,
+    pub triangles: [RecordTriangle; MAX_RECORD_TRIANGLES],
 }
 
-/// Keep in sync with `TriangleRecord` in shaders/shared/geometry.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct TriangleRecord {
-    pub v0: [f32; 3],
-    pub material: u32,
-    pub v1: [f32; 3],
-    pub source_index: u32,
-    pub v2: [f32; 3],
-    /// Index in `SceneBvh::triangles`: the tie rule's key, the one the CPU twin uses.
-    pub order: u32,
-    /// cross(v1 − v0, v2 − v0) in f32, exactly as the CPU twin computes it.
-    pub n: [f32; 3],
-    pub _pad: u32,
+/// The records and, one texel per record, its slots' (material, source index) pairs;
+/// on the device the attributes follow the records.
+#[derive(Clone, Debug, Default)]
+pub struct BvhRecords {
+    /// Triangles a record holds (1 or 2): the shader's `RECORD_TRIANGLES`.
+    pub per_record: usize,
+    pub records: Vec<Record>,
+    pub attributes: Vec<[u32; 4]>,
 }
 
-/// One record: a node and the triangle hoisted into it.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct Record {
-    pub node: NodeRecord,
-    pub triangle: TriangleRecord,
+impl BvhRecords {
+    /// Records (each [`record_texels`] long), then attributes: what the texture or
+    /// uniform buffer holds.
+    pub fn texels(&self) -> Vec<[u32; 4]> {
+        let len = record_texels(self.per_record);
+        let mut out = Vec::with_capacity(self.records.len() * (len + 1));
+        for r in &self.records {
+            let texels: &[[u32; 4]] = bytemuck::cast_slice(std::slice::from_ref(r));
+            out.extend_from_slice(&texels[..len]);
+        }
+        out.extend_from_slice(&self.attributes);
+        out
+    }
+
+    /// The traversal's expected cost for rays spread evenly over the scene (the surface
+    /// area heuristic): the steps, Σ over records of the area of the box its parent
+    /// tests over the root's, weighed by what a step costs.
+    pub fn expected_cost(&self) -> f64 {
+        let area = |lo: [f32; 3], hi: [f32; 3]| {
+            let d = [0, 1, 2].map(|k| (hi[k] - lo[k]).max(0.0) as f64);
+            d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
+        };
+        let Some(root) = self.records.first() else {
+            return 0.0;
+        };
+        let root_area = area(
+            [0, 1, 2].map(|k| root.c0_min[k].min(root.c1_min[k])),
+            [0, 1, 2].map(|k| root.c0_max[k].max(root.c1_max[k])),
+        )
+        .max(f64::MIN_POSITIVE);
+        let mut steps = 1.0;
+        for r in &self.records {
+            for (child, lo, hi) in [
+                (r.c0_ref, r.c0_min, r.c0_max),
+                (r.c1_ref, r.c1_min, r.c1_max),
+            ] {
+                if child != REF_NONE {
+                    steps += (area(lo, hi) / root_area).min(1.0);
+                }
+            }
+        }
+        steps
+            * if self.per_record == 2 {
+                STEP_COST_TWO
+            } else {
+                1.0
+            }
+    }
+
+    /// The triangle in slot k of record r: (order key, source index), None when empty.
+    pub fn slot(&self, r: usize, k: usize) -> Option<(u32, u32)> {
+        let rec = &self.records[r];
+        if rec.triangles[k] == RecordTriangle::default() {
+            return None;
+        }
+        let order = [rec.order0, rec.order1][k];
+        Some((order, self.attributes[r][2 * k + 1]))
+    }
 }
 
-fn triangle_record(bvh: &SceneBvh, order: u32) -> TriangleRecord {
+fn record_triangle(bvh: &SceneBvh, order: u32) -> RecordTriangle {
     let t = &bvh.triangles[order as usize];
     let [v0, v1, v2] = t.vertices();
-    TriangleRecord {
+    let n = (v1 - v0).cross(v2 - v0);
+    RecordTriangle {
         v0: t.v0,
-        material: t.material,
+        n_x: n.x,
         v1: t.v1,
-        source_index: t.source_index,
+        n_y: n.y,
         v2: t.v2,
-        order,
-        n: (v1 - v0).cross(v2 - v0).into(),
-        _pad: 0,
+        n_z: n.z,
     }
 }
 
@@ -89,13 +167,15 @@ fn triangle_box(bvh: &SceneBvh, i: u32) -> Aabb {
 }
 
 /// Top-down hoisting over the obvhs tree: every record takes the largest (by area)
-/// triangle still left in its obvhs subtree, then its two children are built from what
+/// triangles still left in its obvhs subtree, then its two children are built from what
 /// is left. Big triangles (walls, floors) are tested near the root, where every ray
 /// passes, and the boxes below stay tight around what remains. (Bottom-up, keeping the
 /// smaller of the children's spares and passing the larger up, a Cornell box packet took
 /// 14.4 steps per bounce ray and 7.1 per shadow ray; top-down, 12.7 and 6.6.)
 struct Hoister<'a> {
     bvh: &'a SceneBvh,
+    /// Triangles a record takes.
+    per_record: usize,
     /// obvhs node → its parent (`NONE` for the root).
     parent: Vec<u32>,
     /// obvhs node → the largest triangle not yet placed in its subtree (`NONE`: empty).
@@ -109,7 +189,7 @@ struct Hoister<'a> {
 const NONE: u32 = u32::MAX;
 
 impl<'a> Hoister<'a> {
-    fn new(bvh: &'a SceneBvh) -> Self {
+    fn new(bvh: &'a SceneBvh, per_record: usize) -> Self {
         let area = bvh
             .triangles
             .iter()
@@ -120,6 +200,7 @@ impl<'a> Hoister<'a> {
             .collect();
         let mut h = Self {
             bvh,
+            per_record,
             parent: vec![NONE; bvh.nodes.len()],
             largest: vec![NONE; bvh.nodes.len()],
             leaf_of: vec![NONE; bvh.triangles.len()],
@@ -197,7 +278,7 @@ impl<'a> Hoister<'a> {
 
     /// The records of what is left under obvhs node n (preorder, so a record's first
     /// child follows it): its reference and the bounds of its triangles, or None.
-    fn build(&mut self, n: u32, out: &mut Vec<Record>) -> Option<(u32, Aabb)> {
+    fn build(&mut self, n: u32, out: &mut BvhRecords) -> Option<(u32, Aabb)> {
         if self.largest[n as usize] == NONE {
             return None;
         }
@@ -216,25 +297,38 @@ impl<'a> Hoister<'a> {
                 .collect();
             return self.build_set(&mut left, out);
         }
-        let me = out.len();
-        out.push(Record::default());
-        let t = self.take(n);
+        let me = out.records.len();
+        out.records.push(Record::default());
+        out.attributes.push([0; 4]);
+        let mut placed = Vec::with_capacity(self.per_record);
+        while placed.len() < self.per_record && self.largest[n as usize] != NONE {
+            placed.push(self.take(n));
+        }
         let (c0, c1) = (self.build(a, out), self.build(b, out));
-        Some(self.finish(me, t, c0, c1, out))
+        Some(self.finish(me, &placed, c0, c1, out))
     }
 
     /// The records of the triangles `set` left in a leaf: the largest placed first, the
     /// rest halved at the median along the longest axis of their centroids (balanced,
     /// so a leaf adds at most log2 of its size to the traversal stack).
-    fn build_set(&mut self, set: &mut [u32], out: &mut Vec<Record>) -> Option<(u32, Aabb)> {
-        let first = *set.first()?;
-        let top = set.iter().fold(first, |best, &i| self.larger(best, i));
-        let k = set.iter().position(|&i| i == top).unwrap();
-        set.swap(0, k);
-        self.placed[top as usize] = true;
-        let me = out.len();
-        out.push(Record::default());
-        let rest = &mut set[1..];
+    fn build_set(&mut self, set: &mut [u32], out: &mut BvhRecords) -> Option<(u32, Aabb)> {
+        if set.is_empty() {
+            return None;
+        }
+        let take = self.per_record.min(set.len());
+        for k in 0..take {
+            let top = set[k..]
+                .iter()
+                .fold(set[k], |best, &i| self.larger(best, i));
+            let at = k + set[k..].iter().position(|&i| i == top).unwrap();
+            set.swap(k, at);
+            self.placed[top as usize] = true;
+        }
+        let me = out.records.len();
+        out.records.push(Record::default());
+        out.attributes.push([0; 4]);
+        let (placed, rest) = set.split_at_mut(take);
+        let placed = placed.to_vec();
         let centroid = |i: u32| triangle_box(self.bvh, i).center();
         let bounds = rest
             .iter()
@@ -248,19 +342,30 @@ impl<'a> Hoister<'a> {
         let (l, r) = rest.split_at_mut(rest.len().div_ceil(2));
         let c0 = self.build_set(l, out);
         let c1 = self.build_set(r, out);
-        Some(self.finish(me, top, c0, c1, out))
+        Some(self.finish(me, &placed, c0, c1, out))
     }
 
-    /// Writes record `me` (triangle t, children c0 and c1): its reference and bounds.
+    /// Writes record `me` (triangles `placed`, children c0 and c1): its reference and
+    /// bounds.
     fn finish(
         &self,
         me: usize,
-        t: u32,
+        placed: &[u32],
         c0: Option<(u32, Aabb)>,
         c1: Option<(u32, Aabb)>,
-        out: &mut [Record],
+        out: &mut BvhRecords,
     ) -> (u32, Aabb) {
-        let mut bounds = triangle_box(self.bvh, t);
+        let mut bounds = placed
+            .iter()
+            .fold(Aabb::INVALID, |b, &t| b.union(&triangle_box(self.bvh, t)));
+        let mut triangles = [RecordTriangle::default(); MAX_RECORD_TRIANGLES];
+        let mut order = [0u32; MAX_RECORD_TRIANGLES];
+        for (k, &t) in placed.iter().enumerate() {
+            triangles[k] = record_triangle(self.bvh, t);
+            order[k] = t;
+            let tri = &self.bvh.triangles[t as usize];
+            out.attributes[me][2 * k..2 * k + 2].copy_from_slice(&[tri.material, tri.source_index]);
+        }
         let mut child = |c: Option<(u32, Aabb)>| match c {
             Some((r, b)) => {
                 bounds = bounds.union(&b);
@@ -270,32 +375,48 @@ impl<'a> Hoister<'a> {
         };
         let (r0, min0, max0) = child(c0);
         let (r1, min1, max1) = child(c1);
-        out[me] = Record {
-            node: NodeRecord {
-                c0_min: min0,
-                c0_ref: r0,
-                c0_max: max0,
-                c1_ref: r1,
-                c1_min: min1,
-                _pad0: 0,
-                c1_max: max1,
-                _pad1: 0,
-            },
-            triangle: triangle_record(self.bvh, t),
+        out.records[me] = Record {
+            c0_min: min0,
+            c0_ref: r0,
+            c0_max: max0,
+            c1_ref: r1,
+            c1_min: min1,
+            order0: order[0],
+            c1_max: max1,
+            order1: order[1],
+            triangles,
         };
         (me as u32, bounds)
     }
 }
 
-/// The records of `bvh`: one per triangle (empty for an empty scene), record 0 the root.
-pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 32]> {
-    if bvh.nodes.is_empty() || bvh.triangles.is_empty() {
-        return Vec::new();
+/// The records of `bvh` (none for an empty scene), record 0 the root, with one or two
+/// triangles a record, whichever [`BvhRecords::expected_cost`] prefers. Two pay off in
+/// small scenes of large triangles (the Cornell box: bounce packets take 8.0 steps
+/// instead of 12.7, −10 % trace time), not in meshes, whose rays need about as many steps
+/// either way (the blocks plane: +4 %; 100k triangles: +15 %).
+pub fn bvh_records(bvh: &SceneBvh) -> BvhRecords {
+    let one = bvh_records_with(bvh, 1);
+    let two = bvh_records_with(bvh, 2);
+    if two.expected_cost() < one.expected_cost() {
+        two
+    } else {
+        one
     }
-    let mut out = Vec::with_capacity(bvh.triangles.len());
-    Hoister::new(bvh).build(0, &mut out);
-    debug_assert_eq!(out.len(), bvh.triangles.len());
-    out.iter().map(|r| bytemuck::cast(*r)).collect()
+}
+
+/// The records of `bvh` with `per_record` (1 or 2) triangles a record.
+pub fn bvh_records_with(bvh: &SceneBvh, per_record: usize) -> BvhRecords {
+    assert!((1..=MAX_RECORD_TRIANGLES).contains(&per_record));
+    let mut out = BvhRecords {
+        per_record,
+        ..Default::default()
+    };
+    if bvh.nodes.is_empty() || bvh.triangles.is_empty() {
+        return out;
+    }
+    Hoister::new(bvh, per_record).build(0, &mut out);
+    out
 }
 
 /// Where the shader reads the records from (the `BVH_IN_UNIFORM` specialisation).
@@ -303,14 +424,15 @@ pub fn bvh_records(bvh: &SceneBvh) -> Vec<[u32; 32]> {
 pub enum RecordLayout {
     /// An rgba32uint texture: any size.
     Texture,
-    /// A 64 KiB uniform buffer: at most 512 records, cheaper to read on lavapipe.
+    /// A 64 KiB uniform buffer: at most 512 one-triangle or 372 two-triangle records,
+    /// cheaper to read on lavapipe.
     Uniform,
 }
 
 impl RecordLayout {
     /// The uniform buffer when the records fit in it, else the texture.
-    pub fn for_records(records: usize) -> Self {
-        if records * RECORD_TEXELS as usize <= UNIFORM_TEXELS as usize {
+    pub fn for_records(records: &BvhRecords) -> Self {
+        if records.texels().len() <= UNIFORM_TEXELS as usize {
             Self::Uniform
         } else {
             Self::Texture
@@ -331,37 +453,48 @@ pub(crate) struct GeometryRecords {
     pub layout: RecordLayout,
     /// Records (the shader's `scene_node_count()`; 0 for an empty scene).
     pub records: u32,
+    /// Triangles a record holds (the shader's `RECORD_TRIANGLES`).
+    pub per_record: usize,
     pub bytes: u64,
 }
 
 impl GeometryRecords {
+    /// The override constants of the stages that traverse these records.
+    pub fn constants(&self) -> [(&'static str, f64); 2] {
+        [
+            self.layout.constant(),
+            ("RECORD_TRIANGLES", self.per_record as f64),
+        ]
+    }
+
     /// The records in the layout that suits their count.
     pub fn new(ctx: &GpuContext, bvh: &SceneBvh) -> Result<Self, GpuError> {
         let records = bvh_records(bvh);
-        Self::with_layout(ctx, &records, RecordLayout::for_records(records.len()))
+        Self::with_layout(ctx, &records, RecordLayout::for_records(&records))
     }
 
     /// The records in `layout` (tests run both layouts on the same scene).
     pub fn with_layout(
         ctx: &GpuContext,
-        records: &[[u32; 32]],
+        records: &BvhRecords,
         layout: RecordLayout,
     ) -> Result<Self, GpuError> {
+        let texels = records.texels();
         let mut uniform_bytes = vec![0u8; UNIFORM_TEXELS as usize * 16];
-        let texture_records = match layout {
+        let texture_texels = match layout {
             RecordLayout::Uniform => {
-                let bytes: &[u8] = bytemuck::cast_slice(records);
+                let bytes: &[u8] = bytemuck::cast_slice(&texels);
                 if bytes.len() > uniform_bytes.len() {
                     return Err(GpuError::TooLarge(format!(
-                        "{} BVH records do not fit the {}-record uniform buffer",
-                        records.len(),
-                        UNIFORM_TEXELS / RECORD_TEXELS
+                        "{} BVH records ({} texels) do not fit the {UNIFORM_TEXELS}-texel uniform buffer",
+                        records.records.len(),
+                        texels.len()
                     )));
                 }
                 uniform_bytes[..bytes.len()].copy_from_slice(bytes);
                 &[][..]
             }
-            RecordLayout::Texture => records,
+            RecordLayout::Texture => &texels[..],
         };
         let uniform = wgpu::util::DeviceExt::create_buffer_init(
             &ctx.device,
@@ -371,7 +504,7 @@ impl GeometryRecords {
                 usage: wgpu::BufferUsages::UNIFORM,
             },
         );
-        let bytes: &[u8] = bytemuck::cast_slice(texture_records);
+        let bytes: &[u8] = bytemuck::cast_slice(texture_texels);
         let row = TEXTURE_WIDTH as usize * 16;
         let rows = bytes.len().div_ceil(row).max(1);
         if rows as u32 > ctx.limits.max_texture_dimension_2d {
@@ -408,7 +541,8 @@ impl GeometryRecords {
             bytes: data.len() as u64 + uniform.size(),
             uniform,
             layout,
-            records: records.len() as u32,
+            records: records.records.len() as u32,
+            per_record: records.per_record,
         })
     }
 }
@@ -447,13 +581,17 @@ mod tests {
     use super::*;
     use glam::Vec3;
 
-    fn records_of(tris: &[[Vec3; 3]]) -> (SceneBvh, Vec<Record>) {
+    fn records_of(tris: &[[Vec3; 3]], per_record: usize) -> (SceneBvh, BvhRecords) {
         let bvh = SceneBvh::build(tris, &vec![0; tris.len()]).unwrap();
-        let recs = bvh_records(&bvh)
-            .iter()
-            .map(|r| bytemuck::cast(*r))
-            .collect();
+        let recs = bvh_records_with(&bvh, per_record);
         (bvh, recs)
+    }
+
+    /// The filled slots of record r: (slot, triangle index in the CPU twin's order).
+    fn slots(recs: &BvhRecords, r: usize) -> Vec<(usize, u32)> {
+        (0..recs.per_record)
+            .filter_map(|k| recs.slot(r, k).map(|(order, _)| (k, order)))
+            .collect()
     }
 
     #[test]
@@ -468,27 +606,55 @@ mod tests {
                 ]
             })
             .collect();
-        let (bvh, recs) = records_of(&tris);
-        assert_eq!(recs.len(), tris.len());
-        // Walk from the root, carrying the boxes of the path: each record is
-        // reached once, its triangle lies in every box above it, and the tie key is
-        // the triangle's place in the CPU twin's order.
+        for per_record in [1, 2] {
+            one_record_per_triangle_slot(&tris, per_record);
+        }
+        assert!(
+            bvh_records(&SceneBvh::build(&[], &[]).unwrap())
+                .records
+                .is_empty()
+        );
+    }
+
+    fn one_record_per_triangle_slot(tris: &[[Vec3; 3]], per_record: usize) {
+        let (bvh, recs) = records_of(tris, per_record);
+        // A record is full unless its subtree ran out (a leaf's last, or a node whose
+        // subtree held a single triangle).
+        let records = recs.records.len();
+        assert!(records >= tris.len().div_ceil(per_record) && records <= tris.len());
+        assert_eq!(recs.attributes.len(), recs.records.len());
+        // Walk from the root, carrying the boxes of the path: each record is reached
+        // once, its triangles fill its slots from the first, each lies in every box above
+        // it with the normal the CPU twin computes, and its attributes are its own.
         let mut seen = vec![0; tris.len()];
         let mut todo = vec![(0u32, Vec::<([f32; 3], [f32; 3])>::new())];
         while let Some((r, boxes)) = todo.pop() {
-            let rec = recs[r as usize];
-            let t = rec.triangle;
-            seen[t.source_index as usize] += 1;
-            assert_eq!(bvh.triangles[t.order as usize].source_index, t.source_index);
-            for v in [t.v0, t.v1, t.v2] {
-                for (lo, hi) in &boxes {
-                    assert!((0..3).all(|k| lo[k] <= v[k] && v[k] <= hi[k]), "record {r}");
+            let rec = recs.records[r as usize];
+            let filled = slots(&recs, r as usize);
+            assert!(!filled.is_empty(), "record {r} is empty");
+            assert!(
+                filled.iter().enumerate().all(|(i, &(k, _))| i == k),
+                "record {r}"
+            );
+            for &(k, order) in &filled {
+                let src = &bvh.triangles[order as usize];
+                let (_, source) = recs.slot(r as usize, k).unwrap();
+                assert_eq!(source, src.source_index);
+                assert_eq!(recs.attributes[r as usize][2 * k], src.material);
+                seen[source as usize] += 1;
+                let t = rec.triangles[k];
+                assert_eq!([t.v0, t.v1, t.v2], [src.v0, src.v1, src.v2]);
+                let [v0, v1, v2] = src.vertices();
+                assert_eq!([t.n_x, t.n_y, t.n_z], (v1 - v0).cross(v2 - v0).to_array());
+                for v in [t.v0, t.v1, t.v2] {
+                    for (lo, hi) in &boxes {
+                        assert!((0..3).all(|k| lo[k] <= v[k] && v[k] <= hi[k]), "record {r}");
+                    }
                 }
             }
-            let n = rec.node;
             for (child, lo, hi) in [
-                (n.c0_ref, n.c0_min, n.c0_max),
-                (n.c1_ref, n.c1_min, n.c1_max),
+                (rec.c0_ref, rec.c0_min, rec.c0_max),
+                (rec.c1_ref, rec.c1_min, rec.c1_max),
             ] {
                 if child != REF_NONE {
                     let mut b = boxes.clone();
@@ -498,11 +664,14 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
-        assert!(bvh_records(&SceneBvh::build(&[], &[]).unwrap()).is_empty());
+        assert_eq!(
+            recs.texels().len(),
+            recs.records.len() * (record_texels(recs.per_record) + 1)
+        );
     }
 
     #[test]
-    fn every_record_holds_the_largest_triangle_left_below_it() {
+    fn every_record_holds_the_largest_triangles_left_below_it() {
         // Sizes that differ (a scrambled order of scales), scattered along a line.
         let tris: Vec<[Vec3; 3]> = (0..61)
             .map(|i| {
@@ -515,21 +684,31 @@ mod tests {
                 ]
             })
             .collect();
-        let (_, recs) = records_of(&tris);
-        let area = |t: &TriangleRecord| {
-            let (a, b, c) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
+        let (bvh, recs) = records_of(&tris, 2);
+        let area = |order: u32| {
+            let [a, b, c] = bvh.triangles[order as usize].vertices();
             (b - a).cross(c - a).length()
         };
-        // The largest area below each record, children after their parent (preorder).
-        fn below(recs: &[Record], r: u32, area: &dyn Fn(&TriangleRecord) -> f32) -> f32 {
-            let rec = &recs[r as usize];
-            let mut m = area(&rec.triangle);
-            for c in [rec.node.c0_ref, rec.node.c1_ref] {
+        // The largest area at and below each record, children after their parent
+        // (preorder); a record's slots hold the larger first.
+        fn below(recs: &BvhRecords, r: u32, area: &dyn Fn(u32) -> f32) -> f32 {
+            let areas: Vec<f32> = slots(recs, r as usize)
+                .iter()
+                .map(|&(_, o)| area(o))
+                .collect();
+            assert!(
+                areas.windows(2).all(|w| w[0] >= w[1]),
+                "record {r}: {areas:?}"
+            );
+            let smallest = areas.iter().copied().fold(f32::MAX, f32::min);
+            let mut m = areas[0];
+            let rec = &recs.records[r as usize];
+            for c in [rec.c0_ref, rec.c1_ref] {
                 if c != REF_NONE {
                     assert!(c > r, "record {r}: child {c} before its parent");
                     let child_max = below(recs, c, area);
                     assert!(
-                        area(&rec.triangle) >= child_max,
+                        smallest >= child_max,
                         "record {r}: a larger triangle sits below it"
                     );
                     m = m.max(child_max);
@@ -538,9 +717,21 @@ mod tests {
             m
         }
         let top = below(&recs, 0, &area);
-        assert_eq!(
-            top,
-            recs.iter().map(|r| area(&r.triangle)).fold(0.0, f32::max)
-        );
+        let all = (0..tris.len() as u32).map(area);
+        assert_eq!(top, all.fold(0.0, f32::max));
+    }
+
+    #[test]
+    fn two_triangles_a_record_only_where_the_estimate_says_they_save_time() {
+        use beatnote_transport::test_scenes;
+        let per_record = |scene: beatnote_scene::Scene| {
+            let g = &scene.geometry;
+            bvh_records(&SceneBvh::build(&g.triangles, &g.material_index).unwrap()).per_record
+        };
+        // Walls: few, large triangles that every ray meets near the root.
+        assert_eq!(per_record(test_scenes::cornell_box(8, 8, 1, 4)), 2);
+        // Meshes: as many steps either way, each dearer with two.
+        assert_eq!(per_record(test_scenes::blocks_plane(8, 8, 1, 2)), 1);
+        assert_eq!(per_record(test_scenes::blocks_plane(8, 8, 1, 10_000)), 1);
     }
 }

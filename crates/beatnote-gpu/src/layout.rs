@@ -239,11 +239,6 @@ mod tests {
         let sampling_test = shaders::SAMPLING_TEST.validate().unwrap();
         check!(&sampling_test, "SampleParams", SampleParams, [wo => "wo", count => "count", material => "material",
             seed => "seed"]);
-        use crate::geometry::{NodeRecord, TriangleRecord};
-        check!(&trace, "NodeRecord", NodeRecord, [c0_min => "c0_min", c0_ref => "c0_ref", c0_max => "c0_max",
-            c1_ref => "c1_ref", c1_min => "c1_min", c1_max => "c1_max"]);
-        check!(&trace, "TriangleRecord", TriangleRecord, [v0 => "v0", material => "material", v1 => "v1",
-            source_index => "source_index", v2 => "v2", order => "order", n => "n"]);
         use beatnote_transport::PixelHeader;
         for stage in [
             &trace,

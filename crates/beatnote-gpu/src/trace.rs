@@ -81,6 +81,7 @@ fn is_llvmpipe(ctx: &GpuContext) -> bool {
 pub fn trace_constants(
     setup: &TransportSetup,
     layout: RecordLayout,
+    per_record: usize,
     lanes: Lanes,
 ) -> Vec<(&'static str, f64)> {
     let has = |kind| setup.materials.iter().any(|m| m.kind == kind) as u32 as f64;
@@ -97,6 +98,7 @@ pub fn trace_constants(
         ("HAS_GGX", has(sampling::KIND_GGX)),
         ("HAS_MIRROR", has(sampling::KIND_MIRROR)),
         layout.constant(),
+        ("RECORD_TRIANGLES", per_record as f64),
         ("TABLES_IN_UNIFORM", tables_in_uniform(setup) as u32 as f64),
         ("PACKETS", (lanes != Lanes::Single) as u32 as f64),
     ]
@@ -110,7 +112,7 @@ impl TraceStage {
         tile: u32,
     ) -> Result<Self, GpuError> {
         let geometry = GeometryRecords::new(ctx, bvh)?;
-        let constants = trace_constants(setup, geometry.layout, ctx.lanes);
+        let constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
         let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).

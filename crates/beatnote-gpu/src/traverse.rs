@@ -4,7 +4,7 @@ use beatnote_bvh::SceneBvh;
 use glam::Vec3;
 
 pub use crate::geometry::RecordLayout;
-use crate::geometry::{Binding, GeometryRecords, bind_mixed, bvh_records};
+use crate::geometry::{Binding, GeometryRecords, bind_mixed, bvh_records, bvh_records_with};
 use crate::render::{dispatch, pipeline_with_constants, read_back, wait};
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
@@ -20,19 +20,25 @@ pub enum Tracing {
 }
 
 /// Closest hit of each ray: (t, source triangle index), None on a miss; the records in
-/// `layout`, or the one the renderer would pick when None.
+/// `layout` with `per_record` triangles each, or what the renderer would pick for None.
 pub fn closest_hits(
     ctx: &GpuContext,
     bvh: &SceneBvh,
     rays: &[(Vec3, Vec3)],
     layout: Option<RecordLayout>,
+    per_record: Option<usize>,
     tracing: Tracing,
 ) -> Result<Vec<Option<(f32, u32)>>, GpuError> {
-    let records = bvh_records(bvh);
-    let layout = layout.unwrap_or(RecordLayout::for_records(records.len()));
+    let records = match per_record {
+        Some(k) => bvh_records_with(bvh, k),
+        None => bvh_records(bvh),
+    };
+    let layout = layout.unwrap_or(RecordLayout::for_records(&records));
     let geometry = GeometryRecords::with_layout(ctx, &records, layout)?;
+    let [bvh_in_uniform, record_triangles] = geometry.constants();
     let constants = [
-        layout.constant(),
+        bvh_in_uniform,
+        record_triangles,
         ("PACKET_TEST", (tracing == Tracing::Packets) as u32 as f64),
     ];
     let p = pipeline_with_constants(ctx, &shaders::TRAVERSE_TEST, &constants)?;
