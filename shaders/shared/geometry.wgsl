@@ -281,7 +281,8 @@ fn trace_ray_packet(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, a
 // built). `packet` is a constant at every call site, so each caller compiles only its
 // own variant.
 //
-// Tie rule: of two hits at the same distance the lower key (TriangleRecord.order) wins.
+// Tie rule: of two hits at the same distance the lower key (the slot's key in the record:
+// the triangle's index in the CPU twin's order) wins.
 // With the culling margin this makes the answer independent of the visiting order, so a
 // packet (which visits in its own order) and a lone ray, and the CPU twin, pick the same
 // triangle.

@@ -102,6 +102,26 @@ impl BvhRecords {
         out
     }
 
+    /// The most entries the traversal stack holds: the records with two children on the
+    /// deepest path (the farther child is pushed only there).
+    pub fn stack_depth(&self) -> usize {
+        let mut deepest = 0;
+        let mut todo = vec![(0u32, 0usize)];
+        while let Some((r, depth)) = todo.pop() {
+            let Some(rec) = self.records.get(r as usize) else {
+                break;
+            };
+            let both = (rec.c0_ref != REF_NONE && rec.c1_ref != REF_NONE) as usize;
+            deepest = deepest.max(depth + both);
+            for c in [rec.c0_ref, rec.c1_ref] {
+                if c != REF_NONE {
+                    todo.push((c, depth + both));
+                }
+            }
+        }
+        deepest
+    }
+
     /// The traversal's expected cost for rays spread evenly over the scene (the surface
     /// area heuristic): the steps, Σ over records of the area of the box its parent
     /// tests over the root's, weighed by what a step costs.
@@ -479,6 +499,15 @@ impl GeometryRecords {
         records: &BvhRecords,
         layout: RecordLayout,
     ) -> Result<Self, GpuError> {
+        // The shader's stack clamps at its top entry: a deeper tree would lose nodes.
+        if records.stack_depth() > beatnote_bvh::GPU_STACK_SIZE {
+            return Err(GpuError::TooLarge(format!(
+                "the scene's BVH needs a traversal stack of {} entries and the shader has {}: \
+                 simplify or split its densest mesh",
+                records.stack_depth(),
+                beatnote_bvh::GPU_STACK_SIZE
+            )));
+        }
         let texels = records.texels();
         let mut uniform_bytes = vec![0u8; UNIFORM_TEXELS as usize * 16];
         let texture_texels = match layout {
@@ -667,6 +696,14 @@ mod tests {
         assert_eq!(
             recs.texels().len(),
             recs.records.len() * (record_texels(recs.per_record) + 1)
+        );
+        // Pushes happen at records with two children; a leaf's median split adds at most
+        // log2 of its size to the obvhs tree's depth.
+        let depth = recs.stack_depth();
+        assert!(
+            depth >= 1 && depth <= bvh.max_depth + 3,
+            "{depth} vs {}",
+            bvh.max_depth
         );
     }
 
