@@ -93,13 +93,18 @@ impl BvhRecords {
     /// uniform buffer holds.
     pub fn texels(&self) -> Vec<[u32; 4]> {
         let len = record_texels(self.per_record);
-        let mut out = Vec::with_capacity(self.records.len() * (len + 1));
+        let mut out = Vec::with_capacity(self.texel_count());
         for r in &self.records {
             let texels: &[[u32; 4]] = bytemuck::cast_slice(std::slice::from_ref(r));
             out.extend_from_slice(&texels[..len]);
         }
         out.extend_from_slice(&self.attributes);
         out
+    }
+
+    /// The length of [`Self::texels`].
+    pub fn texel_count(&self) -> usize {
+        self.records.len() * (record_texels(self.per_record) + 1)
     }
 
     /// The most entries the traversal stack holds: the records with two children on the
@@ -452,7 +457,7 @@ pub enum RecordLayout {
 impl RecordLayout {
     /// The uniform buffer when the records fit in it, else the texture.
     pub fn for_records(records: &BvhRecords) -> Self {
-        if records.texels().len() <= UNIFORM_TEXELS as usize {
+        if records.texel_count() <= UNIFORM_TEXELS as usize {
             Self::Uniform
         } else {
             Self::Texture
@@ -693,10 +698,11 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
-        assert_eq!(
-            recs.texels().len(),
-            recs.records.len() * (record_texels(recs.per_record) + 1)
-        );
+        // Records of record_texels(per_record) texels, then one attribute texel each.
+        let texels = recs.texels();
+        assert_eq!(texels.len(), recs.texel_count());
+        let attributes_at = recs.records.len() * record_texels(per_record);
+        assert_eq!(texels[attributes_at..], recs.attributes[..]);
         // Pushes happen at records with two children; a leaf's median split adds at most
         // log2 of its size to the obvhs tree's depth.
         let depth = recs.stack_depth();
