@@ -53,3 +53,48 @@ fn same_seed_same_bits_other_seed_other_paths() {
     let c = bits(&gpu_render(&ctx, &scene, RenderOptions::default()));
     assert!(a.0 != c.0, "another seed must draw other paths");
 }
+
+/// The shader splits a pass itself where an invocation's loop budget runs out (lavapipe
+/// silently ends the loops of a SIMD batch after 65535 iterations a dispatch; see
+/// beatnote_gpu::trace::iteration_budget). A render long enough to be split that way,
+/// packets and one ray a lane, must give the bits of one traced in short passes, which
+/// never reach the budget: a budget too large for the driver's limit cuts paths short.
+#[test]
+fn passes_split_by_the_loop_budget_change_nothing() {
+    let base = common::gpu();
+    let mut scene = every_path_box(8, 8, 2048, 4);
+    scene.integrator.rr_start_bounce = 3;
+    for ctx in [
+        base.with_lanes(base.lanes),
+        base.with_lanes(beatnote_gpu::shaders::Lanes::Single),
+    ] {
+        let long = gpu_render(&ctx, &scene, RenderOptions::default());
+        let trace = |r: &beatnote_gpu::RenderResult| {
+            r.stats
+                .stages
+                .iter()
+                .find(|s| s.name == "trace")
+                .unwrap()
+                .dispatches
+        };
+        assert!(
+            trace(&long) >= 2,
+            "{:?}: one dispatch traced every sample; the test needs the budget to split it",
+            ctx.lanes
+        );
+        let short = gpu_render(
+            &ctx,
+            &scene,
+            RenderOptions {
+                samples_per_pass: Some(16),
+                ..Default::default()
+            },
+        );
+        assert_eq!(trace(&short), 2048 / 16);
+        assert!(
+            bits(&long) == bits(&short),
+            "{:?}: passes split by the loop budget changed the output",
+            ctx.lanes
+        );
+    }
+}

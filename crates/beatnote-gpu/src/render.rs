@@ -495,7 +495,8 @@ fn decode_tables(ctx: &GpuContext, setup: &TransportSetup, sensor: &SensorModel)
     }
 }
 
-/// Pixels per tile: the largest multiple of the workgroup that fits the budget.
+/// Pixels per tile: a multiple of the workgroup that fits the budget, in as few tiles as
+/// the largest such would take, of about equal size.
 pub fn choose_tile_pixels(
     ctx: &GpuContext,
     total_pixels: u32,
@@ -515,8 +516,17 @@ pub fn choose_tile_pixels(
             ctx.max_binding_bytes() >> 20
         )));
     }
-    let fit = (fit / WORKGROUP as u64 * WORKGROUP as u64) as u32;
-    Ok(fit.min(total_pixels.div_ceil(WORKGROUP) * WORKGROUP))
+    Ok(even_tile_pixels(total_pixels, fit as u32))
+}
+
+/// Pixels per tile for `total_pixels` when at most `fit` fit: as many tiles as tiles of
+/// `fit` would take, of about equal size, in whole workgroups. A short last tile would
+/// leave most of the device's cores idle while it traces (lavapipe runs one workgroup
+/// per core thread at a time).
+fn even_tile_pixels(total_pixels: u32, fit: u32) -> u32 {
+    let fit = fit / WORKGROUP * WORKGROUP;
+    let tiles = total_pixels.div_ceil(fit).max(1);
+    total_pixels.div_ceil(tiles).div_ceil(WORKGROUP) * WORKGROUP
 }
 
 /// Renders `setup` over `bvh` and decodes every measurement of `sensor`, unwrapped
@@ -819,4 +829,39 @@ pub fn modulate_and_decode(
         return Err(GpuError::Validation(e.to_string()));
     }
     Ok((out, f))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiles_are_of_about_equal_size_and_never_more_than_fit() {
+        for total in [1u32, 63, 64, 65, 1000, 16384, 65536, 100_003] {
+            for fit in [64u32, 100, 1472, 1536, 6080, 1 << 20] {
+                let tile = even_tile_pixels(total, fit);
+                assert_eq!(tile % WORKGROUP, 0);
+                assert!(
+                    tile <= fit.max(WORKGROUP),
+                    "{total} px, fit {fit}: tile {tile}"
+                );
+                // No more tiles than the largest fitting tile would take.
+                let largest = fit / WORKGROUP * WORKGROUP;
+                assert_eq!(
+                    total.div_ceil(tile),
+                    total.div_ceil(largest),
+                    "{total} px, fit {fit}"
+                );
+                // The last tile is at least the others' size less a workgroup a tile.
+                let tiles = total.div_ceil(tile);
+                let last = total - (tiles - 1) * tile;
+                assert!(
+                    last + tiles * WORKGROUP > tile,
+                    "{total} px, fit {fit}: last {last} of {tile}"
+                );
+            }
+        }
+        // Scene (b) (8192 bins): 12 tiles of 1472 px left 192 px to the last; now 1408.
+        assert_eq!(even_tile_pixels(16384, 1472), 1408);
+    }
 }

@@ -66,10 +66,20 @@ pub(crate) struct TraceStage {
 
 /// Loop iterations an invocation may start new samples within. lavapipe (llvmpipe)
 /// silently ends the loops of a SIMD batch of 8 invocations after 65535 iterations per
-/// dispatch: with every invocation under 2 × 4096 the batch stays under 65535 whatever
-/// its lanes do. Other drivers have no such limit.
+/// dispatch, counted once per iteration of the batch. One ray per lane: the lanes'
+/// loops may all run apart, and with every invocation under 2 × 4096 the batch stays
+/// under 65535 whatever they do. Packets: every loop but the emitter search runs with
+/// all lanes in step (uniform control flow), so the batch counts what each lane
+/// counts, plus at most one iteration a path vertex where the lanes' binary searches
+/// differ in depth — under 2 × (2 × 12288) = 49152. (Measured: budgets of 60000 with one
+/// ray a lane and 100000 with packets change the bits of a long render; see
+/// tests/transport_invariance.rs.) Other drivers have no such limit.
 pub fn iteration_budget(ctx: &GpuContext) -> u32 {
-    if is_llvmpipe(ctx) { 4096 } else { 1 << 30 }
+    match (is_llvmpipe(ctx), ctx.lanes) {
+        (false, _) => 1 << 30,
+        (true, Lanes::Single) => 4096,
+        (true, _) => 12288,
+    }
 }
 
 fn is_llvmpipe(ctx: &GpuContext) -> bool {
