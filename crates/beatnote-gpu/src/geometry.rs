@@ -421,8 +421,16 @@ impl<'a> Hoister<'a> {
 /// instead of 12.7, −10 % trace time), not in meshes, whose rays need about as many steps
 /// either way (the blocks plane: +4 %; 100k triangles: +15 %).
 pub fn bvh_records(bvh: &SceneBvh) -> BvhRecords {
-    let one = bvh_records_with(bvh, 1);
-    let two = bvh_records_with(bvh, 2);
+    // Side by side: each is 0.3-0.45 s at 1M triangles, on this path before every render.
+    let (one, two) = std::thread::scope(|s| {
+        let two = s.spawn(|| bvh_records_with(bvh, 2));
+        let one = bvh_records_with(bvh, 1);
+        (
+            one,
+            two.join()
+                .expect("building the two-triangle records panicked"),
+        )
+    });
     if two.expected_cost() < one.expected_cost() {
         two
     } else {
