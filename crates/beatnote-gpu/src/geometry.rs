@@ -93,7 +93,9 @@ impl BvhRecords {
     /// uniform buffer holds.
     pub fn texels(&self) -> Vec<[u32; 4]> {
         let len = record_texels(self.per_record);
-        let mut out = Vec::with_capacity(self.texel_count());
+        // Room for the texture's padding to whole rows (GeometryRecords pads in place).
+        let mut out =
+            Vec::with_capacity(self.texel_count().next_multiple_of(TEXTURE_WIDTH as usize));
         for r in &self.records {
             let texels: &[[u32; 4]] = bytemuck::cast_slice(std::slice::from_ref(r));
             out.extend_from_slice(&texels[..len]);
@@ -503,13 +505,16 @@ impl GeometryRecords {
     /// The records in the layout that suits their count.
     pub fn new(ctx: &GpuContext, bvh: &SceneBvh) -> Result<Self, GpuError> {
         let records = bvh_records(bvh);
-        Self::with_layout(ctx, &records, RecordLayout::for_records(&records))
+        let layout = RecordLayout::for_records(&records);
+        Self::with_layout(ctx, records, layout)
     }
 
-    /// The records in `layout` (tests run both layouts on the same scene).
+    /// The records in `layout` (tests run both layouts on the same scene). Takes them so
+    /// that they are freed as soon as their texels exist: at 1M triangles each copy of the
+    /// geometry is about 120 MiB, and the upload holds two more (staging, texture).
     pub fn with_layout(
         ctx: &GpuContext,
-        records: &BvhRecords,
+        records: BvhRecords,
         layout: RecordLayout,
     ) -> Result<Self, GpuError> {
         // The shader's stack clamps at its top entry: a deeper tree would lose nodes.
@@ -521,23 +526,22 @@ impl GeometryRecords {
                 beatnote_bvh::GPU_STACK_SIZE
             )));
         }
-        let texels = records.texels();
+        let mut texels = records.texels();
+        let (record_count, per_record) = (records.records.len() as u32, records.per_record);
+        drop(records);
         let mut uniform_bytes = vec![0u8; UNIFORM_TEXELS as usize * 16];
-        let texture_texels = match layout {
-            RecordLayout::Uniform => {
-                let bytes: &[u8] = bytemuck::cast_slice(&texels);
-                if bytes.len() > uniform_bytes.len() {
-                    return Err(GpuError::TooLarge(format!(
-                        "{} BVH records ({} texels) do not fit the {UNIFORM_TEXELS}-texel uniform buffer",
-                        records.records.len(),
-                        texels.len()
-                    )));
-                }
-                uniform_bytes[..bytes.len()].copy_from_slice(bytes);
-                &[][..]
+        // In the uniform layout the texture is one row of zeros (a binding must exist).
+        if layout == RecordLayout::Uniform {
+            let bytes: &[u8] = bytemuck::cast_slice(&texels);
+            if bytes.len() > uniform_bytes.len() {
+                return Err(GpuError::TooLarge(format!(
+                    "{record_count} BVH records ({} texels) do not fit the {UNIFORM_TEXELS}-texel uniform buffer",
+                    texels.len()
+                )));
             }
-            RecordLayout::Texture => &texels[..],
-        };
+            uniform_bytes[..bytes.len()].copy_from_slice(bytes);
+            texels.clear();
+        }
         let uniform = wgpu::util::DeviceExt::create_buffer_init(
             &ctx.device,
             &wgpu::util::BufferInitDescriptor {
@@ -546,18 +550,17 @@ impl GeometryRecords {
                 usage: wgpu::BufferUsages::UNIFORM,
             },
         );
-        let bytes: &[u8] = bytemuck::cast_slice(texture_texels);
-        let row = TEXTURE_WIDTH as usize * 16;
-        let rows = bytes.len().div_ceil(row).max(1);
+        // The texture's texels, padded in place to whole rows.
+        let rows = texels.len().div_ceil(TEXTURE_WIDTH as usize).max(1);
         if rows as u32 > ctx.limits.max_texture_dimension_2d {
             return Err(GpuError::TooLarge(format!(
                 "the BVH ({} MiB) needs {rows} texture rows; the device allows {}",
-                bytes.len() >> 20,
+                (texels.len() * 16) >> 20,
                 ctx.limits.max_texture_dimension_2d
             )));
         }
-        let mut data = bytes.to_vec();
-        data.resize(rows * row, 0);
+        texels.resize(rows * TEXTURE_WIDTH as usize, [0; 4]);
+        let data: &[u8] = bytemuck::cast_slice(&texels);
         let tex = wgpu::util::DeviceExt::create_texture_with_data(
             &ctx.device,
             &ctx.queue,
@@ -576,15 +579,15 @@ impl GeometryRecords {
                 view_formats: &[],
             },
             wgpu::util::TextureDataOrder::LayerMajor,
-            &data,
+            data,
         );
         Ok(Self {
             view: tex.create_view(&Default::default()),
             bytes: data.len() as u64 + uniform.size(),
             uniform,
             layout,
-            records: records.records.len() as u32,
-            per_record: records.per_record,
+            records: record_count,
+            per_record,
         })
     }
 }

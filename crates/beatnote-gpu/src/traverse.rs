@@ -34,7 +34,7 @@ pub fn closest_hits(
         None => bvh_records(bvh),
     };
     let layout = layout.unwrap_or(RecordLayout::for_records(&records));
-    let geometry = GeometryRecords::with_layout(ctx, &records, layout)?;
+    let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
     let [bvh_in_uniform, record_triangles] = geometry.constants();
     let constants = [
         bvh_in_uniform,
