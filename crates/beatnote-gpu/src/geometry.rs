@@ -133,18 +133,14 @@ impl BvhRecords {
     /// area heuristic): the steps, Σ over records of the area of the box its parent
     /// tests over the root's, weighed by what a step costs.
     pub fn expected_cost(&self) -> f64 {
-        let area = |lo: [f32; 3], hi: [f32; 3]| {
-            let d = [0, 1, 2].map(|k| (hi[k] - lo[k]).max(0.0) as f64);
-            d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
-        };
+        let bounds = |lo: [f32; 3], hi: [f32; 3]| Aabb::new(lo.into(), hi.into());
         let Some(root) = self.records.first() else {
             return 0.0;
         };
-        let root_area = area(
-            [0, 1, 2].map(|k| root.c0_min[k].min(root.c1_min[k])),
-            [0, 1, 2].map(|k| root.c0_max[k].max(root.c1_max[k])),
-        )
-        .max(f64::MIN_POSITIVE);
+        let root_area = (bounds(root.c0_min, root.c0_max)
+            .union(&bounds(root.c1_min, root.c1_max))
+            .half_area() as f64)
+            .max(f64::MIN_POSITIVE);
         let mut steps = 1.0;
         for r in &self.records {
             for (child, lo, hi) in [
@@ -152,7 +148,7 @@ impl BvhRecords {
                 (r.c1_ref, r.c1_min, r.c1_max),
             ] {
                 if child != REF_NONE {
-                    steps += (area(lo, hi) / root_area).min(1.0);
+                    steps += (bounds(lo, hi).half_area() as f64 / root_area).min(1.0);
                 }
             }
         }
@@ -162,16 +158,6 @@ impl BvhRecords {
             } else {
                 1.0
             }
-    }
-
-    /// The triangle in slot k of record r: (order key, source index), None when empty.
-    pub fn slot(&self, r: usize, k: usize) -> Option<(u32, u32)> {
-        let rec = &self.records[r];
-        if rec.triangles[k] == RecordTriangle::default() {
-            return None;
-        }
-        let order = [rec.order0, rec.order1][k];
-        Some((order, self.attributes[r][2 * k + 1]))
     }
 }
 
@@ -473,11 +459,18 @@ impl RecordLayout {
             Self::Texture
         }
     }
+}
 
-    /// The override constant of the stages that traverse the BVH.
-    pub fn constant(self) -> (&'static str, f64) {
-        ("BVH_IN_UNIFORM", (self == Self::Uniform) as u32 as f64)
-    }
+/// The override constants of a stage that traverses records in `layout` of `per_record`
+/// triangles each (geometry.wgsl's `BVH_IN_UNIFORM` and `RECORD_TRIANGLES`).
+pub fn record_constants(layout: RecordLayout, per_record: usize) -> [(&'static str, f64); 2] {
+    [
+        (
+            "BVH_IN_UNIFORM",
+            (layout == RecordLayout::Uniform) as u32 as f64,
+        ),
+        ("RECORD_TRIANGLES", per_record as f64),
+    ]
 }
 
 /// The BVH records on the device: the texture and the uniform buffer are both bound
@@ -496,10 +489,7 @@ pub(crate) struct GeometryRecords {
 impl GeometryRecords {
     /// The override constants of the stages that traverse these records.
     pub fn constants(&self) -> [(&'static str, f64); 2] {
-        [
-            self.layout.constant(),
-            ("RECORD_TRIANGLES", self.per_record as f64),
-        ]
+        record_constants(self.layout, self.per_record)
     }
 
     /// The records in the layout that suits their count.
@@ -518,11 +508,11 @@ impl GeometryRecords {
         layout: RecordLayout,
     ) -> Result<Self, GpuError> {
         // The shader's stack clamps at its top entry: a deeper tree would lose nodes.
-        if records.stack_depth() > beatnote_bvh::GPU_STACK_SIZE {
+        let depth = records.stack_depth();
+        if depth > beatnote_bvh::GPU_STACK_SIZE {
             return Err(GpuError::TooLarge(format!(
-                "the scene's BVH needs a traversal stack of {} entries and the shader has {}: \
+                "the scene's BVH needs a traversal stack of {depth} entries and the shader has {}: \
                  simplify or split its densest mesh",
-                records.stack_depth(),
                 beatnote_bvh::GPU_STACK_SIZE
             )));
         }
@@ -632,10 +622,20 @@ mod tests {
         (bvh, recs)
     }
 
+    /// The triangle in slot k of record r: (order key, source index), None when empty.
+    fn slot(recs: &BvhRecords, r: usize, k: usize) -> Option<(u32, u32)> {
+        let rec = &recs.records[r];
+        if rec.triangles[k] == RecordTriangle::default() {
+            return None;
+        }
+        let order = [rec.order0, rec.order1][k];
+        Some((order, recs.attributes[r][2 * k + 1]))
+    }
+
     /// The filled slots of record r: (slot, triangle index in the CPU twin's order).
     fn slots(recs: &BvhRecords, r: usize) -> Vec<(usize, u32)> {
         (0..recs.per_record)
-            .filter_map(|k| recs.slot(r, k).map(|(order, _)| (k, order)))
+            .filter_map(|k| slot(recs, r, k).map(|(order, _)| (k, order)))
             .collect()
     }
 
@@ -683,7 +683,7 @@ mod tests {
             );
             for &(k, order) in &filled {
                 let src = &bvh.triangles[order as usize];
-                let (_, source) = recs.slot(r as usize, k).unwrap();
+                let (_, source) = slot(&recs, r as usize, k).unwrap();
                 assert_eq!(source, src.source_index);
                 assert_eq!(recs.attributes[r as usize][2 * k], src.material);
                 seen[source as usize] += 1;

@@ -7,7 +7,7 @@ use std::time::Instant;
 use beatnote_bvh::SceneBvh;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
-use crate::geometry::{Binding, GeometryRecords, RecordLayout, bind_mixed};
+use crate::geometry::{Binding, GeometryRecords, RecordLayout, bind_mixed, record_constants};
 use crate::layout::TraceParams;
 use crate::render::uniform;
 use crate::render::{
@@ -95,6 +95,7 @@ pub fn trace_constants(
     lanes: Lanes,
 ) -> Vec<(&'static str, f64)> {
     let has = |kind| setup.materials.iter().any(|m| m.kind == kind) as u32 as f64;
+    let [bvh_in_uniform, record_triangles] = record_constants(layout, per_record);
     vec![
         ("MAX_BOUNCES", setup.max_bounces as f64),
         ("HAS_EMITTERS", setup.has_emitters() as u32 as f64),
@@ -107,8 +108,8 @@ pub fn trace_constants(
         ),
         ("HAS_GGX", has(sampling::KIND_GGX)),
         ("HAS_MIRROR", has(sampling::KIND_MIRROR)),
-        layout.constant(),
-        ("RECORD_TRIANGLES", per_record as f64),
+        bvh_in_uniform,
+        record_triangles,
         ("TABLES_IN_UNIFORM", tables_in_uniform(setup) as u32 as f64),
         ("PACKETS", (lanes != Lanes::Single) as u32 as f64),
     ]
