@@ -16,8 +16,9 @@
 // sums live in `states` between dispatches, so the output does not depend on how
 // samples are batched or where a dispatch stops.
 // CPU twin: crates/beatnote-transport/src/reference.rs.
-// Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl and
-// shared/lanes.wgsl (or lanes_single.wgsl), which holds the entry point.
+// Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl; appended:
+// the scene's baked triangles (or shared/baked_none.wgsl) and shared/lanes.wgsl (or
+// lanes_single.wgsl), which holds the entry point.
 
 // Effects are opt-in (SPEC §8): these specialise the pipeline, so a direct-light render
 // of a scene without emitters or lens runs none of that code.
@@ -262,11 +263,16 @@ struct SurfaceHit {
 }
 
 // With packets every lane calls it (uniform control flow), and a lane with `traced`
-// false traces nothing.
-fn closest_surface(origin: vec3<f32>, dir: vec3<f32>, traced: bool) -> SurfaceHit {
+// false traces nothing. `baked`: the path's rays test the baked triangles (when BAKED);
+// the pixel-centre ray, traced once per pixel, takes the BVH (each call site compiles
+// its own copy of every baked triangle).
+fn closest_surface(origin: vec3<f32>, dir: vec3<f32>, traced: bool, baked: bool) -> SurfaceHit {
     var out: SurfaceHit;
     var h: Hit;
-    if PACKETS {
+    if BAKED && baked {
+        h = traverse_baked(origin, dir, 0.0, 3.0e38);
+        h.triangle = select(NO_HIT, h.triangle, traced);
+    } else if PACKETS {
         h = trace_ray_packet(origin, dir, 0.0, 3.0e38, false, traced);
     } else {
         h = traverse(origin, dir, 0.0, 3.0e38, false, false, traced);
@@ -296,6 +302,9 @@ fn surface_offset(p: vec3<f32>) -> f32 {
 fn occluded(origin: vec3<f32>, dir: vec3<f32>, t_max: f32, wanted: bool) -> bool {
     if wanted {
         st.rays += 1u;
+    }
+    if BAKED {
+        return wanted && traverse_baked(origin, dir, 0.0, t_max).triangle != NO_HIT;
     }
     if PACKETS {
         return trace_ray_packet(origin, dir, 0.0, t_max, true, wanted).triangle != NO_HIT;
@@ -380,7 +389,7 @@ fn init_pixel(pixel: u32) {
     st = TraceState(vec2<u32>(NO_BIN), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), 0.0, 0.0, 1u, 0u);
     loop_iterations += 1u;
     let centre_dir = pixel_ray_dir(pixel_xy(pixel), vec2<f32>(0.5));
-    let centre = closest_surface(params.cam_pos, centre_dir, true);
+    let centre = closest_surface(params.cam_pos, centre_dir, true, false);
     if centre.hit {
         hdr.truth_depth_m = centre.t_m * dot(centre_dir, params.cam_fwd);
     }
@@ -526,7 +535,7 @@ fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>, g
     if !ghost {
         st.rays += 1u;
     }
-    let hit = closest_surface(ray.origin, ray.dir, true);
+    let hit = closest_surface(ray.origin, ray.dir, true, true);
     let t0 = hit.t_m + ray.path_offset_m;
     next_event(pixel, s, 0u, make_vertex(hit, ray.dir), hit.hit && !ghost, t0, 0.0, 1.0 / f32(params.spp));
 }
@@ -567,7 +576,7 @@ fn path_step(pixel: u32, has_path: bool) {
         path.v = v + 1u;
         st.rays += 1u;
     }
-    let hit = closest_surface(path.origin, path.dir, has_path);
+    let hit = closest_surface(path.origin, path.dir, has_path, true);
     var live = has_path && hit.hit;
     if !live {
         path.alive = false;

@@ -1,5 +1,6 @@
 // Test stage: closest hit of a list of rays (checks BVH traversal against obvhs).
-// Prepended: shared/geometry.wgsl; appended: shared/lanes.wgsl or lanes_single.wgsl.
+// Prepended: shared/geometry.wgsl; appended: the baked triangles (or
+// shared/baked_none.wgsl), then shared/lanes.wgsl or lanes_single.wgsl.
 
 struct TestRay {
     origin: vec3<f32>,
@@ -33,7 +34,9 @@ fn stage_main(gid: vec3<u32>) {
     let i = min(gid.x, n - 1u);
     let r = rays[i];
     var h: Hit;
-    if PACKET_TEST {
+    if BAKED {
+        h = traverse_baked(r.origin, r.dir, 0.0, r.t_max);
+    } else if PACKET_TEST {
         h = trace_ray_packet(r.origin, r.dir, 0.0, r.t_max, false, !ghost);
     } else {
         h = trace_ray(r.origin, r.dir, 0.0, r.t_max, false);

@@ -43,6 +43,15 @@ fn gpu_traversal_matches_obvhs_from_the_uniform_buffer() {
     }
 }
 
+/// Every triangle baked into the shader (what path tracing in small enclosures runs)
+/// finds obvhs's hits too, in either slot numbering.
+#[test]
+fn baked_traversal_matches_obvhs() {
+    for per_record in [1, 2] {
+        traversal_matches_obvhs(8, None, per_record, Tracing::Baked);
+    }
+}
+
 #[test]
 fn a_bvh_too_large_for_the_uniform_buffer_is_refused_or_placed_in_the_texture() {
     let ctx = common::gpu();
@@ -212,7 +221,7 @@ fn rays_running_along_a_box_face_hit_the_edge_ahead() {
         );
     }
     for layout in [RecordLayout::Texture, RecordLayout::Uniform] {
-        for tracing in [Tracing::PerRay, Tracing::Packets] {
+        for tracing in [Tracing::PerRay, Tracing::Packets, Tracing::Baked] {
             for per_record in [1, 2] {
                 let hits = beatnote_gpu::traverse::closest_hits(
                     &ctx,

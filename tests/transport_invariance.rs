@@ -1,11 +1,12 @@
 //! Counter-based randomness keyed by (seed, pixel, sample, bounce): a global-illumination
 //! render does not change a bit with the tile size, the samples per pass or where the
 //! device splits a pass; the same seed gives the same histograms, another seed others.
+//! Nor with how rays find their hits: the BVH or every triangle baked into the shader.
 
 mod common;
 mod transport_common;
 
-use beatnote_gpu::RenderOptions;
+use beatnote_gpu::{RenderOptions, Traversal};
 use beatnote_scene::Scene;
 use transport_common::*;
 
@@ -68,33 +69,89 @@ fn passes_split_by_the_loop_budget_change_nothing() {
         base.with_lanes(base.lanes),
         base.with_lanes(beatnote_gpu::shaders::Lanes::Single),
     ] {
-        let long = gpu_render(&ctx, &scene, RenderOptions::default());
-        let trace = |r: &beatnote_gpu::RenderResult| {
-            r.stats
-                .stages
-                .iter()
-                .find(|s| s.name == "trace")
-                .unwrap()
-                .dispatches
-        };
-        assert!(
-            trace(&long) >= 2,
-            "{:?}: one dispatch traced every sample; the test needs the budget to split it",
-            ctx.lanes
+        // The BVH's loops count most; baked triangles count only the path's steps.
+        for traversal in [Traversal::Bvh, Traversal::Auto] {
+            let long = gpu_render(
+                &ctx,
+                &scene,
+                RenderOptions {
+                    traversal,
+                    ..Default::default()
+                },
+            );
+            let trace = |r: &beatnote_gpu::RenderResult| {
+                r.stats
+                    .stages
+                    .iter()
+                    .find(|s| s.name == "trace")
+                    .unwrap()
+                    .dispatches
+            };
+            assert!(
+                trace(&long) >= 2,
+                "{:?} {traversal:?}: one dispatch traced every sample; the test needs the budget to split it",
+                ctx.lanes
+            );
+            let short = gpu_render(
+                &ctx,
+                &scene,
+                RenderOptions {
+                    samples_per_pass: Some(16),
+                    traversal,
+                    ..Default::default()
+                },
+            );
+            assert_eq!(trace(&short), 2048 / 16);
+            assert!(
+                bits(&long) == bits(&short),
+                "{:?} {traversal:?}: passes split by the loop budget changed the output",
+                ctx.lanes
+            );
+        }
+    }
+}
+
+/// Path tracing in a small enclosure tests every triangle, baked into the shader
+/// (Traversal::Auto); the BVH gives the same bits, with one ray a lane as with packets.
+/// Direct light (coherent camera rays) and a scene whose BVH culls well keep the BVH.
+#[test]
+fn baked_triangles_and_the_bvh_give_the_same_bits() {
+    let base = common::gpu();
+    let scene = gi_scene();
+    for ctx in [
+        base.with_lanes(base.lanes),
+        base.with_lanes(beatnote_gpu::shaders::Lanes::Single),
+    ] {
+        let baked = gpu_render(&ctx, &scene, RenderOptions::default());
+        assert_eq!(
+            baked.stats.baked_triangles as usize,
+            scene.geometry.triangles.len(),
+            "the Cornell box with an area light bakes"
         );
-        let short = gpu_render(
+        let bvh = gpu_render(
             &ctx,
             &scene,
             RenderOptions {
-                samples_per_pass: Some(16),
+                traversal: Traversal::Bvh,
                 ..Default::default()
             },
         );
-        assert_eq!(trace(&short), 2048 / 16);
+        assert_eq!(bvh.stats.baked_triangles, 0);
+        assert_eq!(baked.stats.rays, bvh.stats.rays);
         assert!(
-            bits(&long) == bits(&short),
-            "{:?}: passes split by the loop budget changed the output",
+            bits(&baked) == bits(&bvh),
+            "{:?}: baked triangles and the BVH gave different bits",
             ctx.lanes
         );
+    }
+    let direct = beatnote_transport::test_scenes::cornell_box(8, 8, 1, 1);
+    let open = {
+        let mut s = beatnote_transport::test_scenes::blocks_plane(8, 8, 1, 2);
+        s.integrator.max_bounces = 4;
+        s
+    };
+    for (what, s) in [("direct light", direct), ("the blocks plane", open)] {
+        let out = gpu_render(&base, &s, RenderOptions::default());
+        assert_eq!(out.stats.baked_triangles, 0, "{what} keeps the BVH");
     }
 }

@@ -53,7 +53,7 @@ fn tie_rays(n: usize) -> Vec<(Vec3, Vec3)> {
 }
 
 #[test]
-fn packets_give_the_per_ray_answer_bit_for_bit_and_so_does_the_cpu_twin() {
+fn packets_and_baked_triangles_give_the_per_ray_answer_bit_for_bit_and_so_does_the_cpu_twin() {
     let ctx = common::gpu();
     assert!(
         matches!(ctx.lanes, Lanes::Subgroup { .. }),
@@ -72,6 +72,8 @@ fn packets_give_the_per_ray_answer_bit_for_bit_and_so_does_the_cpu_twin() {
         let per = Some(per_record);
         let per_ray = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::PerRay).unwrap();
         let packets = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::Packets).unwrap();
+        // Every triangle baked in, tested in record order: the same tie rule decides.
+        let baked = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::Baked).unwrap();
         let bits = |h: &Option<(f32, u32)>| h.map(|(t, id)| (t.to_bits(), id));
         let mut ties = 0;
         for (k, (o, d)) in rays.iter().enumerate() {
@@ -81,6 +83,13 @@ fn packets_give_the_per_ray_answer_bit_for_bit_and_so_does_the_cpu_twin() {
                 "{layout:?} ray {k}: per ray {:?}, packets {:?}",
                 per_ray[k],
                 packets[k]
+            );
+            assert_eq!(
+                bits(&per_ray[k]),
+                bits(&baked[k]),
+                "{layout:?} ray {k}: per ray {:?}, baked {:?}",
+                per_ray[k],
+                baked[k]
             );
             let cpu = bvh.closest_hit(*o, *d, 0.0, 3.0e38).map(|h| {
                 (

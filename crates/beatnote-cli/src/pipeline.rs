@@ -443,6 +443,12 @@ impl RenderReport {
             );
         }
         t += &row("write", "-", self.write_seconds, dash(), dash());
+        t += &match self.result.stats.baked_triangles {
+            0 => "  rays traverse the BVH\n".to_string(),
+            n => format!(
+                "  rays test all {n} triangles, baked into the trace shader (small enclosure)\n"
+            ),
+        };
         t
     }
 

@@ -10,7 +10,10 @@
 //! ```
 //!
 //! `--only` takes a comma-separated list; `--repeat N` times each case N times and keeps
-//! the fastest (the others' load on a shared machine only ever slows a run down).
+//! the fastest (the others' load on a shared machine only ever slows a run down);
+//! `--bvh` traces every case through the BVH (`Traversal::Bvh`) instead of letting small
+//! path-traced scenes bake their triangles into the shader. Each line says which ran
+//! ("bvh" or "baked").
 //!
 //! After each scaling sweep (triangles 1k → 1M, pixels, spp, bins) the exponent k of the
 //! least-squares power law `time ∝ x^k` ([`beatnote_gpu::scaling::PowerLaw`]) is printed
@@ -29,7 +32,7 @@ use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::scaling::PowerLaw;
-use beatnote_gpu::{GpuContext, RenderOptions, render};
+use beatnote_gpu::{GpuContext, RenderOptions, Traversal, render};
 use beatnote_scene::Scene;
 use beatnote_transport::{TransportSetup, test_scenes};
 
@@ -76,7 +79,7 @@ struct Measured {
     cpu_s: f64,
 }
 
-fn run(ctx: &GpuContext, case: &Case, repeat: usize) -> Measured {
+fn run(ctx: &GpuContext, case: &Case, repeat: usize, traversal: Traversal) -> Measured {
     let scene = &case.scene;
     reset_peak();
     let t = Instant::now();
@@ -91,7 +94,10 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize) -> Measured {
             setup,
             &bvh,
             &sensor,
-            &RenderOptions::default(),
+            &RenderOptions {
+                traversal,
+                ..Default::default()
+            },
             &mut |_| {},
         )
         .expect(what)
@@ -135,7 +141,7 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize) -> Measured {
         })
         .collect();
     println!(
-        "{:<28} {:>4}x{:<4} {:>5} spp {:>2} bnc {:>5} bins {:>8} tris | trace {:>7.3}s {:>9.3e} paths/s {:>9.3e} rays/s | \
+        "{:<28} {:>4}x{:<4} {:>5} spp {:>2} bnc {:>5} bins {:>8} tris {:>5} | trace {:>7.3}s {:>9.3e} paths/s {:>9.3e} rays/s | \
          total {:>7.3}s {:>9.3e} paths/s, {:.2} CPU-s = {:.3e} paths per CPU-s | load {} | peak RSS {:>7.1} MiB, trace buffers {:>7.1} MiB, {} tile(s) of {} px | bvh {:.3}s, {}",
         case.name,
         setup.camera.width,
@@ -144,6 +150,11 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize) -> Measured {
         setup.max_bounces,
         setup.bins,
         scene.geometry.triangles.len(),
+        if st.baked_triangles > 0 {
+            "baked"
+        } else {
+            "bvh"
+        },
         trace_s,
         st.paths as f64 / trace_s,
         st.rays as f64 / trace_s,
@@ -291,6 +302,11 @@ fn with(mut scene: Scene, bins: u32) -> Scene {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let quick = args.iter().any(|a| a == "--quick");
+    let traversal = if args.iter().any(|a| a == "--bvh") {
+        Traversal::Bvh
+    } else {
+        Traversal::Auto
+    };
     let only = args
         .iter()
         .position(|a| a == "--only")
@@ -377,7 +393,7 @@ fn main() {
         let runs: Vec<Measured> = cases
             .iter()
             .filter(|(g, _)| *g == group)
-            .map(|(_, case)| run(&ctx, case, repeat))
+            .map(|(_, case)| run(&ctx, case, repeat, traversal))
             .collect();
         if let Some(sweep) = SWEEPS.iter().find(|s| s.group == group) {
             let row = scaling_row(sweep, &runs);

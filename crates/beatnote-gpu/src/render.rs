@@ -43,6 +43,20 @@ pub struct RenderOptions {
     /// Receives every tile's histograms and steady values as soon as the tile is done
     /// (`--save-transient` streams them to disk: memory stays bounded).
     pub transient_sink: Option<TransientSink>,
+    /// How rays find their hits (the BVH, or every triangle baked into the shader).
+    pub traversal: Traversal,
+}
+
+/// How the tracer finds a ray's closest hit and its shadow rays' blockers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Traversal {
+    /// Path tracing in a scene where it pays ([`crate::geometry::BvhRecords::bake_pays`]:
+    /// small enclosures) tests every triangle, baked into the shader; otherwise the BVH.
+    /// Direct-light renders always use the BVH: their packets of camera rays are coherent.
+    #[default]
+    Auto,
+    /// The BVH, always (tests compare the two: the same bits).
+    Bvh,
 }
 
 /// The sink's function: a tile's [`Transient`] (`first_pixel` = the tile's first
@@ -99,6 +113,8 @@ pub struct RenderStats {
     pub trace_device_bytes: u64,
     /// Bytes of histogram storage on the device.
     pub histogram_bytes: u64,
+    /// Triangles baked into the trace shader ([`Traversal::Auto`]); 0: the BVH.
+    pub baked_triangles: u32,
     /// Sample–light pairs that fell past the last bin.
     pub overflow_samples: u64,
     pub seconds: f64,
@@ -254,13 +270,26 @@ pub(crate) fn pipeline_with_constants(
     stage: &shaders::StageSource,
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
+    pipeline_with_baked(ctx, stage, None, constants)
+}
+
+/// The same, with `baked` triangles (the generated `traverse_baked`,
+/// [`crate::geometry::baked_traversal_wgsl`]) in a stage that traverses.
+pub(crate) fn pipeline_with_baked(
+    ctx: &GpuContext,
+    stage: &shaders::StageSource,
+    baked: Option<&str>,
+    constants: &[(&str, f64)],
+) -> Result<wgpu::ComputePipeline, GpuError> {
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
-    stage.validate_for(ctx.lanes).map_err(GpuError::Shader)?;
+    stage
+        .validate_with(ctx.lanes, baked)
+        .map_err(GpuError::Shader)?;
     let module = ctx
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(stage.name),
-            source: wgpu::ShaderSource::Wgsl(stage.source_for(ctx.lanes).into()),
+            source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked).into()),
         });
     let mut constants = constants.to_vec();
     if stage.uses_lanes {
@@ -566,8 +595,9 @@ pub fn render(
     };
 
     let upload = Instant::now();
-    let mut trace = TraceStage::new(ctx, setup, bvh, tile)?;
+    let mut trace = TraceStage::new(ctx, setup, bvh, tile, options.traversal)?;
     stats.trace_device_bytes = trace.bytes;
+    stats.baked_triangles = trace.baked_triangles;
     let histogram = trace.histogram.clone();
     let headers = trace.headers.clone();
     let frames = scratch(

@@ -7,11 +7,14 @@ use std::time::Instant;
 use beatnote_bvh::SceneBvh;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
-use crate::geometry::{Binding, GeometryRecords, RecordLayout, bind_mixed, record_constants};
+use crate::geometry::{
+    Binding, GeometryRecords, RecordLayout, baked_traversal_wgsl, bind_mixed, bvh_records,
+    record_constants,
+};
 use crate::layout::TraceParams;
 use crate::render::uniform;
 use crate::render::{
-    RenderStats, buffer_bytes, pipeline_with_constants, read_back, scratch, storage,
+    RenderStats, Traversal, buffer_bytes, pipeline_with_baked, read_back, scratch, storage,
 };
 use crate::shaders::Lanes;
 use crate::timing::PassTimer;
@@ -61,6 +64,8 @@ pub(crate) struct TraceStage {
     status: wgpu::Buffer,
     /// Bytes of every buffer this stage allocated.
     pub bytes: u64,
+    /// Triangles baked into the shader (0: the BVH).
+    pub baked_triangles: u32,
     spp: u32,
 }
 
@@ -121,10 +126,27 @@ impl TraceStage {
         setup: &TransportSetup,
         bvh: &SceneBvh,
         tile: u32,
+        traversal: Traversal,
     ) -> Result<Self, GpuError> {
-        let geometry = GeometryRecords::new(ctx, bvh)?;
-        let constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
-        let pipeline = pipeline_with_constants(ctx, &shaders::TRACE, &constants)?;
+        let records = bvh_records(bvh);
+        let path_tracing = setup.max_bounces > 1 || setup.has_emitters();
+        let baked =
+            (traversal == Traversal::Auto && path_tracing && records.bake_pays()).then(|| {
+                (
+                    baked_traversal_wgsl(&records),
+                    records.triangle_count() as u32,
+                )
+            });
+        let layout = RecordLayout::for_records(&records);
+        let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
+        let mut constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
+        constants.push(("BAKED", baked.is_some() as u32 as f64));
+        let pipeline = pipeline_with_baked(
+            ctx,
+            &shaders::TRACE,
+            baked.as_ref().map(|(text, _)| text.as_str()),
+            &constants,
+        )?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
         crate::context::release_freed_heap();
@@ -214,6 +236,7 @@ impl TraceStage {
             states,
             status,
             bytes,
+            baked_triangles: baked.map_or(0, |(_, n)| n),
             spp: setup.spp,
         })
     }

@@ -4,8 +4,10 @@ use beatnote_bvh::SceneBvh;
 use glam::Vec3;
 
 pub use crate::geometry::RecordLayout;
-use crate::geometry::{Binding, GeometryRecords, bind_mixed, bvh_records, bvh_records_with};
-use crate::render::{dispatch, pipeline_with_constants, read_back, wait};
+use crate::geometry::{
+    Binding, GeometryRecords, baked_traversal_wgsl, bind_mixed, bvh_records, bvh_records_with,
+};
+use crate::render::{dispatch, pipeline_with_baked, read_back, wait};
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
 
@@ -17,6 +19,9 @@ pub enum Tracing {
     /// Packets of neighbouring rays (`trace_ray_packet`, as direct-light renders do;
     /// one-lane packets where the device has no subgroups).
     Packets,
+    /// Every triangle baked into the shader (`traverse_baked`, as path tracing in small
+    /// enclosures does), whatever its size.
+    Baked,
 }
 
 /// Closest hit of each ray: (t, source triangle index), None on a miss; the records in
@@ -34,14 +39,16 @@ pub fn closest_hits(
         None => bvh_records(bvh),
     };
     let layout = layout.unwrap_or(RecordLayout::for_records(&records));
+    let baked = (tracing == Tracing::Baked).then(|| baked_traversal_wgsl(&records));
     let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
     let [bvh_in_uniform, record_triangles] = geometry.constants();
     let constants = [
         bvh_in_uniform,
         record_triangles,
         ("PACKET_TEST", (tracing == Tracing::Packets) as u32 as f64),
+        ("BAKED", baked.is_some() as u32 as f64),
     ];
-    let p = pipeline_with_constants(ctx, &shaders::TRAVERSE_TEST, &constants)?;
+    let p = pipeline_with_baked(ctx, &shaders::TRAVERSE_TEST, baked.as_deref(), &constants)?;
     let init = |label, bytes: &[u8], usage| {
         ctx.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
