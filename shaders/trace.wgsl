@@ -304,7 +304,7 @@ fn occluded(origin: vec3<f32>, dir: vec3<f32>, t_max: f32, wanted: bool) -> bool
         st.rays += 1u;
     }
     if BAKED {
-        return wanted && traverse_baked(origin, dir, 0.0, t_max).triangle != NO_HIT;
+        return wanted && occluded_baked(origin, dir, 0.0, t_max);
     }
     if PACKETS {
         return trace_ray_packet(origin, dir, 0.0, t_max, true, wanted).triangle != NO_HIT;

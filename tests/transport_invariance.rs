@@ -150,8 +150,27 @@ fn baked_triangles_and_the_bvh_give_the_same_bits() {
         s.integrator.max_bounces = 4;
         s
     };
-    for (what, s) in [("direct light", direct), ("the blocks plane", open)] {
+    for (what, s) in [("direct light", direct), ("the blocks plane", open.clone())] {
         let out = gpu_render(&base, &s, RenderOptions::default());
         assert_eq!(out.stats.baked_triangles, 0, "{what} keeps the BVH");
     }
+    // Forcing it past the limit is an error that says what to do.
+    let (setup, bvh) = prepare(&open);
+    let err = beatnote_gpu::render(
+        &base,
+        &setup,
+        &bvh,
+        &open.sensor.model().unwrap(),
+        &RenderOptions {
+            traversal: Traversal::Baked,
+            ..Default::default()
+        },
+        &mut |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("98 triangles") && err.contains("Traversal::Auto"),
+        "{err}"
+    );
 }

@@ -3,3 +3,7 @@
 fn traverse_baked(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32) -> Hit {
     return Hit(t_max, 0.0, 0.0, NO_HIT);
 }
+
+fn occluded_baked(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32) -> bool {
+    return false;
+}

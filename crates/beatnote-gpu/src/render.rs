@@ -57,6 +57,9 @@ pub enum Traversal {
     Auto,
     /// The BVH, always (tests compare the two: the same bits).
     Bvh,
+    /// Every triangle baked into the shader, whatever the estimate says (direct light
+    /// too; to measure the choice): an error past [`crate::geometry::BAKE_MAX_TRIANGLES`].
+    Baked,
 }
 
 /// The sink's function: a tile's [`Transient`] (`first_pixel` = the tile's first

@@ -8,8 +8,8 @@ use beatnote_bvh::SceneBvh;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
 use crate::geometry::{
-    Binding, GeometryRecords, RecordLayout, baked_traversal_wgsl, bind_mixed, bvh_records,
-    record_constants,
+    BAKE_MAX_TRIANGLES, Binding, GeometryRecords, RecordLayout, baked_traversal_wgsl, bind_mixed,
+    bvh_records, record_constants,
 };
 use crate::layout::TraceParams;
 use crate::render::uniform;
@@ -130,13 +130,19 @@ impl TraceStage {
     ) -> Result<Self, GpuError> {
         let records = bvh_records(bvh);
         let path_tracing = setup.max_bounces > 1 || setup.has_emitters();
-        let baked =
-            (traversal == Traversal::Auto && path_tracing && records.bake_pays()).then(|| {
-                (
-                    baked_traversal_wgsl(&records),
-                    records.triangle_count() as u32,
-                )
-            });
+        let count = records.triangle_count();
+        let bake = match traversal {
+            Traversal::Auto => path_tracing && records.bake_pays(),
+            Traversal::Bvh => false,
+            Traversal::Baked if count > BAKE_MAX_TRIANGLES => {
+                return Err(GpuError::InvalidOptions(format!(
+                    "Traversal::Baked: the scene has {count} triangles and at most \
+                     {BAKE_MAX_TRIANGLES} are baked into a shader; use Traversal::Auto or Bvh"
+                )));
+            }
+            Traversal::Baked => true,
+        };
+        let baked = bake.then(|| (baked_traversal_wgsl(&records), count as u32));
         let layout = RecordLayout::for_records(&records);
         let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
         let mut constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
