@@ -6,7 +6,8 @@
 //! in its subtree. A traversal step fetches one record and runs its triangle tests and
 //! two box tests, all of them useful: on lavapipe both sides of a branch run, so a step
 //! that either visits a node or tests a triangle paid for both and used one. Record 0 is
-//! the root.
+//! the root. Path tracing in a small enclosure skips the BVH: [`baked_traversal_wgsl`]
+//! compiles every triangle into the trace shader ([`BvhRecords::bake_pays`] decides).
 //!
 //! Why not a storage buffer: on lavapipe a storage-buffer load runs lane by lane with a
 //! bounds check; a texel fetch costs about half of that, a uniform-buffer load less
