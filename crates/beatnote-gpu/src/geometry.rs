@@ -170,8 +170,9 @@ impl BvhRecords {
 /// taken out, 0.04–0.09 a triangle. The upper end keeps the choice on the safe side.
 const BAKED_COST_PER_TRIANGLE: f64 = 0.1;
 /// The most triangles a baked traversal holds: its code grows with them (every triangle is
-/// about 110 x86 instructions at every call site), and lavapipe compiles it for every
-/// render (measured: +0.4 s at 34 triangles, +1.3 s at 80, +2.6 s at 98).
+/// about 90 x86 instructions at every call site), and lavapipe compiles it for every
+/// render (measured, end to end minus trace: about +0.5 s at 34 triangles, +1.2 s at 80,
+/// +1.7 s at 98).
 pub const BAKE_MAX_TRIANGLES: usize = 96;
 
 impl BvhRecords {
@@ -205,7 +206,7 @@ impl BvhRecords {
 /// (fetch_triangle reads the hit's attributes from the records as usual). On lavapipe a
 /// BVH step is a chain of lane-by-lane loads, broadcasts and votes (about 880 x86
 /// instructions for two triangles); a baked triangle is its test alone, on constants
-/// (about 110), so where rays visit most records anyway, testing all of them is cheaper.
+/// (about 90), so where rays visit most records anyway, testing all of them is cheaper.
 /// Also `occluded_baked`, for shadow rays: any triangle in (t_min, t_max), traverse's
 /// any-hit answer. Replaces shared/baked_none.wgsl in the assembled stage.
 pub fn baked_traversal_wgsl(records: &BvhRecords) -> String {
