@@ -446,7 +446,7 @@ impl RenderReport {
         t += &match self.result.stats.baked_triangles {
             0 => "  rays traverse the BVH\n".to_string(),
             n => format!(
-                "  rays test all {n} triangles, baked into the trace shader (small enclosure)\n"
+                "  rays test all {n} triangles, baked into the trace shader (a small scene: cheaper than the BVH)\n"
             ),
         };
         t
