@@ -166,8 +166,9 @@ impl BvhRecords {
 /// [`BvhRecords::expected_cost`]. Calibrated on lavapipe with path-traced scenes (4
 /// bounces, `Traversal::Baked` against `Bvh`, 4 interleaved pairs each): the Cornell box
 /// (34 triangles, SAH cost 4.9) traces in 0.73× the time baked, the furnace icosphere (80,
-/// 12.8) in 0.41×, the blocks plane (98, 2.9) in 2.15×; with the trace's other work
-/// taken out, 0.04–0.09 a triangle. The upper end keeps the choice on the safe side.
+/// 12.8) in 0.41×, the blocks plane (98, 2.9) in 2.15×. 0.1 bakes the first two (3.4 <
+/// 4.9, 8 < 12.8) and not the third (9.8 > 2.9); no scene between the break-even points
+/// was measured, so the value leans toward the BVH.
 const BAKED_COST_PER_TRIANGLE: f64 = 0.1;
 /// The most triangles a baked traversal holds: its code grows with them (every triangle is
 /// about 90 x86 instructions at every call site), and lavapipe compiles it for every

@@ -277,7 +277,8 @@ pub(crate) fn pipeline_with_constants(
 }
 
 /// The same, with `baked` triangles (the generated `traverse_baked`,
-/// [`crate::geometry::baked_traversal_wgsl`]) in a stage that traverses.
+/// [`crate::geometry::baked_traversal_wgsl`]) in a stage that traverses; such a stage's
+/// `BAKED` constant says whether they were given.
 pub(crate) fn pipeline_with_baked(
     ctx: &GpuContext,
     stage: &shaders::StageSource,
@@ -295,6 +296,9 @@ pub(crate) fn pipeline_with_baked(
             source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked).into()),
         });
     let mut constants = constants.to_vec();
+    if stage.traverses {
+        constants.push(("BAKED", baked.is_some() as u32 as f64));
+    }
     if stage.uses_lanes {
         let eight = ctx.lanes == (shaders::Lanes::Subgroup { eight: true });
         constants.push(("LANES_EIGHT", eight as u32 as f64));

@@ -142,17 +142,11 @@ impl TraceStage {
             }
             Traversal::Baked => true,
         };
-        let baked = bake.then(|| (baked_traversal_wgsl(&records), count as u32));
+        let baked = bake.then(|| baked_traversal_wgsl(&records));
         let layout = RecordLayout::for_records(&records);
         let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
-        let mut constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
-        constants.push(("BAKED", baked.is_some() as u32 as f64));
-        let pipeline = pipeline_with_baked(
-            ctx,
-            &shaders::TRACE,
-            baked.as_ref().map(|(text, _)| text.as_str()),
-            &constants,
-        )?;
+        let constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
+        let pipeline = pipeline_with_baked(ctx, &shaders::TRACE, baked.as_deref(), &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
         crate::context::release_freed_heap();
@@ -242,7 +236,7 @@ impl TraceStage {
             states,
             status,
             bytes,
-            baked_triangles: baked.map_or(0, |(_, n)| n),
+            baked_triangles: if bake { count as u32 } else { 0 },
             spp: setup.spp,
         })
     }

@@ -46,7 +46,6 @@ pub fn closest_hits(
         bvh_in_uniform,
         record_triangles,
         ("PACKET_TEST", (tracing == Tracing::Packets) as u32 as f64),
-        ("BAKED", baked.is_some() as u32 as f64),
     ];
     let p = pipeline_with_baked(ctx, &shaders::TRAVERSE_TEST, baked.as_deref(), &constants)?;
     let init = |label, bytes: &[u8], usage| {
