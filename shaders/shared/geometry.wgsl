@@ -220,10 +220,17 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32
     let w = bx * ay - by * ax;
     // Branch-free: lavapipe runs both sides of every branch, and each early return
     // costs a mask and a blend of every result.
-    let straddles = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
+    // Signs on the bits, exact wherever a hit can follow (a NaN u, v or w makes det NaN,
+    // refused below): x < 0 ⟺ bits(x) − 1 < −1 (−0 is not negative), x > 0 ⟺ bits(x) > 0.
+    // Written as float compares, NIR folds the ORs into min/max, which lavapipe pads with
+    // a NaN compare and a blend each; integer min/max are one instruction.
+    let iu = bitcast<i32>(u);
+    let iv = bitcast<i32>(v);
+    let iw = bitcast<i32>(w);
+    let straddles = (min(min(iu - 1, iv - 1), iw - 1) < -1) & (max(max(iu, iv), iw) > 0);
     let det = u + v + w;
-    // det != det catches NaN; abs(det) > 3.4e38 catches ±inf.
-    let degenerate = (det == 0.0) | (det != det) | (abs(det) > 3.4e38);
+    // Ordered compares: NaN (and ±inf, 0) fail.
+    let degenerate = !((abs(det) > 0.0) & (abs(det) <= 3.4e38));
     let inv_det = 1.0 / det;
     // The edge tests above decide hit or miss (watertight); the distance comes from
     // the plane equation, whose rounding does not grow with the shear (grazing rays).
@@ -284,12 +291,13 @@ fn trace_ray_packet(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, a
 override BAKED: bool = false;
 
 // One triangle of traverse_baked: the step's triangle test of traverse, on constants.
-fn baked_test(best: ptr<function, Hit>, best_key: ptr<function, u32>, origin: vec3<f32>, dir: vec3<f32>, shear: RayShear,
-    t_min: f32, v0: vec3<f32>, v1: vec3<f32>, v2: vec3<f32>, n: vec3<f32>, slot: u32, key: u32) {
-    let h = intersect_triangle(origin, dir, shear, t_min, next_above((*best).t), v0, v1, v2, n);
-    let better = (h.triangle != NO_HIT) & ((h.t < (*best).t) | (key < *best_key));
-    *best = closer(*best, h, slot, better);
-    *best_key = select(*best_key, key, better);
+// traverse_baked tests the triangles in ascending key order, so traverse's tie rule (the
+// lower key wins an equal distance) is a strict `t < best.t`: a later triangle at the
+// same distance has the higher key. No key to carry and compare, no next_above.
+fn baked_test(best: ptr<function, Hit>, origin: vec3<f32>, dir: vec3<f32>, shear: RayShear, t_min: f32,
+    v0: vec3<f32>, v1: vec3<f32>, v2: vec3<f32>, n: vec3<f32>, slot: u32) {
+    let h = intersect_triangle(origin, dir, shear, t_min, (*best).t, v0, v1, v2, n);
+    *best = closer(*best, h, slot, h.triangle != NO_HIT);
 }
 
 // One triangle of occluded_baked: does it block (t_min, t_max)? (No closest hit to keep:
