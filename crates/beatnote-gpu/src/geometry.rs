@@ -166,12 +166,13 @@ impl BvhRecords {
 /// [`BvhRecords::expected_cost`]. Calibrated on lavapipe with path-traced scenes (4
 /// bounces, `Traversal::Baked` against `Bvh`, 4 interleaved pairs each): the Cornell box
 /// (34 triangles, SAH cost 4.9) traces in 0.73× the time baked, the furnace icosphere (80,
-/// 12.8) in 0.41×, the blocks plane (98, 2.9) in 2.15×. 0.1 bakes the first two (3.4 <
-/// 4.9, 8 < 12.8) and not the third (9.8 > 2.9); no scene between the break-even points
-/// was measured, so the value leans toward the BVH.
+/// 12.8) in 0.41×, the blocks plane (98, 2.9) in 2.15× (commit f4bec09; at a17c383, with
+/// both triangle tests faster, the first two 0.66× and 0.36×). 0.1 bakes the first two
+/// (3.4 < 4.9, 8 < 12.8) and not the third (9.8 > 2.9); no scene between the break-even
+/// points was measured, so the value leans toward the BVH.
 const BAKED_COST_PER_TRIANGLE: f64 = 0.1;
 /// The most triangles a baked traversal holds: its code grows with them (every triangle is
-/// about 90 x86 instructions at every call site), and lavapipe compiles it for every
+/// some 70 x86 instructions in a closest-hit test, 47 in a shadow test), and lavapipe compiles it for every
 /// render (measured, end to end minus trace: about +0.5 s at 34 triangles, +1.2 s at 80,
 /// +1.7 s at 98).
 pub const BAKE_MAX_TRIANGLES: usize = 96;
@@ -207,7 +208,7 @@ impl BvhRecords {
 /// (fetch_triangle reads the hit's attributes from the records as usual). On lavapipe a
 /// BVH step is a chain of lane-by-lane loads, broadcasts and votes (about 880 x86
 /// instructions for two triangles); a baked triangle is its test alone, on constants
-/// (about 90), so where rays visit most records anyway, testing all of them is cheaper.
+/// (some 70), so where rays visit most records anyway, testing all of them is cheaper.
 /// Also `occluded_baked`, for shadow rays: any triangle in (t_min, t_max), traverse's
 /// any-hit answer. Replaces shared/baked_none.wgsl in the assembled stage.
 pub fn baked_traversal_wgsl(records: &BvhRecords) -> String {
