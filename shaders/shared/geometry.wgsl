@@ -224,10 +224,10 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32
     // refused below): x < 0 ⟺ bits(x) − 1 < −1 (−0 is not negative), x > 0 ⟺ bits(x) > 0.
     // Written as float compares, NIR folds the ORs into min/max, which lavapipe pads with
     // a NaN compare and a blend each; integer min/max are one instruction.
-    let iu = bitcast<i32>(u);
-    let iv = bitcast<i32>(v);
-    let iw = bitcast<i32>(w);
-    let straddles = (min(min(iu - 1, iv - 1), iw - 1) < -1) & (max(max(iu, iv), iw) > 0);
+    // The −1 in u32, which wraps on every backend (MSL's signed overflow is undefined).
+    let below = bitcast<vec3<i32>>(bitcast<vec3<u32>>(vec3<f32>(u, v, w)) - vec3<u32>(1u));
+    let bits = bitcast<vec3<i32>>(vec3<f32>(u, v, w));
+    let straddles = (min(min(below.x, below.y), below.z) < -1) & (max(max(bits.x, bits.y), bits.z) > 0);
     let det = u + v + w;
     // Ordered compares: NaN (and ±inf, 0) fail.
     let degenerate = !((abs(det) > 0.0) & (abs(det) <= 3.4e38));

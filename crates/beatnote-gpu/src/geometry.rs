@@ -172,9 +172,9 @@ impl BvhRecords {
 /// points was measured, so the value leans toward the BVH.
 const BAKED_COST_PER_TRIANGLE: f64 = 0.1;
 /// The most triangles a baked traversal holds: its code grows with them (every triangle is
-/// some 70 x86 instructions in a closest-hit test, 47 in a shadow test), and lavapipe compiles it for every
-/// render (measured, end to end minus trace: about +0.5 s at 34 triangles, +1.2 s at 80,
-/// +1.7 s at 98).
+/// some 70 x86 instructions in a closest-hit test, 47 in a shadow test), and lavapipe
+/// compiles it for every render (measured at f4bec09, end to end minus trace: about +0.5 s
+/// at 34 triangles, +1.2 s at 80, +1.7 s at 98).
 pub const BAKE_MAX_TRIANGLES: usize = 96;
 
 impl BvhRecords {
@@ -203,8 +203,9 @@ impl BvhRecords {
 }
 
 /// The WGSL of `traverse_baked` (shared/geometry.wgsl) for these records: every triangle
-/// as constants, tested one after the other with the BVH traversal's arithmetic and tie
-/// rule (`baked_test`), so it returns the hit the BVH would, in the same slot numbering
+/// as constants, tested one after the other in ascending tie-key order with the BVH
+/// traversal's arithmetic (`baked_test`: the tie rule is then a strict comparison), so it
+/// returns the hit the BVH would, in the same slot numbering
 /// (fetch_triangle reads the hit's attributes from the records as usual). On lavapipe a
 /// BVH step is a chain of lane-by-lane loads, broadcasts and votes (about 880 x86
 /// instructions for two triangles); a baked triangle is its test alone, on constants
