@@ -72,7 +72,7 @@ fn packets_and_baked_triangles_give_the_per_ray_answer_bit_for_bit_and_so_does_t
         let per = Some(per_record);
         let per_ray = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::PerRay).unwrap();
         let packets = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::Packets).unwrap();
-        // Every triangle baked in, tested in record order: the same tie rule decides.
+        // Every triangle baked in, tested in tie-key order: the same tie rule decides.
         let baked = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::Baked).unwrap();
         let bits = |h: &Option<(f32, u32)>| h.map(|(t, id)| (t.to_bits(), id));
         let mut ties = 0;
