@@ -77,20 +77,15 @@ fn packets_and_baked_triangles_give_the_per_ray_answer_bit_for_bit_and_so_does_t
         let bits = |h: &Option<(f32, u32)>| h.map(|(t, id)| (t.to_bits(), id));
         let mut ties = 0;
         for (k, (o, d)) in rays.iter().enumerate() {
-            assert_eq!(
-                bits(&per_ray[k]),
-                bits(&packets[k]),
-                "{layout:?} ray {k}: per ray {:?}, packets {:?}",
-                per_ray[k],
-                packets[k]
-            );
-            assert_eq!(
-                bits(&per_ray[k]),
-                bits(&baked[k]),
-                "{layout:?} ray {k}: per ray {:?}, baked {:?}",
-                per_ray[k],
-                baked[k]
-            );
+            for (how, hits) in [("packets", &packets), ("baked", &baked)] {
+                assert_eq!(
+                    bits(&per_ray[k]),
+                    bits(&hits[k]),
+                    "{layout:?} ray {k}: per ray {:?}, {how} {:?}",
+                    per_ray[k],
+                    hits[k]
+                );
+            }
             let cpu = bvh.closest_hit(*o, *d, 0.0, 3.0e38).map(|h| {
                 (
                     h.t.to_bits(),

@@ -225,8 +225,9 @@ fn intersect_triangle(origin: vec3<f32>, dir: vec3<f32>, k: RayShear, t_min: f32
     // Written as float compares, NIR folds the ORs into min/max, which lavapipe pads with
     // a NaN compare and a blend each; integer min/max are one instruction.
     // The −1 in u32, which wraps on every backend (MSL's signed overflow is undefined).
-    let below = bitcast<vec3<i32>>(bitcast<vec3<u32>>(vec3<f32>(u, v, w)) - vec3<u32>(1u));
-    let bits = bitcast<vec3<i32>>(vec3<f32>(u, v, w));
+    let uvw = bitcast<vec3<u32>>(vec3<f32>(u, v, w));
+    let below = bitcast<vec3<i32>>(uvw - vec3<u32>(1u));
+    let bits = bitcast<vec3<i32>>(uvw);
     let straddles = (min(min(below.x, below.y), below.z) < -1) & (max(max(bits.x, bits.y), bits.z) > 0);
     let det = u + v + w;
     // Ordered compares: NaN (and ±inf, 0) fail.
