@@ -58,7 +58,8 @@ pub fn set_resolution(scene: &mut Scene, width: u32, height: u32) {
 /// Scales every vertex's offset from the camera by `factor`: the image stays the same
 /// and every depth (and path) is multiplied by `factor`.
 pub fn scale_depth_about_camera(scene: &mut Scene, factor: f64) {
-    let eye = scene.camera.position_m;
+    // The triangles are stored in the device frame: the camera's position there.
+    let eye = scene.geometry.frame.to_device(scene.camera.position_m);
     for tri in &mut scene.geometry.triangles {
         for v in tri.iter_mut() {
             let p: DVec3 = eye + (v.as_dvec3() - eye) * factor;

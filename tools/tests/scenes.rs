@@ -338,8 +338,8 @@ fn scene_files_load_frame_their_model_and_stay_unambiguous() {
             let tan_x = (cam.fov_deg.to_radians() / 2.0).tan();
             let tan_y = tan_x * cam.height_px as f64 / cam.width_px as f64;
             let (mut near, mut far) = (f64::INFINITY, 0.0f64);
-            for v in g.triangles.iter().flatten() {
-                let d = v.as_dvec3() - pos;
+            for v in g.world_triangles().flatten() {
+                let d = v - pos;
                 let z = d.dot(fwd);
                 assert!(z > 0.0, "{name}: geometry behind the camera");
                 let (u, w) = (d.dot(right) / (z * tan_x), d.dot(up) / (z * tan_y));

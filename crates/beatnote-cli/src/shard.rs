@@ -153,7 +153,7 @@ pub fn scene_fingerprint(scene: &Scene) -> u64 {
     let geometry = std::mem::take(&mut rest.geometry);
     let mut h = Fnv::new();
     h.bytes(b"beatnote scene fingerprint v1\n");
-    write!(h, "{rest:?}").expect("hashing never fails");
+    write!(h, "{rest:?} {:?}", geometry.frame).expect("hashing never fails");
     h.bytes(&(geometry.triangles.len() as u64).to_le_bytes());
     for tri in &geometry.triangles {
         for v in tri {

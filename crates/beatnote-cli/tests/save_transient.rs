@@ -60,7 +60,8 @@ fn transient_npy_holds_every_pixel_histogram() {
         .collect();
     assert!(report.result.stats.tiles > 1);
     // The plane at 2 m, light at the camera: every pixel's mean path is 2r.
-    let cam = beatnote_transport::CameraBasis::new(&report.scene.camera);
+    let cam =
+        beatnote_transport::CameraBasis::new(&report.scene.camera, &report.scene.geometry.frame);
     for y in (0..h).step_by(7) {
         for x in (0..w).step_by(5) {
             let p = y * w + x;

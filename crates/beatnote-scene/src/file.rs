@@ -367,7 +367,11 @@ impl Context<'_> {
                  (or a [[mesh]] with emission_w_m2_sr > 0)",
             ));
         }
-        let mut geometry = Geometry::default();
+        // Anchored at the camera: device numbers are distances within the scene.
+        let mut geometry = Geometry {
+            frame: DeviceFrame::of_camera(&camera),
+            ..Geometry::default()
+        };
         let mut materials = Vec::with_capacity(raw.mesh.len());
         for (i, (entry, fields)) in raw.mesh.iter().zip(entries).enumerate() {
             let path = scene_dir.join(entry.file.get_ref());
@@ -898,22 +902,11 @@ fn axis_rotation(degrees: f64, axis: usize) -> DMat3 {
     }
 }
 
-/// Transforms in f64, casts to f32 and keeps the triangles that are finite and have
-/// nonzero area *as stored* (the area test runs on the f32 vertices, widened to f64).
+/// Transforms in f64 into the world, then into the device frame (still f64), and only
+/// then casts to f32 (`Geometry::push_world`).
 fn append_triangles(geometry: &mut Geometry, triangles: &[[DVec3; 3]], m: &DMat4, material: u32) {
     for tri in triangles {
-        let v = tri.map(|p| m.transform_point3(p).as_vec3());
-        if !v.iter().all(|p| p.is_finite()) {
-            geometry.skipped_non_finite += 1;
-            continue;
-        }
-        let [a, b, c] = v.map(|p| p.as_dvec3());
-        if (b - a).cross(c - a).length_squared() == 0.0 {
-            geometry.skipped_degenerate += 1;
-            continue;
-        }
-        geometry.triangles.push(v);
-        geometry.material_index.push(material);
+        geometry.push_world(tri.map(|p| m.transform_point3(p)), material);
     }
 }
 

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use beatnote_sensor::SensorConfig;
-use glam::{DVec3, Vec3};
+use glam::{DMat3, DQuat, DVec3, Vec3};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
@@ -23,6 +23,50 @@ pub struct Scene {
     pub film: Film,
     pub sensor: SensorConfig,
     pub output: OutputPaths,
+}
+
+impl Scene {
+    /// The same scene placed elsewhere: every world position (camera, lights, geometry)
+    /// moved by the rigid motion p ↦ `rotation` · p + `translation_m`, in f64, and the
+    /// geometry re-anchored at the moved camera ([`DeviceFrame::of_camera`]). Renders
+    /// of the two differ only by the f32 rounding of device coordinates that agree to
+    /// f64 rounding, however large the translation.
+    pub fn rigidly_moved(&self, rotation: DQuat, translation_m: DVec3) -> Scene {
+        let moved = |p: DVec3| rotation * p + translation_m;
+        let mut scene = self.clone();
+        let camera = &mut scene.camera;
+        camera.position_m = moved(camera.position_m);
+        camera.look_at_m = moved(camera.look_at_m);
+        camera.up = rotation * camera.up;
+        for light in &mut scene.lights {
+            match light {
+                Light::Point { position_m, .. } => *position_m = moved(*position_m),
+                Light::Spot {
+                    position_m,
+                    direction,
+                    ..
+                } => {
+                    *position_m = moved(*position_m);
+                    *direction = rotation * *direction;
+                }
+            }
+        }
+        let mut geometry = Geometry {
+            frame: DeviceFrame::of_camera(&scene.camera),
+            skipped_degenerate: self.geometry.skipped_degenerate,
+            skipped_non_finite: self.geometry.skipped_non_finite,
+            ..Geometry::default()
+        };
+        for (tri, &material) in self
+            .geometry
+            .world_triangles()
+            .zip(&self.geometry.material_index)
+        {
+            geometry.push_world(tri.map(moved), material);
+        }
+        scene.geometry = geometry;
+        scene
+    }
 }
 
 /// How sub-pixel sample positions are chosen.
@@ -131,15 +175,120 @@ impl Light {
     }
 }
 
-/// World-space triangle soup, f32 (full precision, never compressed).
+/// Triangle soup, f32 (full precision, never compressed), stored in the device frame
+/// `frame`: a vertex's world position is `frame.to_world(v)`. Scene files anchor the
+/// frame at the camera, so the f32 numbers are distances within the scene wherever the
+/// world's origin is (SPEC §14).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Geometry {
+    /// Where the f32 numbers are measured from. Scenes built in code keep the identity
+    /// (their triangles are world positions).
+    pub frame: DeviceFrame,
     pub triangles: Vec<[Vec3; 3]>,
     /// Material of each triangle (index into `Scene::materials`).
     pub material_index: Vec<u32>,
     /// Triangles dropped while loading, with the reason.
     pub skipped_degenerate: usize,
     pub skipped_non_finite: usize,
+}
+
+impl Geometry {
+    /// Adds a triangle given in world space (f64): re-based into `frame` in f64, cast to
+    /// f32, and kept when it is finite and has nonzero area *as stored* (the area test
+    /// runs on the f32 vertices, widened to f64); otherwise counted as skipped.
+    pub fn push_world(&mut self, world: [DVec3; 3], material: u32) {
+        let v = world.map(|p| self.frame.to_device(p).as_vec3());
+        if !v.iter().all(|p| p.is_finite()) {
+            self.skipped_non_finite += 1;
+            return;
+        }
+        let [a, b, c] = v.map(|p| p.as_dvec3());
+        if (b - a).cross(c - a).length_squared() == 0.0 {
+            self.skipped_degenerate += 1;
+            return;
+        }
+        self.triangles.push(v);
+        self.material_index.push(material);
+    }
+
+    /// The triangles' world positions (f64; exact for the identity frame).
+    pub fn world_triangles(&self) -> impl Iterator<Item = [DVec3; 3]> + '_ {
+        self.triangles
+            .iter()
+            .map(|t| t.map(|v| self.frame.to_world(v.as_dvec3())))
+    }
+}
+
+/// A rigid frame for the numbers the device works in: device = `rotation` · (world −
+/// `origin_m`), in f64. The tracer sees only device coordinates (f32), whose spacing is
+/// then set by the scene's own extent, not by its distance from the world origin.
+/// Every output is a length along rays (path, planar depth, bin origin), which a rigid
+/// change of frame keeps, so no output depends on the frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeviceFrame {
+    /// World position of the device origin, metres.
+    pub origin_m: DVec3,
+    /// World → device rotation (orthonormal, determinant +1).
+    pub rotation: DMat3,
+}
+
+impl Default for DeviceFrame {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl DeviceFrame {
+    /// Device coordinates are world coordinates.
+    pub const IDENTITY: Self = Self {
+        origin_m: DVec3::ZERO,
+        rotation: DMat3::IDENTITY,
+    };
+
+    /// The camera's own frame: origin at the camera (the lens centre), x right, y up,
+    /// −z along the view direction. A rigid motion of the whole world (camera, lights
+    /// and geometry together) leaves every device coordinate the same up to f64
+    /// rounding, so it leaves the render the same up to the f32 rounding of those
+    /// coordinates.
+    pub fn of_camera(camera: &Camera) -> Self {
+        let forward = (camera.look_at_m - camera.position_m).normalize();
+        let right = forward.cross(camera.up).normalize();
+        let up = right.cross(forward);
+        Self {
+            origin_m: camera.position_m,
+            // Rows right, up, −forward: the inverse (transpose) of the camera's axes.
+            rotation: DMat3::from_cols(right, up, -forward).transpose(),
+        }
+    }
+
+    pub fn is_identity(&self) -> bool {
+        *self == Self::IDENTITY
+    }
+
+    /// A world point in device coordinates. The identity frame returns `p` unchanged
+    /// (bit for bit), so scenes built in code render as they always have.
+    pub fn to_device(&self, p: DVec3) -> DVec3 {
+        if self.is_identity() {
+            return p;
+        }
+        self.rotation * (p - self.origin_m)
+    }
+
+    /// A world direction (or offset) in device coordinates.
+    pub fn to_device_vector(&self, v: DVec3) -> DVec3 {
+        if self.is_identity() {
+            return v;
+        }
+        self.rotation * v
+    }
+
+    /// A device point in world coordinates.
+    pub fn to_world(&self, p: DVec3) -> DVec3 {
+        if self.is_identity() {
+            return p;
+        }
+        self.rotation.transpose() * p + self.origin_m
+    }
 }
 
 /// How a surface reflects.

@@ -113,21 +113,32 @@ name = "quad"
             },
         ]
     );
-    assert_eq!(
-        scene.geometry.triangles,
-        vec![
-            [
-                Vec3::new(-1.0, -1.0, -2.0),
-                Vec3::new(1.0, -1.0, -2.0),
-                Vec3::new(1.0, 1.0, -2.0)
-            ],
-            [
-                Vec3::new(-1.0, -1.0, -2.0),
-                Vec3::new(1.0, 1.0, -2.0),
-                Vec3::new(-1.0, 1.0, -2.0)
-            ],
-        ]
-    );
+    // Stored in the camera's frame (origin at the camera, x right, y up, z backwards;
+    // up = +x here), so the f32 numbers are lengths within the scene.
+    assert_eq!(scene.geometry.frame, DeviceFrame::of_camera(&scene.camera));
+    let expected_world = [
+        [
+            DVec3::new(-1.0, -1.0, -2.0),
+            DVec3::new(1.0, -1.0, -2.0),
+            DVec3::new(1.0, 1.0, -2.0),
+        ],
+        [
+            DVec3::new(-1.0, -1.0, -2.0),
+            DVec3::new(1.0, 1.0, -2.0),
+            DVec3::new(-1.0, 1.0, -2.0),
+        ],
+    ];
+    let world: Vec<[DVec3; 3]> = scene.geometry.world_triangles().collect();
+    assert_eq!(world.len(), expected_world.len());
+    for (got, want) in world.iter().zip(&expected_world) {
+        for (g, w) in got.iter().zip(want) {
+            assert!((*g - *w).length() < 1e-6, "vertex {g} != {w}");
+        }
+    }
+    // The first vertex in the camera frame: camera at (0, 0.5, 1) looking along −z
+    // with up +x, so device x (right) = world −y, device y (up) = world x.
+    let v0 = scene.geometry.triangles[0][0];
+    assert!((v0 - Vec3::new(1.5, -1.0, -3.0)).length() < 1e-6, "{v0}");
     assert_eq!(scene.geometry.material_index, vec![0, 0]);
     assert_eq!(
         (

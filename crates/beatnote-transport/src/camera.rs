@@ -1,6 +1,6 @@
 //! Pinhole and thin-lens camera: pixel → ray, in f32 exactly as the shaders compute it.
 
-use beatnote_scene::{Camera, Lens};
+use beatnote_scene::{Camera, DeviceFrame, Lens};
 use glam::{DVec3, Vec3};
 
 use crate::sampling::concentric_disk;
@@ -33,10 +33,13 @@ pub struct CameraRay {
 }
 
 impl CameraBasis {
-    pub fn new(camera: &Camera) -> Self {
+    /// The camera in device coordinates of `frame` (the frame the scene's triangles are
+    /// stored in): its axes are built in world space, f64, then rotated into the frame.
+    pub fn new(camera: &Camera, frame: &DeviceFrame) -> Self {
         let fwd: DVec3 = (camera.look_at_m - camera.position_m).normalize();
         let right = fwd.cross(camera.up).normalize();
         let up = right.cross(fwd);
+        let [fwd, right, up] = [fwd, right, up].map(|v| frame.to_device_vector(v));
         let half_w = (camera.fov_deg.to_radians() / 2.0).tan();
         let half_h = half_w * camera.height_px as f64 / camera.width_px as f64;
         let (radius, focus) = match camera.lens {
@@ -47,7 +50,7 @@ impl CameraBasis {
             } => (aperture_diameter_m / 2.0, focus_distance_m),
         };
         Self {
-            position: camera.position_m.as_vec3(),
+            position: frame.to_device(camera.position_m).as_vec3(),
             forward: fwd.as_vec3(),
             right: (right * half_w).as_vec3(),
             up: (up * half_h).as_vec3(),
@@ -116,17 +119,20 @@ mod tests {
     use beatnote_scene::PixelSampling;
 
     fn camera(lens: Lens) -> CameraBasis {
-        CameraBasis::new(&Camera {
-            position_m: DVec3::new(0.1, 0.2, 0.3),
-            look_at_m: DVec3::new(0.1, 0.2, -1.0),
-            up: DVec3::Y,
-            fov_deg: 50.0,
-            width_px: 16,
-            height_px: 12,
-            spp: 1,
-            sampling: PixelSampling::Jittered,
-            lens,
-        })
+        CameraBasis::new(
+            &Camera {
+                position_m: DVec3::new(0.1, 0.2, 0.3),
+                look_at_m: DVec3::new(0.1, 0.2, -1.0),
+                up: DVec3::Y,
+                fov_deg: 50.0,
+                width_px: 16,
+                height_px: 12,
+                spp: 1,
+                sampling: PixelSampling::Jittered,
+                lens,
+            },
+            &DeviceFrame::IDENTITY,
+        )
     }
 
     #[test]

@@ -9,7 +9,7 @@ pub mod reference;
 pub mod sampling;
 pub mod test_scenes;
 
-use beatnote_scene::{FilmOrigin, Light, MaterialKind, PixelSampling, Scene};
+use beatnote_scene::{DeviceFrame, FilmOrigin, Light, MaterialKind, PixelSampling, Scene};
 use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Vec3};
 
@@ -165,7 +165,7 @@ pub struct TransportSetup {
 impl TransportSetup {
     pub fn new(scene: &Scene) -> Self {
         Self {
-            camera: CameraBasis::new(&scene.camera),
+            camera: CameraBasis::new(&scene.camera, &scene.geometry.frame),
             spp: scene.camera.spp,
             center_sampling: scene.camera.sampling == PixelSampling::Center,
             seed: random::seed_words(scene.seed),
@@ -175,7 +175,9 @@ impl TransportSetup {
                 FilmOrigin::FirstHit => None,
                 FilmOrigin::Fixed { start_opl_m } => Some(origin_quanta_below(start_opl_m as f32)),
             },
-            lights: scene.lights.iter().map(delta_light).collect(),
+            lights: (scene.lights.iter())
+                .map(|l| delta_light(l, &scene.geometry.frame))
+                .collect(),
             materials: scene
                 .materials
                 .iter()
@@ -257,9 +259,10 @@ impl TransportSetup {
     }
 }
 
-fn delta_light(light: &Light) -> DeltaLight {
+/// A light in device coordinates of `frame`.
+fn delta_light(light: &Light, frame: &DeviceFrame) -> DeltaLight {
     let intensity_w_sr = light.peak_intensity_w_sr() as f32;
-    let position = light.position_m().as_vec3().into();
+    let position = frame.to_device(light.position_m()).as_vec3().into();
     match light {
         Light::Point { .. } => DeltaLight {
             position,
@@ -275,7 +278,7 @@ fn delta_light(light: &Light) -> DeltaLight {
             beam_width_deg,
             ..
         } => {
-            let d: DVec3 = direction.normalize();
+            let d: DVec3 = frame.to_device_vector(*direction).normalize();
             DeltaLight {
                 position,
                 intensity_w_sr,
@@ -307,7 +310,9 @@ mod tests {
 
     #[test]
     fn origins_are_exact_in_f32() {
-        for path in [0.0f32, 1e-7, 0.3, 3.999_999, 15.9, 16.1, 20.000_123, 4000.0] {
+        for path in [
+            0.0f32, 1e-7, 0.3, 3.999_999, 15.9, 16.1, 20.000_123, 4000.0, 4095.0,
+        ] {
             let q = origin_quanta_below(path);
             let back = quanta_to_m(q);
             assert!(back <= path.max(0.0));

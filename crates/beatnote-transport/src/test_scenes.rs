@@ -287,6 +287,9 @@ pub fn furnace(radius: f64, albedo: f32, levels: u32, width: u32, spp: u32) -> S
 /// powers by k² so that radiance is scale-invariant.
 pub fn scaled(mut scene: Scene, k: f64) -> Scene {
     let kf = k as f32;
+    // Device = R·(world − origin): scaling the device numbers and the origin by k
+    // scales the world by k in any frame.
+    scene.geometry.frame.origin_m *= k;
     for t in &mut scene.geometry.triangles {
         for v in t.iter_mut() {
             *v *= kf;

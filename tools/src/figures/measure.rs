@@ -151,10 +151,9 @@ pub fn depth_error(r: &Rendered, window_m: f64) -> DepthError {
 pub fn world_min(scene: &Scene) -> DVec3 {
     scene
         .geometry
-        .triangles
-        .iter()
+        .world_triangles()
         .flatten()
-        .fold(DVec3::splat(f64::INFINITY), |m, v| m.min(v.as_dvec3()))
+        .fold(DVec3::splat(f64::INFINITY), |m, v| m.min(v))
 }
 
 /// The key's cross-section: one image column across the blade.
