@@ -249,8 +249,11 @@ fn camera_ray(xy: vec2<f32>, offset: vec2<f32>, lens_u: vec2<f32>) -> CameraRay 
 }
 
 // Floor to a whole number of path quanta; the result is exact in f32.
+// Clamped to MAX_ORIGIN_PATH_M (a u32 of quanta holds 4096 m; the top value is
+// NO_ORIGIN): longer paths land in the overflow bin, reported, never wrapped.
+const MAX_ORIGIN_PATH_M: f32 = 4095.0;
 fn origin_quanta_below(path_m: f32) -> u32 {
-    return u32(floor(max(path_m, 0.0) * PATH_QUANTA_PER_M));
+    return u32(floor(clamp(path_m, 0.0, MAX_ORIGIN_PATH_M) * PATH_QUANTA_PER_M));
 }
 
 struct SurfaceHit {

@@ -26,8 +26,14 @@ pub const NO_ORIGIN: u32 = u32::MAX;
 /// Largest whole number of quanta at or below `path_m`, computed in f32 exactly as
 /// the shader does (so origin·q is exact in f32 too).
 pub fn origin_quanta_below(path_m: f32) -> u32 {
-    (path_m.max(0.0) * PATH_QUANTA_PER_M).floor() as u32
+    (path_m.clamp(0.0, MAX_ORIGIN_PATH_M) * PATH_QUANTA_PER_M).floor() as u32
 }
+
+/// Largest histogram origin, metres of path: a u32 of quanta holds 4096 m, and the top
+/// value is [`NO_ORIGIN`]. Paths beyond it are binned relative to it, so they land in
+/// the overflow bin (counted and reported) instead of wrapping or reading as "no
+/// return". Keep in sync with `MAX_ORIGIN_PATH_M` in shaders/trace.wgsl.
+pub const MAX_ORIGIN_PATH_M: f32 = 4095.0;
 
 pub fn quanta_to_m(quanta: u32) -> f32 {
     quanta as f32 / PATH_QUANTA_PER_M
@@ -321,6 +327,11 @@ mod tests {
                 q as f64 / PATH_QUANTA_PER_M as f64,
                 "origin {path} not exact"
             );
+        }
+        // Past 4095 m the origin stays there: never NO_ORIGIN, never wrapped.
+        for path in [4095.5f32, 4096.0, 5000.0, 1e30, f32::INFINITY] {
+            assert_eq!(origin_quanta_below(path), origin_quanta_below(4095.0));
+            assert_ne!(origin_quanta_below(path), NO_ORIGIN);
         }
     }
 }
