@@ -2,7 +2,11 @@
 //! full limits (lavapipe allows 128 MiB storage bindings; wgpu's defaults are far
 //! lower), and a message that names the fix when there is no adapter.
 
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
 use crate::GpuError;
+use crate::pipeline_cache::{PipelineStore, cache_dir};
 use crate::shaders::Lanes;
 
 /// A device and queue, plus what the adapter is.
@@ -16,6 +20,9 @@ pub struct GpuContext {
     /// Lane operations the packet-tracing stages are built with: subgroups when the
     /// adapter has them with at least 8 lanes.
     pub lanes: Lanes,
+    /// Compiled pipelines kept across processes ([`crate::pipeline_cache`]); `None`
+    /// where the adapter has no application-managed cache or caching is off.
+    pub pipeline_cache: Option<Arc<PipelineStore>>,
 }
 
 /// The fix to print when no Vulkan adapter exists.
@@ -28,10 +35,22 @@ impl GpuContext {
     /// [`list_adapters`] or a case-insensitive substring of the adapter name), or the
     /// default high-performance adapter.
     pub fn new(selector: Option<&str>) -> Result<Self, GpuError> {
-        pollster::block_on(Self::new_async(selector))
+        pollster::block_on(Self::new_async(selector, cache_dir()))
     }
 
-    async fn new_async(selector: Option<&str>) -> Result<Self, GpuError> {
+    /// The same, keeping compiled pipelines in `cache_dir` (`None`: no cache) instead of
+    /// the user's cache directory.
+    pub fn with_cache_dir(
+        selector: Option<&str>,
+        cache_dir: Option<&Path>,
+    ) -> Result<Self, GpuError> {
+        pollster::block_on(Self::new_async(selector, cache_dir.map(Path::to_path_buf)))
+    }
+
+    async fn new_async(
+        selector: Option<&str>,
+        cache_dir: Option<PathBuf>,
+    ) -> Result<Self, GpuError> {
         let instance = instance();
         let adapter = match selector {
             None => instance
@@ -94,6 +113,13 @@ impl GpuContext {
         } else {
             Lanes::Single
         };
+        let cache_dir = cache_dir.filter(|_| {
+            adapter.features().contains(wgpu::Features::PIPELINE_CACHE)
+                && wgpu::util::pipeline_cache_key(&adapter_info).is_some()
+        });
+        if cache_dir.is_some() {
+            required_features |= wgpu::Features::PIPELINE_CACHE;
+        }
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("beatnote"),
@@ -105,6 +131,9 @@ impl GpuContext {
             })
             .await
             .map_err(|e| GpuError::Device(format!("{}: {e}", adapter_info.name)))?;
+        let pipeline_cache = cache_dir
+            .and_then(|dir| PipelineStore::open(&device, &adapter_info, &dir))
+            .map(Arc::new);
         Ok(Self {
             device,
             queue,
@@ -112,6 +141,7 @@ impl GpuContext {
             limits,
             timestamps,
             lanes,
+            pipeline_cache,
         })
     }
 
@@ -130,6 +160,7 @@ impl GpuContext {
             limits: self.limits.clone(),
             timestamps: self.timestamps,
             lanes,
+            pipeline_cache: self.pipeline_cache.clone(),
         }
     }
 

@@ -7,6 +7,7 @@ pub mod context;
 pub mod geometry;
 pub mod layout;
 pub mod noise;
+pub mod pipeline_cache;
 pub mod render;
 pub mod sampling;
 pub mod scaling;

@@ -314,7 +314,10 @@ pub(crate) fn pipeline_with_baked(
                 constants: &constants,
                 ..Default::default()
             },
-            cache: None,
+            cache: ctx.pipeline_cache.as_ref().map(|store| {
+                store.mark_used();
+                &store.cache
+            }),
         }))
 }
 
