@@ -30,6 +30,11 @@ struct PixelHeader {
 @group(0) @binding(3) var<storage, read> histogram: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read> headers: array<PixelHeader>;
 @group(0) @binding(5) var<storage, read_write> frames: array<f32>;
+// Per pixel, the bins that may hold weight: (0xffffffff − lowest, highest + 1), (0, 0)
+// for none (written by the tracer; see bin_ranges in trace.wgsl). Bins outside hold
+// nothing, so skipping them changes no bit: the loop starts at the lowest bin's exact
+// fixed-point phase and steps as before.
+@group(0) @binding(6) var<storage, read> bin_ranges: array<vec2<u32>>;
 
 // Lines whose phasors one pass over the histogram accumulates (1–4; the host sets it
 // to the sensor's line count, every measurement's together, at most 4). On lavapipe a
@@ -60,6 +65,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let base = local * (params.bins + 1u);
+    let range = bin_ranges[local];
+    let first_bin = ~range.x;
+    let end_bin = min(range.y, params.bins + 1u);
+    if end_bin == 0u {
+        return;
+    }
     let last = params.lines - 1u;
     for (var j = 0u; j < params.lines; j += LINE_GROUP) {
         // Past the last line a slot repeats it, and its sum is dropped.
@@ -72,11 +83,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         var h2 = vec2<f32>(0.0);
         var h3 = vec2<f32>(0.0);
         // Bin b's fixed-point phase per slot, stepped by per_bin (exact: integer sums).
-        var f0 = bin_phase_fixed(line0, origin, 0u);
-        var f1 = bin_phase_fixed(line1, origin, 0u);
-        var f2 = bin_phase_fixed(line2, origin, 0u);
-        var f3 = bin_phase_fixed(line3, origin, 0u);
-        for (var b = 0u; b <= params.bins; b++) {
+        var f0 = bin_phase_fixed(line0, origin, first_bin);
+        var f1 = bin_phase_fixed(line1, origin, first_bin);
+        var f2 = bin_phase_fixed(line2, origin, first_bin);
+        var f3 = bin_phase_fixed(line3, origin, first_bin);
+        for (var b = first_bin; b < end_bin; b++) {
             let wm = histogram[base + b];
             if wm.x != 0.0 {
                 let residual_m = wm.y / wm.x;

@@ -158,6 +158,11 @@ struct TraceState {
 @group(0) @binding(8) var<storage, read_write> status: array<atomic<u32>, 2>;
 @group(0) @binding(9) var<uniform> bvh_uniform: array<vec4<u32>, GEOMETRY_UNIFORM_TEXELS>;
 @group(0) @binding(10) var<uniform> tables: SceneTables;
+// Per pixel of the tile, the bins the tracer wrote: (0xffffffff − lowest, highest + 1);
+// (0, 0) when none (the host clears it with the histogram). The modulation stage loops
+// over that range only: a direct-light pixel's returns span a few of thousands of bins.
+// Keep in sync with beatnote_gpu::trace::BinRange.
+@group(0) @binding(11) var<storage, read_write> bin_ranges: array<vec2<u32>>;
 
 // The lights and materials live in `tables` (a uniform buffer) instead of the storage
 // buffers when they fit: on lavapipe a storage load runs lane by lane with a bounds
@@ -201,6 +206,7 @@ const DIM_LENS: u32 = 1u;
 var<private> hdr: PixelHeader;
 var<private> st: TraceState;
 var<private> hist_base: u32;
+var<private> bin_range: vec2<u32>;
 
 fn scene_node_count() -> u32 {
     return params.node_count;
@@ -323,6 +329,7 @@ fn flush_slot(k: u32) {
     if st.pending_bin[k] != NO_BIN {
         let i = hist_base + st.pending_bin[k];
         histogram[i] += vec2<f32>(st.pending_w[k] - st.pending_c[k], st.pending_m[k]);
+        bin_range = max(bin_range, vec2<u32>(~st.pending_bin[k], st.pending_bin[k] + 1u));
     }
     st.pending_bin[k] = NO_BIN;
     st.pending_w[k] = 0.0;
@@ -673,6 +680,7 @@ fn stage_main(gid: vec3<u32>) {
         hdr = headers[me];
         st = states[me];
     }
+    bin_range = bin_ranges[me];
     let rotation = random2(params.seed, pixel, 0u, DIM_PIXEL_ROTATION);
     let xy = pixel_xy(pixel);
     var s = st.next_sample;
@@ -728,4 +736,5 @@ fn stage_main(gid: vec3<u32>) {
     }
     headers[me] = hdr;
     states[me] = st;
+    bin_ranges[me] = bin_range;
 }

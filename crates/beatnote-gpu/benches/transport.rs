@@ -9,6 +9,7 @@
 //! cargo bench -p beatnote-gpu --bench transport -- --quick --only tris,px,spp,bins --repeat 3
 //! ```
 //!
+//! `--every-bin` modulates every histogram bin instead of the range the tracer wrote.
 //! `--only` takes a comma-separated list; `--repeat N` times each case N times and keeps
 //! the fastest (the others' load on a shared machine only ever slows a run down);
 //! `--bvh` traces every case through the BVH (`Traversal::Bvh`) instead of letting small
@@ -79,7 +80,15 @@ struct Measured {
     cpu_s: f64,
 }
 
-fn run(ctx: &GpuContext, case: &Case, repeat: usize, traversal: Traversal) -> Measured {
+/// How a case renders: the traversal, and whether to modulate every bin (`--every-bin`)
+/// instead of the range the tracer wrote (to measure what the range saves).
+#[derive(Clone, Copy)]
+struct Mode {
+    traversal: Traversal,
+    modulate_every_bin: bool,
+}
+
+fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
     let scene = &case.scene;
     reset_peak();
     let t = Instant::now();
@@ -95,7 +104,8 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize, traversal: Traversal) -> Me
             &bvh,
             &sensor,
             &RenderOptions {
-                traversal,
+                traversal: mode.traversal,
+                modulate_every_bin: mode.modulate_every_bin,
                 ..Default::default()
             },
             &mut |_| {},
@@ -307,6 +317,10 @@ fn main() {
     } else {
         Traversal::Auto
     };
+    let mode = Mode {
+        traversal,
+        modulate_every_bin: args.iter().any(|a| a == "--every-bin"),
+    };
     let only = args
         .iter()
         .position(|a| a == "--only")
@@ -393,7 +407,7 @@ fn main() {
         let runs: Vec<Measured> = cases
             .iter()
             .filter(|(g, _)| *g == group)
-            .map(|(_, case)| run(&ctx, case, repeat, traversal))
+            .map(|(_, case)| run(&ctx, case, repeat, mode))
             .collect();
         if let Some(sweep) = SWEEPS.iter().find(|s| s.group == group) {
             let row = scaling_row(sweep, &runs);

@@ -15,7 +15,7 @@ use wgpu::util::DeviceExt;
 use crate::layout::*;
 use crate::noise::NoiseStage;
 use crate::timing::PassTimer;
-use crate::trace::{TRACE_BYTES_PER_PIXEL, TraceStage};
+use crate::trace::{TRACE_BYTES_PER_PIXEL, TraceStage, bin_ranges_of, full_bin_range};
 use crate::{GpuContext, GpuError, shaders};
 
 const WORKGROUP: u32 = 64;
@@ -45,6 +45,9 @@ pub struct RenderOptions {
     pub transient_sink: Option<TransientSink>,
     /// How rays find their hits (the BVH, or every triangle baked into the shader).
     pub traversal: Traversal,
+    /// Modulate every bin of every histogram instead of the range the tracer wrote
+    /// (the same bits, slower: to measure and test the range).
+    pub modulate_every_bin: bool,
 }
 
 /// How the tracer finds a ray's closest hit and its shadow rays' blockers.
@@ -445,12 +448,21 @@ impl ModulationTables {
         histogram: &wgpu::Buffer,
         headers: &wgpu::Buffer,
         frames: &wgpu::Buffer,
+        bin_ranges: &wgpu::Buffer,
     ) -> (wgpu::Buffer, wgpu::BindGroup) {
         let u = uniform(ctx, "modulate_params", params);
         let g = bind(
             ctx,
             &pipelines.modulate,
-            &[&u, &self.lines, &self.coeff, histogram, headers, frames],
+            &[
+                &u,
+                &self.lines,
+                &self.coeff,
+                histogram,
+                headers,
+                frames,
+                bin_ranges,
+            ],
         );
         (u, g)
     }
@@ -631,6 +643,7 @@ pub fn render(
         &histogram,
         &headers,
         &frames,
+        &trace.bin_ranges,
     );
     let noise = NoiseStage::new(ctx, sensor, setup.seed, &frames)?;
     let dec = decode_tables(ctx, setup, sensor);
@@ -703,6 +716,11 @@ pub fn render(
         };
         ctx.queue
             .write_buffer(&mod_uniform, 0, bytemuck::bytes_of(&p));
+        if options.modulate_every_bin {
+            let every = vec![full_bin_range(setup.bins); count as usize];
+            ctx.queue
+                .write_buffer(&trace.bin_ranges, 0, bytemuck::cast_slice(&every));
+        }
         let writes = timer.writes(ctx, "modulate")?;
         dispatch_timed(ctx, &pipelines.modulate, &mod_group, count, writes);
         wait(ctx)?;
@@ -823,7 +841,9 @@ pub fn modulate_and_decode(
         lines: modulation.line_count,
         frames_per_pixel,
     };
-    let (_uniform, g) = modulation.bind(ctx, &pipelines, &p, &histogram, &headers, &frames);
+    let ranges = storage(ctx, "bin_ranges", &bin_ranges_of(transient), 1);
+    let (_uniform, g) =
+        modulation.bind(ctx, &pipelines, &p, &histogram, &headers, &frames, &ranges);
     dispatch(ctx, &pipelines.modulate, &g, count);
     if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
         noise.run_tile(ctx, transient.first_pixel, count, &mut PassTimer::off())?;

@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
+use beatnote_transport::reference::Transient;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
 use crate::geometry::{
@@ -50,8 +51,37 @@ fn uniform_tables(setup: &TransportSetup) -> Vec<u8> {
     bytes
 }
 
-/// Bytes of per-pixel trace memory besides the histogram: header + accumulator state.
-pub const TRACE_BYTES_PER_PIXEL: u64 = 16 + std::mem::size_of::<TraceState>() as u64;
+/// Bytes of per-pixel trace memory besides the histogram: header + accumulator state +
+/// bin range.
+pub const TRACE_BYTES_PER_PIXEL: u64 =
+    16 + std::mem::size_of::<TraceState>() as u64 + std::mem::size_of::<BinRange>() as u64;
+
+/// The bins of a pixel's histogram that may hold weight, as the tracer records them for
+/// the modulation stage (`bin_ranges` in shaders/trace.wgsl and modulate.wgsl):
+/// `[0xffffffff − lowest, highest + 1]`, `[0, 0]` for none, so that a cleared buffer
+/// means "nothing yet" and the tracer merges with a plain max.
+pub type BinRange = [u32; 2];
+
+/// A range covering every bin of `bins` (+ the overflow bin): the modulation then loops
+/// over the whole histogram, as it did before ranges existed (tests compare the two).
+pub fn full_bin_range(bins: u32) -> BinRange {
+    [u32::MAX, bins + 1]
+}
+
+/// The CPU twin of the tracer's ranges: the bins of each pixel of `transient` with
+/// nonzero weight or moment (what the modulation must read).
+pub fn bin_ranges_of(transient: &Transient) -> Vec<BinRange> {
+    (0..transient.headers.len())
+        .map(|i| {
+            let bins = transient.pixel_bins(i);
+            let used = |b: &[f32; 2]| b[0] != 0.0 || b[1] != 0.0;
+            match (bins.iter().position(used), bins.iter().rposition(used)) {
+                (Some(lo), Some(hi)) => [!(lo as u32), hi as u32 + 1],
+                _ => [0, 0],
+            }
+        })
+        .collect()
+}
 
 pub(crate) struct TraceStage {
     pipeline: wgpu::ComputePipeline,
@@ -61,6 +91,8 @@ pub(crate) struct TraceStage {
     pub histogram: wgpu::Buffer,
     pub headers: wgpu::Buffer,
     pub states: wgpu::Buffer,
+    /// Per pixel of the tile, its [`BinRange`].
+    pub bin_ranges: wgpu::Buffer,
     status: wgpu::Buffer,
     /// Bytes of every buffer this stage allocated.
     pub bytes: u64,
@@ -170,6 +202,11 @@ impl TraceStage {
             tile as u64 * std::mem::size_of::<TraceState>() as u64,
         );
         let status = scratch(ctx, "trace_status", 8);
+        let bin_ranges = scratch(
+            ctx,
+            "bin_ranges",
+            tile as u64 * std::mem::size_of::<BinRange>() as u64,
+        );
         let cam = &setup.camera;
         let params = TraceParams {
             cam_pos: cam.position.into(),
@@ -219,12 +256,21 @@ impl TraceStage {
                 Buffer(&status),
                 Buffer(&geometry.uniform),
                 Buffer(&tables),
+                Buffer(&bin_ranges),
             ],
         );
         let bytes = geometry.bytes
             + buffer_bytes(&[
-                &uniform, &materials, &lights, &emitters, &tables, &histogram, &headers, &states,
+                &uniform,
+                &materials,
+                &lights,
+                &emitters,
+                &tables,
+                &histogram,
+                &headers,
+                &states,
                 &status,
+                &bin_ranges,
             ]);
         Ok(Self {
             pipeline,
@@ -234,6 +280,7 @@ impl TraceStage {
             histogram,
             headers,
             states,
+            bin_ranges,
             status,
             bytes,
             baked_triangles: if bake { count as u32 } else { 0 },
@@ -262,6 +309,11 @@ impl TraceStage {
         let stride = self.params.bins as u64 + 1;
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&self.histogram, 0, Some(count as u64 * stride * 8));
+        enc.clear_buffer(
+            &self.bin_ranges,
+            0,
+            Some(count as u64 * std::mem::size_of::<BinRange>() as u64),
+        );
         ctx.queue.submit([enc.finish()]);
         let mut s = 0;
         while s < self.spp || s == 0 {
