@@ -175,20 +175,30 @@ pub fn write_depth_outputs(
         pixels.len()
     );
     let valid = validity(pixels, scene.sensor.amplitude_floor);
-    write_exr(
-        exr_path,
-        &depth_image_of(scene, width, height, pixels, &valid),
-    )?;
-    let depth: Vec<f32> = pixels.iter().map(|p| p.depth_m).collect();
-    let valid_f: Vec<f32> = valid.iter().map(|&v| v as u8 as f32).collect();
-    write_depth_preview_png(
-        png_path,
-        width as usize,
-        height as usize,
-        &depth,
-        &valid_f,
-        &PreviewOptions::default(),
-    )?;
+    // The preview is drawn and encoded on its own thread while the EXR compresses (on
+    // exr's pool): at 2048² each took about as long as the other.
+    let preview = || {
+        let depth: Vec<f32> = pixels.iter().map(|p| p.depth_m).collect();
+        let valid_f: Vec<f32> = valid.iter().map(|&v| v as u8 as f32).collect();
+        write_depth_preview_png(
+            png_path,
+            width as usize,
+            height as usize,
+            &depth,
+            &valid_f,
+            &PreviewOptions::default(),
+        )
+    };
+    let (exr, png) = std::thread::scope(|scope| {
+        let png = scope.spawn(preview);
+        let exr = write_exr(
+            exr_path,
+            &depth_image_of(scene, width, height, pixels, &valid),
+        );
+        (exr, png.join())
+    });
+    exr?;
+    png.unwrap_or_else(|panic| std::panic::resume_unwind(panic))?;
     Ok(valid)
 }
 

@@ -137,7 +137,12 @@ fn text(what: &str, s: &str) -> Result<Text, String> {
 pub const PACKED_ATTRIBUTE: &str = "beatnote";
 
 pub fn write_exr(path: impl AsRef<Path>, image: &ExrImage) -> Result<(), OutputError> {
-    let path = path.as_ref();
+    write_exr_blocks(path.as_ref(), image, true)
+}
+
+/// [`write_exr`], compressing the blocks on exr's thread pool (`parallel`) or one after
+/// the other: the same bytes either way (tested below).
+fn write_exr_blocks(path: &Path, image: &ExrImage, parallel: bool) -> Result<(), OutputError> {
     let invalid = |reason| OutputError::invalid(path, reason);
     image.validate().map_err(invalid)?;
 
@@ -174,13 +179,16 @@ pub fn write_exr(path: impl AsRef<Path>, image: &ExrImage) -> Result<(), OutputE
     );
     let exr_image = Image::from_layer(layer);
     write_atomic(path, |w| {
-        // Sequential: parallel compression may place chunks in any order, and the same
-        // image must give the same bytes.
-        exr_image
-            .write()
-            .non_parallel()
-            .to_buffered(w)
-            .map_err(exr_to_io)
+        // Parallel compression finishes blocks in any order, but SMALL_LOSSLESS's line
+        // order is Increasing, for which exr writes them sorted: the same image gives the
+        // same bytes whatever the thread count (ZIP itself is deterministic).
+        let writer = exr_image.write();
+        if parallel {
+            writer.to_buffered(w)
+        } else {
+            writer.non_parallel().to_buffered(w)
+        }
+        .map_err(exr_to_io)
     })
 }
 
@@ -252,4 +260,39 @@ pub fn read_exr(path: impl AsRef<Path>) -> Result<ExrImage, OutputError> {
         channels,
         attributes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parallel_compression_writes_the_same_bytes_as_sequential() {
+        // 600 rows = 38 ZIP16 blocks per channel, noisy enough not to compress away.
+        let (w, h) = (333, 600);
+        let noise = |seed: u32| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| {
+                    let x = (i as u32 ^ seed).wrapping_mul(0x9e37_79b9).rotate_left(13);
+                    x as f32 / u32::MAX as f32 + (i % w) as f32 * 1e-3
+                })
+                .collect()
+        };
+        let image = ExrImage::new(w, h)
+            .with_channel("Z", noise(1))
+            .with_channel("amplitude", noise(2))
+            .with_channel("valid", noise(3))
+            .with_attribute("scene", "test");
+        let dir = tempfile::tempdir().unwrap();
+        let bytes = |parallel: bool, n: usize| {
+            let path = dir.path().join(format!("{parallel}_{n}.exr"));
+            write_exr_blocks(&path, &image, parallel).unwrap();
+            std::fs::read(path).unwrap()
+        };
+        let sequential = bytes(false, 0);
+        for n in 0..3 {
+            assert!(bytes(true, n) == sequential, "parallel write {n} differs");
+        }
+        assert_eq!(read_exr(dir.path().join("true_0.exr")).unwrap(), image);
+    }
 }
