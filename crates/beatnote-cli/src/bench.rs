@@ -284,3 +284,144 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
     crate::bench_plot::write(&dir.join("bench.png"), &rows, scene, &ctx.describe())?;
     Ok(md)
 }
+
+/// What reaching a depth accuracy costs: [`equal_accuracy`]'s answer.
+#[derive(Debug, Clone)]
+pub struct EqualAccuracy {
+    pub target_rmse_m: f64,
+    /// Every spp tried, in order, with its RMSE (the last reached the target, unless
+    /// `reached` is false).
+    pub tried: Vec<(u32, f64)>,
+    pub reached: bool,
+    /// The render at the last spp tried (in memory, the faster of two).
+    pub row: BenchRow,
+    /// Whole process, start to EXR (`beatnote render --spp N`, warm caches): fastest
+    /// of the runs and the slowest.
+    pub process_seconds: Option<(f64, f64)>,
+}
+
+/// A whole `beatnote render` process to time: the executable, the scene file, and
+/// where its outputs go.
+#[derive(Debug, Clone, Copy)]
+pub struct ProcessRun<'a> {
+    pub exe: &'a Path,
+    pub scene_path: &'a Path,
+    pub out_dir: &'a Path,
+}
+
+/// The fewest samples per pixel (1, 2, 4, … up to `max_spp`, the scene's sampling
+/// otherwise unchanged) whose depth RMSE against the noise-free first-hit depth is at
+/// most `target_rmse_m`, with what that render costs: in memory (every stage) and, when
+/// `process` is given, as a whole `beatnote render` process (start to EXR, `runs`
+/// times). RMSE is measured as the sweep measures it ([`measure`]).
+pub fn equal_accuracy(
+    ctx: &GpuContext,
+    scene: &Scene,
+    target_rmse_m: f64,
+    max_spp: u32,
+    process: Option<ProcessRun<'_>>,
+    runs: usize,
+) -> Result<EqualAccuracy> {
+    anyhow::ensure!(
+        target_rmse_m > 0.0 && target_rmse_m.is_finite(),
+        "--target-rmse must be a positive length in metres (got {target_rmse_m})"
+    );
+    let mut tried = Vec::new();
+    let mut spp = 1u32;
+    let (row, reached) = loop {
+        let mut s = scene.clone();
+        s.camera.spp = spp;
+        // The first render of a variant pays its compile: bill the faster of two.
+        let a = measure(ctx, &s, "spp", spp.to_string())?;
+        let b = measure(ctx, &s, "spp", spp.to_string())?;
+        let row = if b.seconds < a.seconds { b } else { a };
+        tried.push((spp, row.rmse_m));
+        if row.rmse_m <= target_rmse_m {
+            break (row, true);
+        }
+        if spp >= max_spp {
+            break (row, false);
+        }
+        spp = (spp * 2).min(max_spp);
+    };
+    let process_seconds = match process {
+        Some(run) if reached => {
+            let mut times = Vec::new();
+            for _ in 0..runs.max(1) {
+                let t = Instant::now();
+                let status = std::process::Command::new(run.exe)
+                    .arg("render")
+                    .arg(run.scene_path)
+                    .args(["--spp", &spp.to_string(), "--out"])
+                    .arg(run.out_dir)
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .status()?;
+                anyhow::ensure!(status.success(), "`beatnote render` failed ({status})");
+                times.push(t.elapsed().as_secs_f64());
+            }
+            let fastest = times.iter().copied().fold(f64::INFINITY, f64::min);
+            let slowest = times.iter().copied().fold(0.0, f64::max);
+            Some((fastest, slowest))
+        }
+        _ => None,
+    };
+    Ok(EqualAccuracy {
+        target_rmse_m,
+        tried,
+        reached,
+        row,
+        process_seconds,
+    })
+}
+
+impl EqualAccuracy {
+    /// A Markdown paragraph for `machine`.
+    pub fn markdown(&self, machine: &str) -> String {
+        let stage = |n: &str| {
+            (self.row.stages.iter())
+                .filter(|(s, _)| s == n)
+                .map(|(_, t)| t)
+                .sum::<f64>()
+                + 0.0
+        };
+        let tried = (self.tried.iter())
+            .map(|(spp, e)| format!("{spp} spp: {e:.3e} m"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let spp = self.tried.last().map_or(0, |t| t.0);
+        let mut md = format!(
+            "Machine: {machine}. Target depth RMSE {:.3e} m (against the noise-free first-hit depth).\n\nTried: {tried}.\n\n",
+            self.target_rmse_m
+        );
+        if self.reached {
+            let _ = write!(
+                md,
+                "Reached at **{spp} spp** (RMSE {:.3e} m): render in memory {:.3} s (trace {:.3} s, \
+                 modulate+noise+decode {:.3} s)",
+                self.row.rmse_m,
+                self.row.seconds,
+                stage("trace"),
+                stage("modulate") + stage("noise") + stage("decode")
+            );
+            match self.process_seconds {
+                Some((fast, slow)) => {
+                    let _ = writeln!(
+                        md,
+                        "; whole process (start to EXR, warm caches) {fast:.3} s (slowest {slow:.3} s)."
+                    );
+                }
+                None => md.push_str(".\n"),
+            }
+        } else {
+            let _ = writeln!(
+                md,
+                "Not reached by {spp} spp (RMSE {:.3e} m): more samples do not lower it here \
+                 (a sampling floor such as the box filter's mean-phasor shift, or noise that \
+                 spp does not average), or raise --max-spp.",
+                self.row.rmse_m
+            );
+        }
+        md
+    }
+}

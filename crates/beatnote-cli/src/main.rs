@@ -87,6 +87,14 @@ enum Command {
         /// Fewer spp steps (for tests and slow adapters).
         #[arg(long)]
         quick: bool,
+        /// Instead of the sweep: the fewest spp (1, 2, 4, …) whose depth RMSE is at
+        /// most this many metres, and what that render costs in memory and as a whole
+        /// `beatnote render` process (speed at equal accuracy).
+        #[arg(long, value_name = "METRES")]
+        target_rmse: Option<f64>,
+        /// With --target-rmse: the most spp to try.
+        #[arg(long, default_value_t = 4096)]
+        max_spp: u32,
     },
     /// Reproduce the paper's precision experiments (Figs. 9–11) as CSV + Markdown.
     Experiments {
@@ -132,10 +140,47 @@ fn run(cli: Cli) -> Result<()> {
             println!("{}: {}", scene.display(), report.summary());
             Ok(())
         }
-        Command::Bench { scene, out, quick } => {
+        Command::Bench {
+            scene,
+            out,
+            quick,
+            target_rmse: None,
+            ..
+        } => {
             let ctx = GpuContext::new(cli.adapter.as_deref())?;
             let loaded = beatnote_scene::load_scene(&scene)?;
             print!("{}", beatnote_cli::bench::run(&ctx, &loaded, &out, quick)?);
+            Ok(())
+        }
+        Command::Bench {
+            scene,
+            out,
+            target_rmse: Some(target),
+            max_spp,
+            ..
+        } => {
+            let ctx = GpuContext::new(cli.adapter.as_deref())?;
+            let loaded = beatnote_scene::load_scene(&scene)?;
+            let exe = std::env::current_exe()?;
+            let renders = out.join("equal_accuracy_renders");
+            let process = beatnote_cli::bench::ProcessRun {
+                exe: &exe,
+                scene_path: &scene,
+                out_dir: &renders,
+            };
+            let found = beatnote_cli::bench::equal_accuracy(
+                &ctx,
+                &loaded,
+                target,
+                max_spp,
+                Some(process),
+                3,
+            )?;
+            let md = found.markdown(&ctx.describe());
+            beatnote_output::write_atomic(out.join("equal_accuracy.md"), |w| {
+                std::io::Write::write_all(w, md.as_bytes())
+            })?;
+            print!("{md}");
             Ok(())
         }
         Command::Experiments { out, samples } => {

@@ -99,3 +99,62 @@ fn check_plot(path: &std::path::Path) {
         "{ink_px} non-white pixels: markers, axes and text"
     );
 }
+
+#[test]
+fn equal_accuracy_finds_the_fewest_spp_and_times_the_whole_process() {
+    use beatnote_cli::bench::{ProcessRun, equal_accuracy};
+    let ctx = beatnote_gpu::GpuContext::new(None)
+        .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"));
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane/scene.toml");
+    let mut scene = beatnote_scene::load_scene(&path).unwrap();
+    // Jittered: the error against the pixel-centre depth falls with spp.
+    scene.camera.sampling = beatnote_scene::PixelSampling::Jittered;
+    scene.camera.width_px = 24;
+    scene.camera.height_px = 16;
+    let one = equal_accuracy(&ctx, &scene, 1.0, 64, None, 1).unwrap();
+    assert!(one.reached);
+    assert_eq!(one.tried.len(), 1, "1 m is met at 1 spp");
+    let target = one.row.rmse_m * 0.6;
+    let found = equal_accuracy(&ctx, &scene, target, 64, None, 1).unwrap();
+    assert!(found.reached, "{:?}", found.tried);
+    let spps: Vec<u32> = found.tried.iter().map(|t| t.0).collect();
+    assert_eq!(spps[..2], [1, 2], "doubling from 1");
+    assert!(found.row.rmse_m <= target);
+    assert!(
+        found.tried[..found.tried.len() - 1]
+            .iter()
+            .all(|t| t.1 > target)
+    );
+    // Unreachable: reported as such, never as a fake success.
+    let never = equal_accuracy(&ctx, &scene, 1e-12, 2, None, 1).unwrap();
+    assert!(!never.reached);
+    assert!(never.markdown("test").contains("Not reached by 2 spp"));
+    assert!(equal_accuracy(&ctx, &scene, -1.0, 2, None, 1).is_err());
+
+    // The whole process: `beatnote render` of the scene file at the spp found.
+    let dir = tempfile::tempdir().unwrap();
+    let exe = std::path::Path::new(env!("CARGO_BIN_EXE_beatnote"));
+    let plane = beatnote_scene::load_scene(&path).unwrap();
+    let timed = equal_accuracy(
+        &ctx,
+        &plane,
+        1.0,
+        4,
+        Some(ProcessRun {
+            exe,
+            scene_path: &path,
+            out_dir: dir.path(),
+        }),
+        2,
+    )
+    .unwrap();
+    let (fast, slow) = timed.process_seconds.expect("timed");
+    assert!(fast > 0.0 && fast <= slow);
+    assert!(dir.path().join("plane.exr").exists());
+    assert!(
+        timed
+            .markdown("test")
+            .contains("whole process (start to EXR")
+    );
+}
