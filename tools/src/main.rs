@@ -204,6 +204,8 @@ fn report(path: &std::path::Path, g: &Generated, started: Instant) {
 }
 
 fn main() -> Result<()> {
+    #[cfg(feature = "figures")]
+    beatnote_gpu::context::quiet_headless_vulkan();
     let cli = Cli::parse();
     let started = Instant::now();
     let scenes = default_scenes_dir();

@@ -241,6 +241,7 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    beatnote_gpu::context::quiet_headless_vulkan();
     let cli = Cli::parse();
     if let Err(e) = beatnote_cli::faults::install_interrupt_handler() {
         eprintln!("warning: cannot handle Ctrl-C ({e}); an interrupt ends the process at once");

@@ -180,6 +180,22 @@ impl GpuContext {
     }
 }
 
+/// Keeps Mesa's device-select layer quiet where no display session exists: without
+/// `XDG_RUNTIME_DIR` it asks Wayland for the default GPU, and libwayland prints two
+/// "XDG_RUNTIME_DIR is invalid" lines to stderr, harmless but alarming (headless
+/// servers, CI, containers). The layer only reorders adapters, which beatnote chooses
+/// itself (`--adapter`), so it is turned off there (`NODEVICE_SELECT=1`) unless the user
+/// set that variable. Changes the environment: call it at the start of `main`, before
+/// any other thread exists.
+pub fn quiet_headless_vulkan() {
+    let headless = std::env::var_os("XDG_RUNTIME_DIR").is_none_or(|d| d.is_empty());
+    if headless && std::env::var_os("NODEVICE_SELECT").is_none() {
+        // SAFETY: documented precondition: no other thread reads or writes the
+        // environment yet (the start of `main`).
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
+}
+
 fn instance() -> wgpu::Instance {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
     desc.backends = wgpu::Backends::VULKAN;
