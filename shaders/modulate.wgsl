@@ -35,6 +35,10 @@ struct PixelHeader {
 // nothing, so skipping them changes no bit: the loop starts at the lowest bin's exact
 // fixed-point phase and steps as before.
 @group(0) @binding(6) var<storage, read> bin_ranges: array<vec2<u32>>;
+// FROM_PHASORS: the tracer summed every line's phasor itself (trace.wgsl, PHASOR_LINES):
+// per pixel and line (re, im, Kahan compensation); no histogram is read.
+@group(0) @binding(7) var<storage, read> phasors: array<vec4<f32>>;
+override FROM_PHASORS: bool = false;
 
 // Lines whose phasors one pass over the histogram accumulates (1–4; the host sets it
 // to the sensor's line count, every measurement's together, at most 4). On lavapipe a
@@ -62,6 +66,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let origin = headers[local].origin_quanta;
     if origin == 0xffffffffu {
+        return;
+    }
+    if FROM_PHASORS {
+        for (var j = 0u; j < params.lines; j++) {
+            let acc = phasors[local * params.lines + j];
+            add_line(out_base, lines[j], acc.xy - acc.zw);
+        }
         return;
     }
     let base = local * (params.bins + 1u);

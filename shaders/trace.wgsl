@@ -16,7 +16,12 @@
 // sums live in `states` between dispatches, so the output does not depend on how
 // samples are batched or where a dispatch stops.
 // CPU twin: crates/beatnote-transport/src/reference.rs.
-// Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl; appended:
+// With PHASOR_LINES > 0 the pixel keeps no histogram: every contribution is added
+// straight to the phasor of each emitted line that reaches the detector, at its own exact
+// path (the fixed-point phase of the modulation stage, with the sample's own residual
+// instead of its bin's mean), and the modulation stage only turns those into frames.
+// Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl,
+// shared/phase.wgsl; appended:
 // the scene's baked triangles (or shared/baked_none.wgsl) and shared/lanes.wgsl (or
 // lanes_single.wgsl), which holds the entry point.
 
@@ -36,6 +41,10 @@ override LIGHT0_AT_CAMERA: bool = false;
 override HAS_SPOT: bool = false;
 // The device has subgroups (shared/lanes.wgsl): direct-light renders trace packets.
 override PACKETS: bool = false;
+// Lines whose phasors the tracer accumulates instead of writing a histogram (0: write
+// the histogram). At most MAX_PHASOR_LINES.
+override PHASOR_LINES: u32 = 0u;
+const MAX_PHASOR_LINES: u32 = 8u;
 
 // Direct-light renders trace their camera and shadow rays as packets of neighbouring
 // pixels (trace_ray_packet). That needs uniform control flow where rays are traced:
@@ -163,6 +172,11 @@ struct TraceState {
 // over that range only: a direct-light pixel's returns span a few of thousands of bins.
 // Keep in sync with beatnote_gpu::trace::BinRange.
 @group(0) @binding(11) var<storage, read_write> bin_ranges: array<vec2<u32>>;
+// PHASOR_LINES > 0: the lines (shared/phase.wgsl; the modulation stage's table) and, per
+// pixel of the tile and line, the phasor Σ w·e^{−iφ} with its Kahan compensation
+// (re, im, c_re, c_im). Keep in sync with beatnote_gpu::trace::PHASOR_BYTES.
+@group(0) @binding(12) var<storage, read> phasor_lines: array<Line>;
+@group(0) @binding(13) var<storage, read_write> phasors: array<vec4<f32>>;
 
 // The lights and materials live in `tables` (a uniform buffer) instead of the storage
 // buffers when they fit: on lavapipe a storage load runs lane by lane with a bounds
@@ -207,6 +221,7 @@ var<private> hdr: PixelHeader;
 var<private> st: TraceState;
 var<private> hist_base: u32;
 var<private> bin_range: vec2<u32>;
+var<private> phasor_acc: array<vec4<f32>, MAX_PHASOR_LINES>;
 
 fn scene_node_count() -> u32 {
     return params.node_count;
@@ -342,6 +357,35 @@ fn flush() {
     flush_slot(1u);
 }
 
+// Adds w·e^{−iφ_j} to every line's phasor for a contribution `rel` beyond the origin:
+// whole bins by the exact fixed-point step, the rest as the residual (as the
+// modulation stage splits a bin's mean path). Paths past the last bin are kept: the
+// phasors have no overflow.
+fn add_phasors(rel: f32, weight: f32) {
+    var bin = 0u;
+    if rel > 0.0 {
+        bin = u32(floor(rel / params.bin_width_m));
+    }
+    let residual_m = rel - f32(bin) * params.bin_width_m;
+    for (var j = 0u; j < PHASOR_LINES; j++) {
+        // Counted like every loop of the tracer (lavapipe's loop limit, iteration_budget).
+        loop_iterations += 1u;
+        let line = phasor_lines[j];
+        let cs = cos_sin_cycles(phase_of_fixed(bin_phase_fixed(line, hdr.origin_quanta, bin), line.per_metre, residual_m));
+        let v = weight * vec2<f32>(cs.x, -cs.y);
+        // Kahan, as the bins (see TraceParams::one).
+        let acc = phasor_acc[j];
+        let y = v - acc.zw;
+        let t = acc.xy + y;
+        phasor_acc[j] = vec4<f32>(t, (t * params.one - acc.xy) - y);
+    }
+    let ys = weight - st.steady_c;
+    let ts = st.steady_w + ys;
+    st.steady_c = (ts * params.one - st.steady_w) - ys;
+    st.steady_w = ts;
+    hdr.lit_samples += 1u;
+}
+
 // Adds `weight` at path length t0 + tail + last, relative to the pixel's origin.
 fn contribute(t0: f32, tail: f32, last: f32, weight: f32) {
     if hdr.origin_quanta == NO_ORIGIN {
@@ -349,6 +393,10 @@ fn contribute(t0: f32, tail: f32, last: f32, weight: f32) {
     }
     let origin_m = f32(hdr.origin_quanta) / PATH_QUANTA_PER_M;
     let rel = ((t0 + last) - origin_m) + tail;
+    if PHASOR_LINES > 0u {
+        add_phasors(rel, weight);
+        return;
+    }
     var bin = 0u;
     if rel > 0.0 {
         bin = u32(min(floor(rel / params.bin_width_m), f32(params.bins)));
@@ -681,6 +729,14 @@ fn stage_main(gid: vec3<u32>) {
         st = states[me];
     }
     bin_range = bin_ranges[me];
+    let phasor_base = me * PHASOR_LINES;
+    for (var j = 0u; j < PHASOR_LINES; j++) {
+        if params.first_dispatch != 0u {
+            phasor_acc[j] = vec4<f32>(0.0);
+        } else {
+            phasor_acc[j] = phasors[phasor_base + j];
+        }
+    }
     let rotation = random2(params.seed, pixel, 0u, DIM_PIXEL_ROTATION);
     let xy = pixel_xy(pixel);
     var s = st.next_sample;
@@ -737,4 +793,7 @@ fn stage_main(gid: vec3<u32>) {
     headers[me] = hdr;
     states[me] = st;
     bin_ranges[me] = bin_range;
+    for (var j = 0u; j < PHASOR_LINES; j++) {
+        phasors[phasor_base + j] = phasor_acc[j];
+    }
 }

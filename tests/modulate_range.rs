@@ -5,32 +5,21 @@
 
 mod common;
 
-use beatnote_bvh::SceneBvh;
-use beatnote_gpu::{RenderOptions, render};
+use beatnote_gpu::RenderOptions;
 use beatnote_scene::{FilmOrigin, PixelSampling, Scene};
 use beatnote_sensor::config::NoiseConfig;
 use beatnote_sensor::config::SensorConfig;
-use beatnote_transport::TransportSetup;
 
 /// Frames and decoded pixels (as bits) of `scene`, modulating the range or every bin.
 fn render_bits(scene: &Scene, every_bin: bool) -> (Vec<u32>, Vec<u32>) {
-    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
-    let model = scene.sensor.model().unwrap();
-    let out = render(
-        &common::gpu(),
-        &TransportSetup::new(scene),
-        &bvh,
-        &model,
-        &RenderOptions {
-            keep_frames: true,
-            modulate_every_bin: every_bin,
-            // Several tiles: the range buffer is cleared and refilled per tile.
-            tile_pixels: Some(97),
-            ..Default::default()
-        },
-        &mut |_| {},
-    )
-    .unwrap();
+    let options = RenderOptions {
+        keep_frames: true,
+        modulate_every_bin: every_bin,
+        // Several tiles: the range buffer is cleared and refilled per tile.
+        tile_pixels: Some(97),
+        ..Default::default()
+    };
+    let out = common::render_with(scene, &options).unwrap();
     let frames = out.frames.unwrap().iter().map(|f| f.to_bits()).collect();
     let pixels = bytemuck::cast_slice::<_, u32>(&out.pixels).to_vec();
     (frames, pixels)

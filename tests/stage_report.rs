@@ -9,7 +9,7 @@ use std::mem::size_of;
 use beatnote_gpu::layout::{
     DecodeParams, DecodedPixel, GpuLine, GpuMeasurement, ModulateParams, NoiseParams,
 };
-use beatnote_gpu::{RenderOptions, RenderResult, StageStats, render};
+use beatnote_gpu::{RenderOptions, RenderResult, StageStats, TransportOutput, render};
 use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::config::NoiseConfig;
 use beatnote_sensor::frames::SensorModel;
@@ -18,8 +18,17 @@ use beatnote_transport::{TraceState, TransportSetup};
 const TILE: u32 = 64;
 const COMPUTE: [&str; 4] = ["trace", "modulate", "noise", "decode"];
 
-/// The render, and whether its adapter has GPU timestamps (lavapipe must).
+/// The render (histograms: their memory is checked below), and whether its adapter has
+/// GPU timestamps (lavapipe must).
 fn render_scene(scene: &Scene, sensor: &SensorModel) -> (RenderResult, bool) {
+    render_scene_with(scene, sensor, TransportOutput::Histograms)
+}
+
+fn render_scene_with(
+    scene: &Scene,
+    sensor: &SensorModel,
+    transport_output: TransportOutput,
+) -> (RenderResult, bool) {
     let ctx = common::gpu();
     assert!(
         ctx.timestamps || !ctx.adapter_info.name.contains("llvmpipe"),
@@ -33,6 +42,7 @@ fn render_scene(scene: &Scene, sensor: &SensorModel) -> (RenderResult, bool) {
         tile_pixels: Some(TILE),
         // One sample per trace dispatch: several timed passes per tile.
         samples_per_pass: Some(1),
+        transport_output,
         ..Default::default()
     };
     let out = render(
@@ -170,4 +180,26 @@ fn more_passes_than_the_query_set_holds_are_all_timed() {
     assert!(trace.gpu_seconds.is_none_or(|g| g.is_finite() && g > 0.0));
     let decode = stage(&out, "decode");
     assert_eq!(decode.gpu_seconds.is_some(), timestamps, "{decode:?}");
+}
+
+#[test]
+fn phasor_output_keeps_no_histogram_and_bills_its_phasors() {
+    let scene = common::plane_scene(2.0, 24, 8, 2, PixelSampling::Jittered);
+    let sensor = scene.sensor.model().unwrap();
+    let (out, _) = render_scene_with(&scene, &sensor, TransportOutput::Phasors);
+    let s = &out.stats;
+    let lines: u64 = sensor.tables.iter().map(|t| t.line_hz.len() as u64).sum();
+    assert_eq!(s.phasor_lines as u64, lines);
+    assert_eq!(s.histogram_bytes, 0);
+    let tile = TILE as u64;
+    assert!(
+        s.trace_device_bytes
+            >= tile * lines * 16 + tile * 16 + tile * size_of::<TraceState>() as u64,
+        "trace: {} bytes cannot hold the phasors, headers and states",
+        s.trace_device_bytes
+    );
+    // And far less than the histograms would take.
+    let (hist, _) = render_scene(&scene, &sensor);
+    assert!(s.trace_device_bytes < hist.stats.trace_device_bytes);
+    assert_eq!(hist.stats.phasor_lines, 0);
 }

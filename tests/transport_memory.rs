@@ -6,7 +6,7 @@ mod common;
 mod transport_common;
 
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::{GpuError, RenderOptions, render};
+use beatnote_gpu::{GpuError, RenderOptions, TransportOutput, render};
 use beatnote_transport::{TransportSetup, test_scenes};
 use transport_common::*;
 
@@ -40,15 +40,24 @@ fn a_histogram_longer_than_the_binding_is_refused() {
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
     let setup = TransportSetup::new(&scene);
     let sensor = scene.sensor.model().unwrap();
-    match render(
+    let options = RenderOptions {
+        transport_output: TransportOutput::Histograms,
+        ..Default::default()
+    };
+    match render(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {}) {
+        Err(GpuError::TooLarge(msg)) => assert!(msg.contains("temporal_bins"), "{msg}"),
+        other => panic!("expected TooLarge, got {:?}", other.map(|r| r.stats.tiles)),
+    }
+    // Without a histogram (the phasors the cost model picks here) the bins cost nothing.
+    let out = render(
         &ctx,
         &setup,
         &bvh,
         &sensor,
         &RenderOptions::default(),
         &mut |_| {},
-    ) {
-        Err(GpuError::TooLarge(msg)) => assert!(msg.contains("temporal_bins"), "{msg}"),
-        other => panic!("expected TooLarge, got {:?}", other.map(|r| r.stats.tiles)),
-    }
+    )
+    .unwrap();
+    assert!(out.stats.phasor_lines > 0);
+    assert!(out.pixels.iter().all(|p| p.depth_m.is_finite()));
 }

@@ -84,3 +84,22 @@ pub fn photon(per_unit: f64) -> PhotonConfig {
         attenuation_db: 0.0,
     }
 }
+
+/// Renders `scene` on the test GPU with `options` (BVH, setup and sensor model from the
+/// scene).
+pub fn render_with(
+    scene: &Scene,
+    options: &beatnote_gpu::RenderOptions,
+) -> Result<beatnote_gpu::RenderResult, beatnote_gpu::GpuError> {
+    let bvh =
+        beatnote_bvh::SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+            .unwrap();
+    beatnote_gpu::render(
+        &gpu(),
+        &beatnote_transport::TransportSetup::new(scene),
+        &bvh,
+        &scene.sensor.model().unwrap(),
+        options,
+        &mut |_| {},
+    )
+}

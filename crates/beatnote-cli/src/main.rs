@@ -61,6 +61,11 @@ enum Command {
         /// and a resolution that would fit.
         #[arg(long, value_name = "MIB", env = "BEATNOTE_MAX_MEMORY_MB")]
         max_memory_mb: Option<u64>,
+        /// What the tracer hands the modulation: per-pixel histograms, or each line's
+        /// phasor summed at every path (no histogram); auto: the cheaper by the cost
+        /// model (histograms whenever --save-transient needs them).
+        #[arg(long, value_enum, default_value_t = TracerOutput::Auto)]
+        tracer_output: TracerOutput,
     },
     /// Join the part files of `render --shard I/N` (all N of them) into the depth EXR
     /// and PNG preview, byte-identical to the unsharded render. Needs no GPU.
@@ -206,6 +211,7 @@ fn run(cli: Cli) -> Result<()> {
             save_transient,
             shard,
             max_memory_mb,
+            tracer_output,
         } => {
             let ctx = GpuContext::new(cli.adapter.as_deref())?;
             let bar = ProgressBar::new(1000);
@@ -223,6 +229,7 @@ fn run(cli: Cli) -> Result<()> {
                 save_transient,
                 shard,
                 max_memory_mb,
+                tracer_output: tracer_output.into(),
             };
             let report = render_scene(&ctx, &scene, &request, &mut |f| {
                 // Ctrl-C stops here, between GPU dispatches (faults.rs).
@@ -236,6 +243,24 @@ fn run(cli: Cli) -> Result<()> {
             println!("{}: {}", scene.display(), report.summary(&ctx.describe()));
             print!("{}", report.stage_table());
             Ok(())
+        }
+    }
+}
+
+/// `--tracer-output`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum TracerOutput {
+    Auto,
+    Histograms,
+    Phasors,
+}
+
+impl From<TracerOutput> for beatnote_gpu::TransportOutput {
+    fn from(t: TracerOutput) -> Self {
+        match t {
+            TracerOutput::Auto => Self::Auto,
+            TracerOutput::Histograms => Self::Histograms,
+            TracerOutput::Phasors => Self::Phasors,
         }
     }
 }

@@ -32,6 +32,8 @@ pub struct RenderRequest {
     pub shard: Option<Shard>,
     /// Host memory the render may use, MiB (default: `MemAvailable`); see [`crate::budget`].
     pub max_memory_mb: Option<u64>,
+    /// What the tracer hands the modulation (default: the cost model's choice).
+    pub tracer_output: beatnote_gpu::TransportOutput,
 }
 
 /// What a render produced, for the summary line and for tests.
@@ -306,6 +308,7 @@ pub fn render_scene(
         keep_frames: request.save_frames,
         pixel_range: request.shard.map(|s| s.range(total)),
         transient_sink: transient_files.as_ref().map(|f| f.sink()),
+        transport_output: request.tracer_output,
         ..Default::default()
     };
     // Device loss and uncaptured device errors become this render's error (faults.rs).
@@ -457,6 +460,15 @@ impl RenderReport {
             0 => "  rays traverse the BVH\n".to_string(),
             n => format!(
                 "  rays test all {n} triangles, baked into the trace shader (a small scene: cheaper than the BVH)\n"
+            ),
+        };
+        t += &match self.result.stats.phasor_lines {
+            0 => format!(
+                "  the tracer wrote histograms of {} bins; the modulation read the bins each pixel used\n",
+                self.scene.film.temporal_bins
+            ),
+            n => format!(
+                "  the tracer summed the phasors of {n} lines at every path (no histogram, no bin-by-bin modulation)\n"
             ),
         };
         t

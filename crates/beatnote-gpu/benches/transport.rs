@@ -9,7 +9,8 @@
 //! cargo bench -p beatnote-gpu --bench transport -- --quick --only tris,px,spp,bins --repeat 3
 //! ```
 //!
-//! `--every-bin` modulates every histogram bin instead of the range the tracer wrote.
+//! `--every-bin` modulates every histogram bin instead of the range the tracer wrote;
+//! `--phasors` / `--histograms` force the tracer's output (default: the cost model).
 //! `--only` takes a comma-separated list; `--repeat N` times each case N times and keeps
 //! the fastest (the others' load on a shared machine only ever slows a run down);
 //! `--bvh` traces every case through the BVH (`Traversal::Bvh`) instead of letting small
@@ -33,7 +34,7 @@ use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::scaling::PowerLaw;
-use beatnote_gpu::{GpuContext, RenderOptions, Traversal, render};
+use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, Traversal, render};
 use beatnote_scene::Scene;
 use beatnote_transport::{TransportSetup, test_scenes};
 
@@ -86,6 +87,7 @@ struct Measured {
 struct Mode {
     traversal: Traversal,
     modulate_every_bin: bool,
+    transport_output: TransportOutput,
 }
 
 fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
@@ -106,6 +108,7 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
             &RenderOptions {
                 traversal: mode.traversal,
                 modulate_every_bin: mode.modulate_every_bin,
+                transport_output: mode.transport_output,
                 ..Default::default()
             },
             &mut |_| {},
@@ -160,10 +163,11 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
         setup.max_bounces,
         setup.bins,
         scene.geometry.triangles.len(),
-        if st.baked_triangles > 0 {
-            "baked"
-        } else {
-            "bvh"
+        match (st.baked_triangles > 0, st.phasor_lines > 0) {
+            (true, false) => "baked",
+            (false, false) => "bvh",
+            (true, true) => "baked+ph",
+            (false, true) => "bvh+ph",
         },
         trace_s,
         st.paths as f64 / trace_s,
@@ -320,6 +324,13 @@ fn main() {
     let mode = Mode {
         traversal,
         modulate_every_bin: args.iter().any(|a| a == "--every-bin"),
+        transport_output: if args.iter().any(|a| a == "--phasors") {
+            TransportOutput::Phasors
+        } else if args.iter().any(|a| a == "--histograms") {
+            TransportOutput::Histograms
+        } else {
+            TransportOutput::Auto
+        },
     };
     let only = args
         .iter()

@@ -18,8 +18,8 @@ pub mod traverse;
 
 pub use context::{GpuContext, list_adapters};
 pub use render::{
-    RenderOptions, RenderResult, RenderStats, StageStats, TransientSink, Traversal,
-    modulate_and_decode, render,
+    RenderOptions, RenderResult, RenderStats, StageStats, TransientSink, TransportOutput,
+    Traversal, modulate_and_decode, render,
 };
 
 /// Everything that can go wrong on the device side, with what to do about it.

@@ -48,6 +48,73 @@ pub struct RenderOptions {
     /// Modulate every bin of every histogram instead of the range the tracer wrote
     /// (the same bits, slower: to measure and test the range).
     pub modulate_every_bin: bool,
+    /// What the tracer hands the modulation stage: histograms, or each line's phasor.
+    pub transport_output: TransportOutput,
+}
+
+/// What the tracer writes per pixel for the modulation stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TransportOutput {
+    /// Phasors where [`phasors_pay`] says they cost less and nothing needs the
+    /// histograms (no transient kept), else histograms.
+    #[default]
+    Auto,
+    /// The path-length histogram (SPEC §3), modulated bin by bin.
+    Histograms,
+    /// The phasor of every line that reaches the detector, summed by the tracer at each
+    /// contribution's exact path (no histogram; at most
+    /// [`crate::trace::MAX_PHASOR_LINES`] lines, no transient).
+    Phasors,
+}
+
+/// The cost model of [`TransportOutput::Auto`]: per pixel the phasors cost a phase per
+/// contribution and line; the histogram a binning per contribution (pending slots,
+/// flushes to memory), a clear of every bin and a phase per used bin and line. Measured
+/// on llvmpipe with two lines (DC and the fundamental), the phasors were the cheaper at
+/// every spp tried (scene (a), 2048 bins, 16–1024 spp: trace 1.2–2.8× faster; (b), 8192
+/// bins, 4 bounces, 64 spp: 1.3×, and no 0.3 s modulation), so a binning is taken to cost
+/// two phases: phasors when contributions × (lines − 2) ≤ bins + 1, with contributions
+/// = spp × bounces × (lights + emitters), and at most
+/// [`crate::trace::MAX_PHASOR_LINES`] lines.
+pub fn phasors_pay(setup: &TransportSetup, sensor: &SensorModel) -> bool {
+    let lines = total_lines(sensor) as u64;
+    let lights = setup.lights.len() as u64 + setup.has_emitters() as u64;
+    let contributions = setup.spp.max(1) as u64 * setup.max_bounces.max(1) as u64 * lights.max(1);
+    lines <= crate::trace::MAX_PHASOR_LINES as u64
+        && contributions * lines.saturating_sub(2) <= setup.bins as u64 + 1
+}
+
+/// The phasor lines the tracer sums for this render (0: histograms), or why the options
+/// ask for the impossible.
+fn phasor_lines(
+    options: &RenderOptions,
+    setup: &TransportSetup,
+    sensor: &SensorModel,
+) -> Result<u32, GpuError> {
+    let lines = total_lines(sensor);
+    let needs_histograms = options.keep_transient || options.transient_sink.is_some();
+    match options.transport_output {
+        TransportOutput::Histograms => Ok(0),
+        TransportOutput::Auto => Ok(if !needs_histograms && phasors_pay(setup, sensor) {
+            lines as u32
+        } else {
+            0
+        }),
+        TransportOutput::Phasors if needs_histograms => Err(GpuError::InvalidOptions(
+            "phasor output (--tracer-output phasors, TransportOutput::Phasors) keeps no \
+             histogram, so no transient can be kept or saved (--save-transient); use \
+             histograms or auto"
+                .into(),
+        )),
+        TransportOutput::Phasors if lines > crate::trace::MAX_PHASOR_LINES => {
+            Err(GpuError::InvalidOptions(format!(
+                "phasor output (--tracer-output phasors, TransportOutput::Phasors): the sensor \
+                 has {lines} lines and the tracer sums at most {}; use histograms or auto",
+                crate::trace::MAX_PHASOR_LINES
+            )))
+        }
+        TransportOutput::Phasors => Ok(lines as u32),
+    }
 }
 
 /// How the tracer finds a ray's closest hit and its shadow rays' blockers.
@@ -121,6 +188,8 @@ pub struct RenderStats {
     pub histogram_bytes: u64,
     /// Triangles baked into the trace shader ([`Traversal::Auto`]); 0: the BVH.
     pub baked_triangles: u32,
+    /// Lines whose phasors the tracer summed itself (0: it wrote histograms).
+    pub phasor_lines: u32,
     /// Sample–light pairs that fell past the last bin.
     pub overflow_samples: u64,
     pub seconds: f64,
@@ -340,12 +409,20 @@ fn total_lines(sensor: &SensorModel) -> usize {
 }
 
 impl Pipelines {
-    pub fn new(ctx: &GpuContext, sensor: &SensorModel) -> Result<Self, GpuError> {
+    /// `from_phasors`: the modulation reads the tracer's phasors, not histograms.
+    pub fn new(
+        ctx: &GpuContext,
+        sensor: &SensorModel,
+        from_phasors: bool,
+    ) -> Result<Self, GpuError> {
         Ok(Self {
             modulate: pipeline_with_constants(
                 ctx,
                 &shaders::MODULATE,
-                &[("LINE_GROUP", line_group(sensor) as f64)],
+                &[
+                    ("LINE_GROUP", line_group(sensor) as f64),
+                    ("FROM_PHASORS", from_phasors as u32 as f64),
+                ],
             )?,
             decode: pipeline(ctx, &shaders::DECODE)?,
         })
@@ -449,6 +526,7 @@ impl ModulationTables {
         headers: &wgpu::Buffer,
         frames: &wgpu::Buffer,
         bin_ranges: &wgpu::Buffer,
+        phasors: &wgpu::Buffer,
     ) -> (wgpu::Buffer, wgpu::BindGroup) {
         let u = uniform(ctx, "modulate_params", params);
         let g = bind(
@@ -462,6 +540,7 @@ impl ModulationTables {
                 headers,
                 frames,
                 bin_ranges,
+                phasors,
             ],
         );
         (u, g)
@@ -554,7 +633,28 @@ pub fn choose_tile_pixels(
     bins: u32,
     frames_per_pixel: u32,
 ) -> Result<u32, GpuError> {
-    let hist_per_pixel = (bins as u64 + 1) * 8;
+    choose_tile_pixels_for(ctx, total_pixels, (bins as u64 + 1) * 8, frames_per_pixel).map_err(
+        |e| match e {
+            GpuError::TooLarge(_) => GpuError::TooLarge(format!(
+                "{bins} temporal bins need {} bytes of histogram per pixel; not even {WORKGROUP} \
+                 pixels fit the {} MiB storage binding. Reduce film.temporal_bins (or widen \
+                 film.bin_width_opl_m)",
+                (bins as u64 + 1) * 8,
+                ctx.max_binding_bytes() >> 20
+            )),
+            other => other,
+        },
+    )
+}
+
+/// [`choose_tile_pixels`] for `hist_per_pixel` bytes of tracer output per pixel
+/// (histogram or phasors).
+pub fn choose_tile_pixels_for(
+    ctx: &GpuContext,
+    total_pixels: u32,
+    hist_per_pixel: u64,
+    frames_per_pixel: u32,
+) -> Result<u32, GpuError> {
     let per_pixel = hist_per_pixel + TRACE_BYTES_PER_PIXEL + frames_per_pixel as u64 * 4;
     let by_binding = ctx.max_binding_bytes() / hist_per_pixel;
     let by_budget = TILE_BUDGET_BYTES / per_pixel;
@@ -562,8 +662,8 @@ pub fn choose_tile_pixels(
     let fit = by_binding.min(by_budget).min(by_dispatch);
     if fit < WORKGROUP as u64 {
         return Err(GpuError::TooLarge(format!(
-            "{bins} temporal bins need {hist_per_pixel} bytes of histogram per pixel; not even {WORKGROUP} pixels fit \
-             the {} MiB storage binding. Reduce film.temporal_bins (or widen film.bin_width_opl_m)",
+            "{hist_per_pixel} bytes of tracer output per pixel: not even {WORKGROUP} pixels fit \
+             the {} MiB storage binding",
             ctx.max_binding_bytes() >> 20
         )));
     }
@@ -592,7 +692,8 @@ pub fn render(
 ) -> Result<RenderResult, GpuError> {
     let start = Instant::now();
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let pipelines = Pipelines::new(ctx, sensor)?;
+    let phasor_lines = phasor_lines(options, setup, sensor)?;
+    let pipelines = Pipelines::new(ctx, sensor, phasor_lines > 0)?;
     let width = setup.camera.width;
     let height = setup.camera.height;
     let total = width * height;
@@ -607,17 +708,37 @@ pub fn render(
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
     let tile = match options.tile_pixels {
         Some(t) => t.max(1),
+        None if phasor_lines > 0 => choose_tile_pixels_for(
+            ctx,
+            range_len,
+            phasor_lines as u64 * crate::trace::PHASOR_BYTES,
+            frames_per_pixel,
+        )?,
         None => choose_tile_pixels(ctx, range_len, setup.bins, frames_per_pixel)?,
     };
     let stride = setup.bins as u64 + 1;
     let mut stats = RenderStats {
         tile_pixels: tile,
-        histogram_bytes: tile as u64 * stride * 8,
+        histogram_bytes: if phasor_lines > 0 {
+            0
+        } else {
+            tile as u64 * stride * 8
+        },
+        phasor_lines,
         ..Default::default()
     };
 
     let upload = Instant::now();
-    let mut trace = TraceStage::new(ctx, setup, bvh, tile, options.traversal)?;
+    let modulation = modulation_tables(ctx, sensor, setup.bin_width_m);
+    let mut trace = TraceStage::new(
+        ctx,
+        setup,
+        bvh,
+        tile,
+        options.traversal,
+        &modulation.lines,
+        phasor_lines,
+    )?;
     stats.trace_device_bytes = trace.bytes;
     stats.baked_triangles = trace.baked_triangles;
     let histogram = trace.histogram.clone();
@@ -633,8 +754,9 @@ pub fn render(
         "decoded",
         range.end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
     );
-    check_modulate_loop(ctx, sensor, setup.bins)?;
-    let modulation = modulation_tables(ctx, sensor, setup.bin_width_m);
+    if phasor_lines == 0 {
+        check_modulate_loop(ctx, sensor, setup.bins)?;
+    }
     // Written per tile (its pixel count).
     let (mod_uniform, mod_group) = modulation.bind(
         ctx,
@@ -644,6 +766,7 @@ pub fn render(
         &headers,
         &frames,
         &trace.bin_ranges,
+        &trace.phasors,
     );
     let noise = NoiseStage::new(ctx, sensor, setup.seed, &frames)?;
     let dec = decode_tables(ctx, setup, sensor);
@@ -822,7 +945,7 @@ pub fn modulate_and_decode(
     sensor: &SensorModel,
 ) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let pipelines = Pipelines::new(ctx, sensor)?;
+    let pipelines = Pipelines::new(ctx, sensor, false)?;
     let count = transient.headers.len() as u32;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
     let histogram = storage(ctx, "histogram", &transient.histogram, 1);
@@ -842,8 +965,17 @@ pub fn modulate_and_decode(
         frames_per_pixel,
     };
     let ranges = storage(ctx, "bin_ranges", &bin_ranges_of(transient), 1);
-    let (_uniform, g) =
-        modulation.bind(ctx, &pipelines, &p, &histogram, &headers, &frames, &ranges);
+    let no_phasors = scratch(ctx, "phasors", crate::trace::PHASOR_BYTES);
+    let (_uniform, g) = modulation.bind(
+        ctx,
+        &pipelines,
+        &p,
+        &histogram,
+        &headers,
+        &frames,
+        &ranges,
+        &no_phasors,
+    );
     dispatch(ctx, &pipelines.modulate, &g, count);
     if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
         noise.run_tile(ctx, transient.first_pixel, count, &mut PassTimer::off())?;

@@ -48,6 +48,7 @@ pub const TRACE: StageSource = StageSource {
         part!("shared/random.wgsl"),
         part!("shared/geometry.wgsl"),
         part!("shared/sampling.wgsl"),
+        part!("shared/phase.wgsl"),
         part!("trace.wgsl"),
     ],
     uses_lanes: true,

@@ -68,6 +68,13 @@ pub fn full_bin_range(bins: u32) -> BinRange {
     [u32::MAX, bins + 1]
 }
 
+/// Most lines the tracer sums phasors for itself (`MAX_PHASOR_LINES` in trace.wgsl).
+pub const MAX_PHASOR_LINES: usize = 8;
+
+/// Device bytes per pixel and line of the tracer's phasors: (re, im) and their Kahan
+/// compensation, f32.
+pub const PHASOR_BYTES: u64 = 16;
+
 /// The CPU twin of the tracer's ranges: the bins of each pixel of `transient` with
 /// nonzero weight or moment (what the modulation must read).
 pub fn bin_ranges_of(transient: &Transient) -> Vec<BinRange> {
@@ -93,6 +100,10 @@ pub(crate) struct TraceStage {
     pub states: wgpu::Buffer,
     /// Per pixel of the tile, its [`BinRange`].
     pub bin_ranges: wgpu::Buffer,
+    /// Per pixel of the tile and line, its phasor (when `phasor_lines` > 0).
+    pub phasors: wgpu::Buffer,
+    /// Lines whose phasors the tracer sums (0: it writes histograms).
+    pub phasor_lines: u32,
     status: wgpu::Buffer,
     /// Bytes of every buffer this stage allocated.
     pub bytes: u64,
@@ -153,12 +164,17 @@ pub fn trace_constants(
 }
 
 impl TraceStage {
+    /// `lines` is the modulation stage's line table; with `phasor_lines` > 0 the tracer
+    /// sums the phasors of its first `phasor_lines` lines instead of writing histograms.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &GpuContext,
         setup: &TransportSetup,
         bvh: &SceneBvh,
         tile: u32,
         traversal: Traversal,
+        lines: &wgpu::Buffer,
+        phasor_lines: u32,
     ) -> Result<Self, GpuError> {
         let records = bvh_records(bvh);
         let path_tracing = setup.max_bounces > 1 || setup.has_emitters();
@@ -177,7 +193,8 @@ impl TraceStage {
         let baked = bake.then(|| baked_traversal_wgsl(&records));
         let layout = RecordLayout::for_records(&records);
         let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
-        let constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
+        let mut constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
+        constants.push(("PHASOR_LINES", phasor_lines as f64));
         let pipeline = pipeline_with_baked(ctx, &shaders::TRACE, baked.as_deref(), &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
@@ -194,7 +211,18 @@ impl TraceStage {
                 usage: wgpu::BufferUsages::UNIFORM,
             },
         );
-        let histogram = scratch(ctx, "histogram", tile as u64 * stride * 8);
+        // With phasors nothing is binned: a placeholder binding.
+        let histogram_bytes = if phasor_lines > 0 {
+            8
+        } else {
+            tile as u64 * stride * 8
+        };
+        let histogram = scratch(ctx, "histogram", histogram_bytes);
+        let phasors = scratch(
+            ctx,
+            "phasors",
+            (tile as u64 * phasor_lines as u64 * PHASOR_BYTES).max(PHASOR_BYTES),
+        );
         let headers = scratch(ctx, "headers", tile as u64 * 16);
         let states = scratch(
             ctx,
@@ -257,6 +285,8 @@ impl TraceStage {
                 Buffer(&geometry.uniform),
                 Buffer(&tables),
                 Buffer(&bin_ranges),
+                Buffer(lines),
+                Buffer(&phasors),
             ],
         );
         let bytes = geometry.bytes
@@ -271,6 +301,7 @@ impl TraceStage {
                 &states,
                 &status,
                 &bin_ranges,
+                &phasors,
             ]);
         Ok(Self {
             pipeline,
@@ -281,6 +312,8 @@ impl TraceStage {
             headers,
             states,
             bin_ranges,
+            phasors,
+            phasor_lines,
             status,
             bytes,
             baked_triangles: if bake { count as u32 } else { 0 },
@@ -308,7 +341,9 @@ impl TraceStage {
         self.params.first_dispatch = 1;
         let stride = self.params.bins as u64 + 1;
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        enc.clear_buffer(&self.histogram, 0, Some(count as u64 * stride * 8));
+        if self.phasor_lines == 0 {
+            enc.clear_buffer(&self.histogram, 0, Some(count as u64 * stride * 8));
+        }
         enc.clear_buffer(
             &self.bin_ranges,
             0,
