@@ -116,9 +116,10 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
         .expect(what)
     };
     // Warm-up on a tiny copy: the process's first render pays one-time device and driver
-    // setup outside the timing. Each render still builds its own pipelines (lavapipe
-    // compiles them again: the compile's heap shows in every render's peak memory), in
-    // `total` and not in `trace`.
+    // setup outside the timing, and builds the pipeline variants the case uses (the
+    // device keeps them: GpuContext's memo), as mitransient's warm-up JITs its kernels:
+    // `total` is a warm render. A variant the warm-up did not build (the cost model may
+    // choose another tracer output at other spp) is built inside `total`.
     {
         let mut warm = setup.clone();
         warm.camera.width = 8;

@@ -23,6 +23,11 @@ pub struct GpuContext {
     /// Compiled pipelines kept across processes ([`crate::pipeline_cache`]); `None`
     /// where the adapter has no application-managed cache or caching is off.
     pub pipeline_cache: Option<Arc<PipelineStore>>,
+    /// Pipelines this device already built, by stage, source and constants: a second
+    /// render of the same variants in the process builds nothing (lavapipe spends
+    /// ~0.2 s on the trace shader's SPIR-V → NIR at every creation).
+    pub(crate) built:
+        Arc<std::sync::Mutex<std::collections::HashMap<String, wgpu::ComputePipeline>>>,
 }
 
 /// The fix to print when no Vulkan adapter exists.
@@ -142,6 +147,7 @@ impl GpuContext {
             timestamps,
             lanes,
             pipeline_cache,
+            built: Default::default(),
         })
     }
 
@@ -161,6 +167,8 @@ impl GpuContext {
             timestamps: self.timestamps,
             lanes,
             pipeline_cache: self.pipeline_cache.clone(),
+            // Another lane build: other pipelines (the key holds the lanes anyway).
+            built: self.built.clone(),
         }
     }
 

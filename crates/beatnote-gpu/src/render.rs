@@ -357,6 +357,35 @@ pub(crate) fn pipeline_with_baked(
     baked: Option<&str>,
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
+    let mut constants = constants.to_vec();
+    if stage.traverses {
+        constants.push(("BAKED", baked.is_some() as u32 as f64));
+    }
+    if stage.uses_lanes {
+        let eight = ctx.lanes == (shaders::Lanes::Subgroup { eight: true });
+        constants.push(("LANES_EIGHT", eight as u32 as f64));
+    }
+    // Built before on this device (same stage, lanes, baked triangles and constants):
+    // the same pipeline. The baked text is hashed whole, the constants printed exactly.
+    let key = {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        baked.hash(&mut h);
+        let constants: Vec<String> = constants
+            .iter()
+            .map(|(n, v)| format!("{n}={:016x}", v.to_bits()))
+            .collect();
+        format!(
+            "{}|{:?}|{:016x}|{}",
+            stage.name,
+            ctx.lanes,
+            h.finish(),
+            constants.join(",")
+        )
+    };
+    if let Some(p) = ctx.built.lock().expect("pipeline memo").get(&key) {
+        return Ok(p.clone());
+    }
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
     stage
         .validate_with(ctx.lanes, baked)
@@ -367,15 +396,7 @@ pub(crate) fn pipeline_with_baked(
             label: Some(stage.name),
             source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked).into()),
         });
-    let mut constants = constants.to_vec();
-    if stage.traverses {
-        constants.push(("BAKED", baked.is_some() as u32 as f64));
-    }
-    if stage.uses_lanes {
-        let eight = ctx.lanes == (shaders::Lanes::Subgroup { eight: true });
-        constants.push(("LANES_EIGHT", eight as u32 as f64));
-    }
-    Ok(ctx
+    let pipeline = ctx
         .device
         .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(stage.name),
@@ -390,7 +411,9 @@ pub(crate) fn pipeline_with_baked(
                 store.mark_used();
                 &store.cache
             }),
-        }))
+        });
+    (ctx.built.lock().expect("pipeline memo")).insert(key, pipeline.clone());
+    Ok(pipeline)
 }
 
 /// Most lines the modulation stage accumulates in one pass over a histogram. Keep in
