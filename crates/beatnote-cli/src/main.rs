@@ -16,9 +16,14 @@ use indicatif::{ProgressBar, ProgressStyle};
     about = "GPU path-traced time-of-flight renderer: scene file → depth EXR"
 )]
 struct Cli {
-    /// Vulkan adapter to use: an index from `beatnote adapters` or part of its name.
+    /// Adapter to use: an index from `beatnote adapters` or part of its name (default:
+    /// the best present: discrete GPU, integrated, then CPU).
     #[arg(long, global = true, env = "BEATNOTE_ADAPTER")]
     adapter: Option<String>,
+    /// Graphics APIs to look for adapters on: vulkan, metal, dx12 (comma-separated) or
+    /// all (default: all the platform has).
+    #[arg(long, global = true, env = "BEATNOTE_BACKEND")]
+    backend: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -124,14 +129,22 @@ enum Command {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Adapters => {
+            beatnote_gpu::context::backends().map_err(|e| anyhow::anyhow!(e))?;
             let adapters = beatnote_gpu::list_adapters();
             if adapters.is_empty() {
                 anyhow::bail!("{}", beatnote_gpu::context::NO_ADAPTER_FIX);
             }
+            let best = (adapters.iter().enumerate())
+                .min_by_key(|(i, a)| (beatnote_gpu::context::best_adapter_rank(a), *i))
+                .map(|(i, _)| i);
             for (i, a) in adapters.iter().enumerate() {
                 println!(
-                    "{i}: {} ({:?}, {:?}, driver {})",
-                    a.name, a.backend, a.device_type, a.driver_info
+                    "{i}: {} ({:?}, {:?}, driver {}){}",
+                    a.name,
+                    a.backend,
+                    a.device_type,
+                    a.driver_info,
+                    if Some(i) == best { "  [default]" } else { "" }
                 );
             }
             Ok(())
@@ -268,6 +281,11 @@ impl From<TracerOutput> for beatnote_gpu::TransportOutput {
 fn main() -> ExitCode {
     beatnote_gpu::context::quiet_headless_vulkan();
     let cli = Cli::parse();
+    if let Some(b) = &cli.backend {
+        // GpuContext reads BEATNOTE_BACKEND; --backend overrides it for this process.
+        // SAFETY: no other thread exists yet (the interrupt handler starts below).
+        unsafe { std::env::set_var("BEATNOTE_BACKEND", b) };
+    }
     if let Err(e) = beatnote_cli::faults::install_interrupt_handler() {
         eprintln!("warning: cannot handle Ctrl-C ({e}); an interrupt ends the process at once");
     }

@@ -30,15 +30,17 @@ pub struct GpuContext {
         Arc<std::sync::Mutex<std::collections::HashMap<String, wgpu::ComputePipeline>>>,
 }
 
-/// The fix to print when no Vulkan adapter exists.
-pub const NO_ADAPTER_FIX: &str = "no Vulkan adapter found. On Debian/Ubuntu install the software \
-Vulkan driver with `sudo apt-get install mesa-vulkan-drivers` (lavapipe), or install your GPU's \
-Vulkan driver; `vulkaninfo --summary` (package vulkan-tools) lists what Vulkan sees";
+/// The fix to print when no adapter exists.
+pub const NO_ADAPTER_FIX: &str = "no GPU adapter found (Vulkan, Metal or DX12). On Debian/Ubuntu \
+install the software Vulkan driver with `sudo apt-get install mesa-vulkan-drivers` (lavapipe), or \
+install your GPU's Vulkan driver; `vulkaninfo --summary` (package vulkan-tools) lists what Vulkan \
+sees";
 
 impl GpuContext {
-    /// Opens the first Vulkan adapter matching `selector` (an index into
-    /// [`list_adapters`] or a case-insensitive substring of the adapter name), or the
-    /// default high-performance adapter.
+    /// Opens the first adapter matching `selector` (an index into [`list_adapters`] or a
+    /// case-insensitive substring of the adapter name), or the best one present
+    /// ([`best_adapter_rank`]: discrete GPU, then integrated, then virtual, then CPU), on
+    /// the backends of [`backends`] (`BEATNOTE_BACKEND`).
     pub fn new(selector: Option<&str>) -> Result<Self, GpuError> {
         pollster::block_on(Self::new_async(selector, cache_dir()))
     }
@@ -56,20 +58,22 @@ impl GpuContext {
         selector: Option<&str>,
         cache_dir: Option<PathBuf>,
     ) -> Result<Self, GpuError> {
-        let instance = instance();
+        let backends = backends().map_err(GpuError::NoAdapter)?;
+        let instance = instance(backends);
+        let adapters = instance.enumerate_adapters(backends).await;
+        if adapters.is_empty() {
+            return Err(GpuError::NoAdapter(format!(
+                "{NO_ADAPTER_FIX} (backends tried: {backends:?})"
+            )));
+        }
         let adapter = match selector {
-            None => instance
-                .request_adapter(&wgpu::RequestAdapterOptions {
-                    power_preference: wgpu::PowerPreference::HighPerformance,
-                    ..Default::default()
-                })
-                .await
-                .map_err(|e| GpuError::NoAdapter(format!("{NO_ADAPTER_FIX} ({e})")))?,
+            None => adapters
+                .into_iter()
+                .enumerate()
+                .min_by_key(|(i, a)| (best_adapter_rank(&a.get_info()), *i))
+                .map(|(_, a)| a)
+                .expect("at least one adapter"),
             Some(sel) => {
-                let adapters = instance.enumerate_adapters(wgpu::Backends::VULKAN).await;
-                if adapters.is_empty() {
-                    return Err(GpuError::NoAdapter(NO_ADAPTER_FIX.into()));
-                }
                 let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
                 let pick = match sel.parse::<usize>() {
                     Ok(i) => adapters.into_iter().nth(i),
@@ -204,15 +208,74 @@ pub fn quiet_headless_vulkan() {
     }
 }
 
-fn instance() -> wgpu::Instance {
+fn instance(backends: wgpu::Backends) -> wgpu::Instance {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
-    desc.backends = wgpu::Backends::VULKAN;
+    desc.backends = backends;
     wgpu::Instance::new(desc)
 }
 
-/// Names of every Vulkan adapter, in the order `--adapter INDEX` counts them.
+/// The backends adapters are looked for on: `BEATNOTE_BACKEND` (`vulkan`, `metal`,
+/// `dx12`, comma-separated), else all three (whichever the platform has). OpenGL is not
+/// offered: it lacks what the stages need (no subgroups, storage-buffer limits), and a
+/// silent fallback to it would be wrong. An unknown name is an error that lists these.
+pub fn backends() -> Result<wgpu::Backends, String> {
+    parse_backends(std::env::var("BEATNOTE_BACKEND").ok().as_deref())
+}
+
+/// [`backends`] for the value `spec` (`None` or empty: every supported backend).
+pub fn parse_backends(spec: Option<&str>) -> Result<wgpu::Backends, String> {
+    let all = wgpu::Backends::VULKAN | wgpu::Backends::METAL | wgpu::Backends::DX12;
+    let Some(spec) = spec.map(str::trim).filter(|s| !s.is_empty()) else {
+        return Ok(all);
+    };
+    let mut backends = wgpu::Backends::empty();
+    for name in spec.split(',').map(|n| n.trim().to_ascii_lowercase()) {
+        backends |= match name.as_str() {
+            "vulkan" | "vk" => wgpu::Backends::VULKAN,
+            "metal" | "mtl" => wgpu::Backends::METAL,
+            "dx12" | "d3d12" => wgpu::Backends::DX12,
+            "all" => all,
+            other => {
+                return Err(format!(
+                    "BEATNOTE_BACKEND / --backend: unknown backend `{other}`; use vulkan, \
+                     metal, dx12 (comma-separated) or all"
+                ));
+            }
+        };
+    }
+    Ok(backends)
+}
+
+/// Sort key of the default adapter, lowest first: discrete GPU, integrated, virtual,
+/// CPU (lavapipe), other; on a tie Vulkan, then Metal, then DX12.
+pub fn best_adapter_rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
+    adapter_rank(info.device_type, info.backend)
+}
+
+fn adapter_rank(device_type: wgpu::DeviceType, backend: wgpu::Backend) -> (u8, u8) {
+    let kind = match device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    };
+    let backend = match backend {
+        wgpu::Backend::Vulkan => 0,
+        wgpu::Backend::Metal => 1,
+        wgpu::Backend::Dx12 => 2,
+        _ => 3,
+    };
+    (kind, backend)
+}
+
+/// Every adapter on [`backends`], in the order `--adapter INDEX` counts them (none when
+/// `BEATNOTE_BACKEND` names no known backend).
 pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
-    pollster::block_on(instance().enumerate_adapters(wgpu::Backends::VULKAN))
+    let Ok(backends) = backends() else {
+        return Vec::new();
+    };
+    pollster::block_on(instance(backends).enumerate_adapters(backends))
         .iter()
         .map(|a| a.get_info())
         .collect()
@@ -233,5 +296,50 @@ pub fn release_freed_heap() {
         unsafe {
             malloc_trim(0);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backends_parse_names_lists_and_refuse_the_unknown() {
+        let all = wgpu::Backends::VULKAN | wgpu::Backends::METAL | wgpu::Backends::DX12;
+        assert_eq!(parse_backends(None), Ok(all));
+        assert_eq!(parse_backends(Some(" ")), Ok(all));
+        assert_eq!(parse_backends(Some("Vulkan")), Ok(wgpu::Backends::VULKAN));
+        assert_eq!(
+            parse_backends(Some("metal, dx12")),
+            Ok(wgpu::Backends::METAL | wgpu::Backends::DX12)
+        );
+        let err = parse_backends(Some("gl")).unwrap_err();
+        assert!(
+            err.contains("unknown backend `gl`") && err.contains("vulkan"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_default_adapter_is_a_discrete_gpu_before_an_integrated_one_before_the_cpu() {
+        use wgpu::{Backend, DeviceType};
+        let mut adapters = [
+            (DeviceType::Cpu, Backend::Vulkan),
+            (DeviceType::IntegratedGpu, Backend::Dx12),
+            (DeviceType::DiscreteGpu, Backend::Dx12),
+            (DeviceType::DiscreteGpu, Backend::Vulkan),
+            (DeviceType::VirtualGpu, Backend::Metal),
+        ];
+        adapters.sort_by_key(|&(t, b)| adapter_rank(t, b));
+        assert_eq!(
+            adapters,
+            [
+                (DeviceType::DiscreteGpu, Backend::Vulkan),
+                (DeviceType::DiscreteGpu, Backend::Dx12),
+                (DeviceType::IntegratedGpu, Backend::Dx12),
+                (DeviceType::VirtualGpu, Backend::Metal),
+                (DeviceType::Cpu, Backend::Vulkan),
+            ]
+        );
     }
 }
