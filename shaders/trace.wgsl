@@ -438,34 +438,53 @@ fn pick_emitter(u: f32) -> u32 {
     return lo;
 }
 
-// Truth depth and histogram origin from the pixel-centre ray.
+// Where a first-hit origin is probed from: the pixel centre, then (jittered sampling)
+// the pixel's four corners, which bound every sub-pixel sample's camera ray.
+fn origin_probe_offset(k: u32) -> vec2<f32> {
+    if k == 0u {
+        return vec2<f32>(0.5);
+    }
+    return vec2<f32>(f32((k - 1u) & 1u), f32((k - 1u) >> 1u));
+}
+
+// Truth depth from the pixel-centre ray; histogram origin two bins below the shortest
+// direct path of the centre ray and, with jittered sampling, of the four corner rays
+// (samples shorter than the origin would all share bin 0 at their mean path: off-axis
+// a pixel's paths spread by cm, which at GHz is a phase error).
 fn init_pixel(pixel: u32) {
     hdr.origin_quanta = NO_ORIGIN;
     hdr.truth_depth_m = -1.0;
     hdr.overflow_samples = 0u;
     hdr.lit_samples = 0u;
     st = TraceState(vec2<u32>(NO_BIN), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), 0.0, 0.0, 1u, 0u);
-    loop_iterations += 1u;
-    let centre_dir = pixel_ray_dir(pixel_xy(pixel), vec2<f32>(0.5));
-    let centre = closest_surface(params.cam_pos, centre_dir, true, false);
-    if centre.hit {
-        hdr.truth_depth_m = centre.t_m * dot(centre_dir, params.cam_fwd);
-    }
-    if params.origin_mode == 1u {
-        hdr.origin_quanta = params.fixed_origin_quanta;
-    } else if centre.hit {
-        // Two bins of headroom below the centre ray's shortest direct path.
-        var shortest = 3.0e38;
+    let first_hit = params.origin_mode == 0u;
+    let probes = select(1u, 5u, first_hit && params.sampling == 1u);
+    var shortest = 3.0e38;
+    for (var k = 0u; k < probes; k++) {
+        loop_iterations += 1u;
+        if k > 0u {
+            st.rays += 1u;
+        }
+        let dir = pixel_ray_dir(pixel_xy(pixel), origin_probe_offset(k));
+        let probe = closest_surface(params.cam_pos, dir, true, false);
+        if !probe.hit {
+            continue;
+        }
+        if k == 0u {
+            hdr.truth_depth_m = probe.t_m * dot(dir, params.cam_fwd);
+        }
         for (var l = 0u; l < params.light_count; l++) {
             loop_iterations += 1u;
-            shortest = min(shortest, centre.t_m + distance(light_at(l).position, centre.point));
+            shortest = min(shortest, probe.t_m + distance(light_at(l).position, probe.point));
         }
-        if HAS_EMITTERS && material_at(centre.material).emission_w_m2_sr > 0.0 {
-            shortest = min(shortest, centre.t_m);
+        if HAS_EMITTERS && material_at(probe.material).emission_w_m2_sr > 0.0 {
+            shortest = min(shortest, probe.t_m);
         }
-        if shortest < 3.0e38 {
-            hdr.origin_quanta = origin_quanta_below(shortest - 2.0 * params.bin_width_m);
-        }
+    }
+    if !first_hit {
+        hdr.origin_quanta = params.fixed_origin_quanta;
+    } else if shortest < 3.0e38 {
+        hdr.origin_quanta = origin_quanta_below(shortest - 2.0 * params.bin_width_m);
     }
 }
 

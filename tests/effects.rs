@@ -10,7 +10,7 @@ mod transport_common;
 use beatnote_gpu::RenderOptions;
 use beatnote_gpu::geometry::RecordLayout;
 use beatnote_gpu::trace::trace_constants;
-use beatnote_scene::Scene;
+use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::Waveform;
 use beatnote_sensor::config::NoiseConfig;
 use beatnote_transport::test_scenes;
@@ -65,9 +65,11 @@ fn a_plain_direct_scene_builds_and_runs_only_what_it_needs() {
     let names: Vec<&str> = out.stats.stages.iter().map(|s| s.name).collect();
     assert!(!names.contains(&"noise"), "no noise stage: {names:?}");
     // One ray per path (no bounce, no shadow ray to a light at the camera), plus each
-    // pixel's centre ray (the first-hit truth depth).
+    // pixel's centre ray (the first-hit truth depth) and, the sampling being jittered,
+    // its four corner rays (the first-hit origin).
+    assert_eq!(scene.camera.sampling, PixelSampling::Jittered);
     let pixels = (scene.camera.width_px * scene.camera.height_px) as u64;
-    assert_eq!(out.stats.rays, out.stats.paths + pixels);
+    assert_eq!(out.stats.rays, out.stats.paths + 5 * pixels);
 }
 
 #[test]

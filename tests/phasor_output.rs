@@ -106,9 +106,10 @@ fn reference_path(scene: &Scene, setup: &TransportSetup, d: f64, pixel: u32) -> 
 #[test]
 fn jittered_plane_on_every_sensor_kind_against_the_f64_reference() {
     // Every sample of a pixel at its own exact path: the phasors decode within f32
-    // rounding of the f64 mean phasor. The histogram places the samples that land
-    // before the origin (the pixel-centre path less two bins) together in bin 0 at their
-    // mean path, so it is further off off-axis, where a pixel's paths spread by cm.
+    // rounding of the f64 mean phasor. So does the histogram, whose first-hit origin
+    // lies below the centre's and the four corners' paths: with the centre's alone the
+    // samples before it shared bin 0 at their mean path (off-axis a pixel's paths
+    // spread by cm), 7.2e-4 off at 1 GHz.
     let d = 2.0;
     let mut scene = common::plane_scene(d, 24, 16, 4, PixelSampling::Jittered);
     scene.film.temporal_bins = 256;
@@ -130,6 +131,7 @@ fn jittered_plane_on_every_sensor_kind_against_the_f64_reference() {
              histograms {worst_hist:.2e}"
         );
         assert!(worst_ph <= BOUND_REL, "{name}: phasors {worst_ph:e}");
+        assert!(worst_hist <= BOUND_REL, "{name}: histograms {worst_hist:e}");
     }
 }
 

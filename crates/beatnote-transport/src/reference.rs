@@ -216,36 +216,45 @@ pub fn trace_direct(
     trace(bvh, &direct, first_pixel, count).transient
 }
 
-/// Truth depth and histogram origin from the pixel-centre ray (twin of the shader's
-/// first pass).
+/// Truth depth from the pixel-centre ray; the histogram origin two bins below the
+/// shortest direct path of the centre ray and, with jittered sampling, of the four
+/// corner rays (twin of the shader's `init_pixel`).
 fn init_pixel(bvh: &SceneBvh, setup: &TransportSetup, pixel: u32, px: &mut Pixel) {
     let cam = &setup.camera;
-    let centre_dir = cam.ray_dir(pixel, [0.5, 0.5]);
-    px.state.rays += 1;
-    let centre = closest(bvh, cam.position, centre_dir);
-    if let Some(c) = &centre {
-        px.header.truth_depth_m = c.t * centre_dir.dot(cam.forward);
+    let first_hit = setup.fixed_origin_quanta.is_none();
+    let probes = if first_hit && !setup.center_sampling {
+        5
+    } else {
+        1
+    };
+    let mut shortest = 3.0e38f32;
+    for k in 0..probes {
+        let offset = if k == 0 {
+            [0.5, 0.5]
+        } else {
+            [((k - 1) & 1) as f32, ((k - 1) >> 1) as f32]
+        };
+        px.state.rays += 1;
+        let dir = cam.ray_dir(pixel, offset);
+        let Some(c) = closest(bvh, cam.position, dir) else {
+            continue;
+        };
+        if k == 0 {
+            px.header.truth_depth_m = c.t * dir.dot(cam.forward);
+        }
+        for l in &setup.lights {
+            shortest = shortest.min(c.t + l.position().distance(c.point));
+        }
+        if setup.has_emitters() && setup.materials[c.material as usize].emission_w_m2_sr > 0.0 {
+            shortest = shortest.min(c.t);
+        }
     }
     match setup.fixed_origin_quanta {
         Some(q) => px.header.origin_quanta = q,
-        None => {
-            if let Some(c) = &centre {
-                // Two bins of headroom below the centre ray's shortest direct path.
-                let mut shortest = 3.0e38f32;
-                for l in &setup.lights {
-                    shortest = shortest.min(c.t + l.position().distance(c.point));
-                }
-                if setup.has_emitters()
-                    && setup.materials[c.material as usize].emission_w_m2_sr > 0.0
-                {
-                    shortest = shortest.min(c.t);
-                }
-                if shortest < 3.0e38 {
-                    px.header.origin_quanta =
-                        origin_quanta_below(shortest - 2.0 * setup.bin_width_m);
-                }
-            }
+        None if shortest < 3.0e38 => {
+            px.header.origin_quanta = origin_quanta_below(shortest - 2.0 * setup.bin_width_m);
         }
+        None => {}
     }
 }
 
