@@ -379,11 +379,6 @@ fn add_phasors(rel: f32, weight: f32) {
         let t = acc.xy + y;
         phasor_acc[j] = vec4<f32>(t, (t * params.one - acc.xy) - y);
     }
-    let ys = weight - st.steady_c;
-    let ts = st.steady_w + ys;
-    st.steady_c = (ts * params.one - st.steady_w) - ys;
-    st.steady_w = ts;
-    hdr.lit_samples += 1u;
 }
 
 // Adds `weight` at path length t0 + tail + last, relative to the pixel's origin.
@@ -393,6 +388,12 @@ fn contribute(t0: f32, tail: f32, last: f32, weight: f32) {
     }
     let origin_m = f32(hdr.origin_quanta) / PATH_QUANTA_PER_M;
     let rel = ((t0 + last) - origin_m) + tail;
+    // The steady-state total (Kahan, see TraceParams::one) and the count, either output.
+    let ys = weight - st.steady_c;
+    let ts = st.steady_w + ys;
+    st.steady_c = (ts * params.one - st.steady_w) - ys;
+    st.steady_w = ts;
+    hdr.lit_samples += 1u;
     if PHASOR_LINES > 0u {
         add_phasors(rel, weight);
         return;
@@ -413,14 +414,9 @@ fn contribute(t0: f32, tail: f32, last: f32, weight: f32) {
     st.pending_c[k] = (t * params.one - st.pending_w[k]) - y;
     st.pending_w[k] = t;
     st.pending_m[k] += weight * moment;
-    let ys = weight - st.steady_c;
-    let ts = st.steady_w + ys;
-    st.steady_c = (ts * params.one - st.steady_w) - ys;
-    st.steady_w = ts;
     if bin == params.bins {
         hdr.overflow_samples += 1u;
     }
-    hdr.lit_samples += 1u;
 }
 
 fn pick_emitter(u: f32) -> u32 {

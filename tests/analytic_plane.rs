@@ -212,14 +212,7 @@ fn sub_pixel_samples_decode_the_mean_phasor() {
     let k = std::f64::consts::TAU * f / beatnote_sensor::phase::C_M_PER_S;
     let centre_pixel = 16 * 33 + 16;
     for pixel in [centre_pixel, 16 * 33 + 31, 2 * 33 + 2] {
-        let mut z = beatnote_sensor::Complex64::new(0.0, 0.0);
-        for s in 0..spp {
-            let o = beatnote_transport::random::jittered_offset(setup.seed, pixel, s);
-            let dir = setup.camera.ray_dir_f64(pixel, [o[0] as f64, o[1] as f64]);
-            let cos = -dir.z;
-            let r = D / cos;
-            z += beatnote_sensor::Complex64::from_polar(cos / (r * r), -k * 2.0 * r);
-        }
+        let z = common::plane_pixel_phasor(&setup, pixel, D, f, 0.0);
         let mean_path = (-z.arg()).rem_euclid(std::f64::consts::TAU) / k;
         let centre = setup.camera.ray_dir_f64(pixel, [0.5, 0.5]);
         let expected = mean_path / 2.0 * -centre.z;

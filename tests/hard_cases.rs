@@ -586,17 +586,7 @@ fn jittered_sub_pixel_samples_decode_their_mean_phasor_at_long_range() {
             let centre = setup.camera.ray_dir_f64(pixel, [0.5, 0.5]);
             let centre_path = 2.0 * d / -centre.z;
             // Mean phasor relative to the centre path (the spread is far below λ).
-            let mut z = beatnote_sensor::Complex64::new(0.0, 0.0);
-            for s in 0..spp {
-                let o = beatnote_transport::random::jittered_offset(setup.seed, pixel, s);
-                let dir = setup.camera.ray_dir_f64(pixel, [o[0] as f64, o[1] as f64]);
-                let cos = -dir.z;
-                let r = d / cos;
-                z += beatnote_sensor::Complex64::from_polar(
-                    cos / (r * r),
-                    -k * (2.0 * r - centre_path),
-                );
-            }
+            let z = common::plane_pixel_phasor(&setup, pixel, d, f, centre_path);
             let mean_path = centre_path - z.arg() / k;
             let expected = mean_path / 2.0 * -centre.z;
             let got = px[pixel as usize].depth_m as f64;

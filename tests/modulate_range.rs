@@ -57,19 +57,12 @@ fn direct_light_plane_one_line_and_a_cascade() {
     let mut scene = common::plane_scene(2.0, 24, 16, 4, PixelSampling::Jittered);
     scene.film.temporal_bins = 2048;
     same_bits_either_way("plane, 30 MHz", &scene);
+    scene.sensor = cascade(1);
+    same_bits_either_way("plane, MZ pair with harmonics to 3", &scene);
     scene.sensor = cascade(3);
-    assert!(
-        scene
-            .sensor
-            .model()
-            .unwrap()
-            .tables
-            .iter()
-            .map(|t| t.lines())
-            .sum::<usize>()
-            > 4
-    );
-    same_bits_either_way("plane, cascade with harmonics to 3", &scene);
+    let lines = scene.sensor.model().unwrap().lines();
+    assert!(lines > 4, "{lines} lines: several passes of the line group");
+    same_bits_either_way("plane, three MZ pairs with harmonics to 2", &scene);
 }
 
 #[test]

@@ -83,19 +83,7 @@ fn reference_path(scene: &Scene, setup: &TransportSetup, d: f64, pixel: u32) -> 
     let decoded: Vec<_> = (model.tables.iter())
         .map(|t| {
             let phasors: Vec<Complex64> = (t.line_hz.iter())
-                .map(|&f| {
-                    let k = std::f64::consts::TAU * f / beatnote_sensor::phase::C_M_PER_S;
-                    (0..setup.spp)
-                        .map(|s| {
-                            let o =
-                                beatnote_transport::random::jittered_offset(setup.seed, pixel, s);
-                            let dir = setup.camera.ray_dir_f64(pixel, [o[0] as f64, o[1] as f64]);
-                            let cos = -dir.z;
-                            let r = d / cos;
-                            Complex64::from_polar(cos / (r * r), -k * 2.0 * r)
-                        })
-                        .sum()
-                })
+                .map(|&f| common::plane_pixel_phasor(setup, pixel, d, f, 0.0))
                 .collect();
             decode(t, &frames_from_phasors(t, &phasors))
         })
@@ -197,14 +185,7 @@ fn many_lines_over_many_samples_lose_no_contribution() {
     cfg.harmonics = 2;
     cfg.range_min_m = 1.9;
     scene.sensor = cfg;
-    let lines: usize = scene
-        .sensor
-        .model()
-        .unwrap()
-        .tables
-        .iter()
-        .map(|t| t.lines())
-        .sum();
+    let lines = scene.sensor.model().unwrap().lines();
     assert!((5..=8).contains(&lines), "{lines} lines");
     let go = |output| {
         let options = RenderOptions {

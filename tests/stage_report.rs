@@ -188,7 +188,7 @@ fn phasor_output_keeps_no_histogram_and_bills_its_phasors() {
     let sensor = scene.sensor.model().unwrap();
     let (out, _) = render_scene_with(&scene, &sensor, TransportOutput::Phasors);
     let s = &out.stats;
-    let lines: u64 = sensor.tables.iter().map(|t| t.line_hz.len() as u64).sum();
+    let lines = sensor.lines() as u64;
     assert_eq!(s.phasor_lines as u64, lines);
     assert_eq!(s.histogram_bytes, 0);
     let tile = TILE as u64;

@@ -103,3 +103,26 @@ pub fn render_with(
         &mut |_| {},
     )
 }
+
+/// The f64 phasor of a [`plane_scene`] pixel at `frequency_hz`: Σ over the very jittered
+/// sub-pixel samples the renderer draws (CPU twin of its sampler) of cos/r² ·
+/// e^{−ik(2r − `path_offset_m`)}, r the sample ray's distance to the plane at `d`, light
+/// at the camera. An offset near the pixel's path keeps the phase small at long range.
+pub fn plane_pixel_phasor(
+    setup: &beatnote_transport::TransportSetup,
+    pixel: u32,
+    d: f64,
+    frequency_hz: f64,
+    path_offset_m: f64,
+) -> beatnote_sensor::Complex64 {
+    let k = std::f64::consts::TAU * frequency_hz / beatnote_sensor::phase::C_M_PER_S;
+    (0..setup.spp)
+        .map(|s| {
+            let o = beatnote_transport::random::jittered_offset(setup.seed, pixel, s);
+            let dir = setup.camera.ray_dir_f64(pixel, [o[0] as f64, o[1] as f64]);
+            let cos = -dir.z;
+            let r = d / cos;
+            beatnote_sensor::Complex64::from_polar(cos / (r * r), -k * (2.0 * r - path_offset_m))
+        })
+        .sum()
+}

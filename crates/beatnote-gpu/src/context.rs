@@ -24,10 +24,37 @@ pub struct GpuContext {
     /// where the adapter has no application-managed cache or caching is off.
     pub pipeline_cache: Option<Arc<PipelineStore>>,
     /// Pipelines this device already built, by stage, source and constants: a second
-    /// render of the same variants in the process builds nothing (lavapipe spends
-    /// ~0.2 s on the trace shader's SPIR-V → NIR at every creation).
-    pub(crate) built:
-        Arc<std::sync::Mutex<std::collections::HashMap<String, wgpu::ComputePipeline>>>,
+    /// render of the same variants in the process builds nothing (lavapipe spent
+    /// 0.2–0.37 s creating the trace pipeline, measured, at every render).
+    pub(crate) built: Arc<std::sync::Mutex<PipelineMemo>>,
+}
+
+/// The most recently used pipelines of a device, at most [`PipelineMemo::CAPACITY`]:
+/// bounded, because baked triangles make a pipeline per scene (an animation would
+/// otherwise keep one per frame).
+#[derive(Default)]
+pub(crate) struct PipelineMemo {
+    /// Oldest first.
+    entries: std::collections::VecDeque<(String, wgpu::ComputePipeline)>,
+}
+
+impl PipelineMemo {
+    const CAPACITY: usize = 32;
+
+    pub(crate) fn get(&mut self, key: &str) -> Option<wgpu::ComputePipeline> {
+        let i = self.entries.iter().position(|(k, _)| k == key)?;
+        let entry = self.entries.remove(i)?;
+        let pipeline = entry.1.clone();
+        self.entries.push_back(entry);
+        Some(pipeline)
+    }
+
+    pub(crate) fn insert(&mut self, key: String, pipeline: wgpu::ComputePipeline) {
+        self.entries.push_back((key, pipeline));
+        while self.entries.len() > Self::CAPACITY {
+            self.entries.pop_front();
+        }
+    }
 }
 
 /// The fix to print when no adapter exists.

@@ -77,7 +77,7 @@ pub enum TransportOutput {
 /// = spp × bounces × (lights + emitters), and at most
 /// [`crate::trace::MAX_PHASOR_LINES`] lines.
 pub fn phasors_pay(setup: &TransportSetup, sensor: &SensorModel) -> bool {
-    let lines = total_lines(sensor) as u64;
+    let lines = sensor.lines() as u64;
     let lights = setup.lights.len() as u64 + setup.has_emitters() as u64;
     let contributions = setup.spp.max(1) as u64 * setup.max_bounces.max(1) as u64 * lights.max(1);
     lines <= crate::trace::MAX_PHASOR_LINES as u64
@@ -91,7 +91,7 @@ fn phasor_lines(
     setup: &TransportSetup,
     sensor: &SensorModel,
 ) -> Result<u32, GpuError> {
-    let lines = total_lines(sensor);
+    let lines = sensor.lines();
     let needs_histograms = options.keep_transient || options.transient_sink.is_some();
     match options.transport_output {
         TransportOutput::Histograms => Ok(0),
@@ -384,7 +384,7 @@ pub(crate) fn pipeline_with_baked(
         )
     };
     if let Some(p) = ctx.built.lock().expect("pipeline memo").get(&key) {
-        return Ok(p.clone());
+        return Ok(p);
     }
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
     stage
@@ -423,12 +423,7 @@ const MAX_LINE_GROUP: usize = 4;
 /// Lines per pass over the histogram for `sensor`: all of them (every measurement's), up
 /// to MAX_LINE_GROUP (more would spend registers on slots few sensors fill).
 fn line_group(sensor: &SensorModel) -> u32 {
-    total_lines(sensor).clamp(1, MAX_LINE_GROUP) as u32
-}
-
-/// Spectral lines of every measurement together (the modulation stage's loop).
-fn total_lines(sensor: &SensorModel) -> usize {
-    sensor.tables.iter().map(|t| t.lines()).sum()
+    sensor.lines().clamp(1, MAX_LINE_GROUP) as u32
 }
 
 impl Pipelines {
@@ -575,7 +570,7 @@ impl ModulationTables {
 /// per pixel, so refuse, with the fix, what would be cut short instead of decoding
 /// garbage.
 fn check_modulate_loop(ctx: &GpuContext, sensor: &SensorModel, bins: u32) -> Result<(), GpuError> {
-    let lines = total_lines(sensor) as u64;
+    let lines = sensor.lines() as u64;
     let passes = lines.div_ceil(line_group(sensor) as u64);
     let iterations = passes * (bins as u64 + 1);
     if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu && iterations > 65_000 {
@@ -656,41 +651,30 @@ pub fn choose_tile_pixels(
     bins: u32,
     frames_per_pixel: u32,
 ) -> Result<u32, GpuError> {
-    choose_tile_pixels_for(ctx, total_pixels, (bins as u64 + 1) * 8, frames_per_pixel).map_err(
-        |e| match e {
-            GpuError::TooLarge(_) => GpuError::TooLarge(format!(
-                "{bins} temporal bins need {} bytes of histogram per pixel; not even {WORKGROUP} \
-                 pixels fit the {} MiB storage binding. Reduce film.temporal_bins (or widen \
-                 film.bin_width_opl_m)",
-                (bins as u64 + 1) * 8,
-                ctx.max_binding_bytes() >> 20
-            )),
-            other => other,
-        },
-    )
+    let hist_per_pixel = (bins as u64 + 1) * 8;
+    tile_pixels_for(ctx, total_pixels, hist_per_pixel, frames_per_pixel).ok_or_else(|| {
+        GpuError::TooLarge(format!(
+            "{bins} temporal bins need {hist_per_pixel} bytes of histogram per pixel; not even {WORKGROUP} pixels fit \
+             the {} MiB storage binding. Reduce film.temporal_bins (or widen film.bin_width_opl_m)",
+            ctx.max_binding_bytes() >> 20
+        ))
+    })
 }
 
-/// [`choose_tile_pixels`] for `hist_per_pixel` bytes of tracer output per pixel
-/// (histogram or phasors).
-pub fn choose_tile_pixels_for(
+/// [`choose_tile_pixels`] for `output_per_pixel` bytes of tracer output per pixel
+/// (histogram or phasors); `None` when not even a workgroup fits.
+fn tile_pixels_for(
     ctx: &GpuContext,
     total_pixels: u32,
-    hist_per_pixel: u64,
+    output_per_pixel: u64,
     frames_per_pixel: u32,
-) -> Result<u32, GpuError> {
-    let per_pixel = hist_per_pixel + TRACE_BYTES_PER_PIXEL + frames_per_pixel as u64 * 4;
-    let by_binding = ctx.max_binding_bytes() / hist_per_pixel;
+) -> Option<u32> {
+    let per_pixel = output_per_pixel + TRACE_BYTES_PER_PIXEL + frames_per_pixel as u64 * 4;
+    let by_binding = ctx.max_binding_bytes() / output_per_pixel;
     let by_budget = TILE_BUDGET_BYTES / per_pixel;
     let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64;
     let fit = by_binding.min(by_budget).min(by_dispatch);
-    if fit < WORKGROUP as u64 {
-        return Err(GpuError::TooLarge(format!(
-            "{hist_per_pixel} bytes of tracer output per pixel: not even {WORKGROUP} pixels fit \
-             the {} MiB storage binding",
-            ctx.max_binding_bytes() >> 20
-        )));
-    }
-    Ok(even_tile_pixels(total_pixels, fit as u32))
+    (fit >= WORKGROUP as u64).then(|| even_tile_pixels(total_pixels, fit as u32))
 }
 
 /// Pixels per tile for `total_pixels` when at most `fit` fit: as many tiles as tiles of
@@ -731,12 +715,15 @@ pub fn render(
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
     let tile = match options.tile_pixels {
         Some(t) => t.max(1),
-        None if phasor_lines > 0 => choose_tile_pixels_for(
-            ctx,
-            range_len,
-            phasor_lines as u64 * crate::trace::PHASOR_BYTES,
-            frames_per_pixel,
-        )?,
+        None if phasor_lines > 0 => {
+            let bytes = phasor_lines as u64 * crate::trace::PHASOR_BYTES;
+            tile_pixels_for(ctx, range_len, bytes, frames_per_pixel).ok_or_else(|| {
+                GpuError::TooLarge(format!(
+                    "{phasor_lines} phasors need {bytes} bytes per pixel; not even \
+                     {WORKGROUP} pixels fit the device's storage binding"
+                ))
+            })?
+        }
         None => choose_tile_pixels(ctx, range_len, setup.bins, frames_per_pixel)?,
     };
     let stride = setup.bins as u64 + 1;

@@ -435,6 +435,10 @@ impl SensorModel {
     pub fn frames_per_pixel(&self) -> usize {
         self.tables.iter().map(|t| t.frames).sum()
     }
+    /// Spectral lines of every measurement together (what the modulation sums).
+    pub fn lines(&self) -> usize {
+        self.tables.iter().map(|t| t.lines()).sum()
+    }
     /// The finest measurement: its phase and wraps are what the decode reports.
     pub fn finest(&self) -> &FrameTable {
         self.tables
