@@ -177,6 +177,9 @@ struct TraceState {
 // (re, im, c_re, c_im). Keep in sync with beatnote_gpu::trace::PHASOR_BYTES.
 @group(0) @binding(12) var<storage, read> phasor_lines: array<Line>;
 @group(0) @binding(13) var<storage, read_write> phasors: array<vec4<f32>>;
+// The GPU strategy's wide BVH (WIDE_BVH, shared/geometry.wgsl); placeholders otherwise.
+@group(0) @binding(14) var<storage, read> wide_nodes: array<vec4<u32>>;
+@group(0) @binding(15) var<storage, read> wide_triangles: array<vec4<u32>>;
 
 // The lights and materials live in `tables` (a uniform buffer) instead of the storage
 // buffers when they fit: on lavapipe a storage load runs lane by lane with a bounds

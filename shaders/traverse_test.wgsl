@@ -15,6 +15,8 @@ struct TestRay {
 @group(0) @binding(2) var<storage, read_write> hits: array<vec2<u32>>;
 @group(0) @binding(3) var<uniform> node_count: vec4<u32>;
 @group(0) @binding(4) var<uniform> bvh_uniform: array<vec4<u32>, GEOMETRY_UNIFORM_TEXELS>;
+@group(0) @binding(5) var<storage, read> wide_nodes: array<vec4<u32>>;
+@group(0) @binding(6) var<storage, read> wide_triangles: array<vec4<u32>>;
 
 fn scene_node_count() -> u32 {
     return node_count.x;

@@ -43,6 +43,15 @@ fn gpu_traversal_matches_obvhs_from_the_uniform_buffer() {
     }
 }
 
+/// The GPU strategy's wide BVH (one ray per invocation, storage buffers) finds obvhs's
+/// hits too, on a small and a larger grid (deeper trees, full eight-child nodes).
+#[test]
+fn wide_traversal_matches_obvhs() {
+    for grid in [8, 40] {
+        traversal_matches_obvhs(grid, None, 1, Tracing::Wide);
+    }
+}
+
 /// Every triangle baked into the shader (what path tracing in small enclosures runs)
 /// finds obvhs's hits too, in either slot numbering.
 #[test]
@@ -173,6 +182,16 @@ fn gpu_traversal_of_empty_scene_misses() {
     )
     .unwrap();
     assert_eq!(hits, vec![None]);
+    let wide = beatnote_gpu::traverse::closest_hits(
+        &ctx,
+        &bvh,
+        &[(Vec3::ZERO, Vec3::Z)],
+        None,
+        None,
+        Tracing::Wide,
+    )
+    .unwrap();
+    assert_eq!(wide, vec![None]);
 }
 
 /// Rays exactly parallel to two axes, running along a face of the unit cube (and so along
@@ -221,7 +240,12 @@ fn rays_running_along_a_box_face_hit_the_edge_ahead() {
         );
     }
     for layout in [RecordLayout::Texture, RecordLayout::Uniform] {
-        for tracing in [Tracing::PerRay, Tracing::Packets, Tracing::Baked] {
+        for tracing in [
+            Tracing::PerRay,
+            Tracing::Packets,
+            Tracing::Baked,
+            Tracing::Wide,
+        ] {
             for per_record in [1, 2] {
                 let hits = beatnote_gpu::traverse::closest_hits(
                     &ctx,

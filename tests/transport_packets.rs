@@ -1,8 +1,9 @@
 //! Packet traversal (direct-light renders trace neighbouring pixels' rays together, path
-//! tracing its shadow rays, sharing every BVH record fetch) gives exactly the answer of
-//! one ray at a time: the same triangle and the same bits, also where two triangles are
-//! hit at the same distance (the tie rule), with lanes past the end of a tile running
-//! as ghosts or without a path, and whatever the tiling.
+//! tracing its shadow rays, sharing every BVH record fetch) and the GPU strategy's wide
+//! BVH give exactly the answer of one ray at a time: the same triangle and the same
+//! bits, also where two triangles are hit at the same distance (the tie rule), with
+//! lanes past the end of a tile running as ghosts or without a path, and whatever the
+//! tiling.
 
 mod common;
 mod transport_common;
@@ -11,9 +12,9 @@ use beatnote_bvh::SceneBvh;
 use beatnote_gpu::shaders::Lanes;
 use beatnote_gpu::traverse::{RecordLayout, Tracing, closest_hits};
 use beatnote_gpu::{RenderOptions, RenderResult};
-use beatnote_scene::{Light, Scene};
+use beatnote_scene::Scene;
 use beatnote_transport::test_scenes;
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use transport_common::*;
 
 /// A unit grid of 2·n² triangles at heights that make shared edges and vertices.
@@ -74,10 +75,12 @@ fn packets_and_baked_triangles_give_the_per_ray_answer_bit_for_bit_and_so_does_t
         let packets = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::Packets).unwrap();
         // Every triangle baked in, tested in tie-key order: the same tie rule decides.
         let baked = closest_hits(&ctx, &bvh, &rays, Some(layout), per, Tracing::Baked).unwrap();
+        // The GPU strategy's wide BVH: another tree, another order, the same tie rule.
+        let wide = closest_hits(&ctx, &bvh, &rays, None, None, Tracing::Wide).unwrap();
         let bits = |h: &Option<(f32, u32)>| h.map(|(t, id)| (t.to_bits(), id));
         let mut ties = 0;
         for (k, (o, d)) in rays.iter().enumerate() {
-            for (how, hits) in [("packets", &packets), ("baked", &baked)] {
+            for (how, hits) in [("packets", &packets), ("baked", &baked), ("wide", &wide)] {
                 assert_eq!(
                     bits(&per_ray[k]),
                     bits(&hits[k]),
@@ -122,24 +125,6 @@ fn packets_and_baked_triangles_give_the_per_ray_answer_bit_for_bit_and_so_does_t
         }
         assert!(ties > 50, "the test must exercise exact ties ({ties})");
     }
-}
-
-/// Blocks on a plane, a light away from the camera (shadow rays), a spot, and an image
-/// whose size is no multiple of 8 (ghost lanes at every tile end).
-fn shadowed_scene() -> Scene {
-    let mut s = test_scenes::blocks_plane(37, 23, 9, 2);
-    s.lights.push(Light::Point {
-        position_m: DVec3::new(1.5, 1.0, 0.5),
-        power_w: 40.0,
-    });
-    s.lights.push(Light::Spot {
-        position_m: DVec3::new(-1.0, -0.5, 0.3),
-        direction: DVec3::new(0.3, 0.2, -1.0).normalize(),
-        power_w: 30.0,
-        cutoff_angle_deg: 30.0,
-        beam_width_deg: 20.0,
-    });
-    s
 }
 
 /// Renders `scene` with packets in each tiling and asserts the output and the ray count

@@ -113,3 +113,21 @@ pub fn every_path_box(w: u32, h: u32, spp: u32, bounces: u32) -> Scene {
     };
     s
 }
+
+/// Blocks on a plane, a light away from the camera (shadow rays), a spot, and an image
+/// whose size is no multiple of 8 (ghost lanes at every tile end).
+pub fn shadowed_scene() -> Scene {
+    let mut s = beatnote_transport::test_scenes::blocks_plane(37, 23, 9, 2);
+    s.lights.push(beatnote_scene::Light::Point {
+        position_m: glam::DVec3::new(1.5, 1.0, 0.5),
+        power_w: 40.0,
+    });
+    s.lights.push(beatnote_scene::Light::Spot {
+        position_m: glam::DVec3::new(-1.0, -0.5, 0.3),
+        direction: glam::DVec3::new(0.3, 0.2, -1.0).normalize(),
+        power_w: 30.0,
+        cutoff_angle_deg: 30.0,
+        beam_width_deg: 20.0,
+    });
+    s
+}

@@ -24,6 +24,11 @@ struct Cli {
     /// all (default: all the platform has).
     #[arg(long, global = true, env = "BEATNOTE_BACKEND")]
     backend: Option<String>,
+    /// How the tracer is shaped: cpu-adapter (packets, uniform-buffer BVH, baked
+    /// enclosures, loop budgets: for lavapipe), gpu (one ray per invocation through a
+    /// wide BVH in storage buffers) or auto (by the adapter's type).
+    #[arg(long, global = true, env = "BEATNOTE_STRATEGY")]
+    strategy: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -285,6 +290,15 @@ fn main() -> ExitCode {
         // GpuContext reads BEATNOTE_BACKEND; --backend overrides it for this process.
         // SAFETY: no other thread exists yet (the interrupt handler starts below).
         unsafe { std::env::set_var("BEATNOTE_BACKEND", b) };
+    }
+    if let Some(name) = &cli.strategy {
+        if let Err(e) = beatnote_gpu::Strategy::parse(name) {
+            eprintln!("error: --strategy / BEATNOTE_STRATEGY: {e}");
+            return ExitCode::from(2);
+        }
+        // Strategy::Auto reads BEATNOTE_STRATEGY; --strategy overrides it.
+        // SAFETY: no other thread exists yet.
+        unsafe { std::env::set_var("BEATNOTE_STRATEGY", name) };
     }
     if let Err(e) = beatnote_cli::faults::install_interrupt_handler() {
         eprintln!("warning: cannot handle Ctrl-C ({e}); an interrupt ends the process at once");

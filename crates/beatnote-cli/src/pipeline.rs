@@ -456,10 +456,17 @@ impl RenderReport {
             );
         }
         t += &row("write", "-", self.write_seconds, dash(), dash());
-        t += &match self.result.stats.baked_triangles {
-            0 => "  rays traverse the BVH\n".to_string(),
-            n => format!(
-                "  rays test all {n} triangles, baked into the trace shader (a small scene: cheaper than the BVH)\n"
+        t += &match (
+            self.result.stats.strategy,
+            self.result.stats.baked_triangles,
+        ) {
+            (beatnote_gpu::Strategy::Gpu, _) => {
+                "  strategy gpu: one ray per invocation through the wide BVH (storage buffers)\n"
+                    .to_string()
+            }
+            (_, 0) => "  strategy cpu-adapter: packets of rays traverse the BVH\n".to_string(),
+            (_, n) => format!(
+                "  strategy cpu-adapter: rays test all {n} triangles, baked into the trace shader (a small scene: cheaper than the BVH)\n"
             ),
         };
         t += &match self.result.stats.phasor_lines {

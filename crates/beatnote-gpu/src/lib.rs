@@ -15,10 +15,11 @@ pub mod shaders;
 mod timing;
 pub mod trace;
 pub mod traverse;
+pub mod wide;
 
 pub use context::{GpuContext, list_adapters};
 pub use render::{
-    RenderOptions, RenderResult, RenderStats, StageStats, TransientSink, TransportOutput,
+    RenderOptions, RenderResult, RenderStats, StageStats, Strategy, TransientSink, TransportOutput,
     Traversal, modulate_and_decode, render,
 };
 

@@ -15,10 +15,12 @@ use crate::geometry::{
 use crate::layout::TraceParams;
 use crate::render::uniform;
 use crate::render::{
-    RenderStats, Traversal, buffer_bytes, pipeline_with_baked, read_back, scratch, storage,
+    RenderStats, Strategy, Traversal, buffer_bytes, pipeline_with_baked, read_back, scratch,
+    storage,
 };
 use crate::shaders::Lanes;
 use crate::timing::PassTimer;
+use crate::wide::WideGeometry;
 use crate::{GpuContext, GpuError, shaders};
 
 /// Keep in sync with `@workgroup_size` of `main` in shaders/shared/lanes*.wgsl.
@@ -37,11 +39,11 @@ pub fn tables_in_uniform(setup: &TransportSetup) -> bool {
 
 /// The uniform tables' bytes: the lights, then the materials, each padded to its
 /// capacity (zeros when the tables are not used: the binding is declared either way).
-fn uniform_tables(setup: &TransportSetup) -> Vec<u8> {
+fn uniform_tables(setup: &TransportSetup, used: bool) -> Vec<u8> {
     let light = std::mem::size_of::<beatnote_transport::DeltaLight>();
     let material = std::mem::size_of::<beatnote_transport::SurfaceMaterial>();
     let mut bytes = vec![0u8; UNIFORM_LIGHTS * light + UNIFORM_MATERIALS * material];
-    if tables_in_uniform(setup) {
+    if used && tables_in_uniform(setup) {
         let l: &[u8] = bytemuck::cast_slice(&setup.lights);
         let m: &[u8] = bytemuck::cast_slice(&setup.materials);
         bytes[..l.len()].copy_from_slice(l);
@@ -173,13 +175,45 @@ impl TraceStage {
         bvh: &SceneBvh,
         tile: u32,
         traversal: Traversal,
+        strategy: Strategy,
         lines: &wgpu::Buffer,
         phasor_lines: u32,
     ) -> Result<Self, GpuError> {
-        let records = bvh_records(bvh);
+        let gpu_shaped = strategy == Strategy::Gpu;
+        // The GPU strategy builds its stage without subgroups (any subgroup size), and
+        // on llvmpipe keeps the one-lane loop budget.
+        let one_lane;
+        let ctx = if gpu_shaped {
+            one_lane = ctx.with_lanes(Lanes::Single);
+            &one_lane
+        } else {
+            ctx
+        };
+        // The GPU strategy traverses the wide BVH: the records are placeholders.
+        let records = if gpu_shaped {
+            crate::geometry::BvhRecords {
+                per_record: 1,
+                ..Default::default()
+            }
+        } else {
+            bvh_records(bvh)
+        };
+        let wide = if gpu_shaped {
+            WideGeometry::new(ctx, bvh)?
+        } else {
+            WideGeometry::placeholder(ctx)
+        };
         let path_tracing = setup.max_bounces > 1 || setup.has_emitters();
         let count = records.triangle_count();
         let bake = match traversal {
+            Traversal::Baked if gpu_shaped => {
+                return Err(GpuError::InvalidOptions(
+                    "Traversal::Baked is the CPU-adapter strategy's; the GPU strategy always \
+                     traverses its wide BVH (use Traversal::Auto or Bvh, or Strategy::CpuAdapter)"
+                        .into(),
+                ));
+            }
+            _ if gpu_shaped => false,
             Traversal::Auto => path_tracing && records.bake_pays(),
             Traversal::Bvh => false,
             Traversal::Baked if count > BAKE_MAX_TRIANGLES => {
@@ -195,6 +229,15 @@ impl TraceStage {
         let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
         let mut constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
         constants.push(("PHASOR_LINES", phasor_lines as f64));
+        constants.push(("WIDE_BVH", gpu_shaped as u32 as f64));
+        if gpu_shaped {
+            // Storage buffers behind caches, for any number of lights and materials.
+            for c in &mut constants {
+                if c.0 == "TABLES_IN_UNIFORM" {
+                    c.1 = 0.0;
+                }
+            }
+        }
         let pipeline = pipeline_with_baked(ctx, &shaders::TRACE, baked.as_deref(), &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
@@ -207,7 +250,7 @@ impl TraceStage {
             &ctx.device,
             &wgpu::util::BufferInitDescriptor {
                 label: Some("trace_tables"),
-                contents: &uniform_tables(setup),
+                contents: &uniform_tables(setup, !gpu_shaped),
                 usage: wgpu::BufferUsages::UNIFORM,
             },
         );
@@ -256,7 +299,11 @@ impl TraceStage {
             origin_mode: setup.fixed_origin_quanta.is_some() as u32,
             fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
             light_count: setup.lights.len() as u32,
-            node_count: geometry.records,
+            node_count: if gpu_shaped {
+                wide.node_count
+            } else {
+                geometry.records
+            },
             seed: setup.seed,
             sample_begin: 0,
             sample_end: 0,
@@ -287,9 +334,12 @@ impl TraceStage {
                 Buffer(&bin_ranges),
                 Buffer(lines),
                 Buffer(&phasors),
+                Buffer(&wide.nodes),
+                Buffer(&wide.triangles),
             ],
         );
         let bytes = geometry.bytes
+            + wide.bytes
             + buffer_bytes(&[
                 &uniform,
                 &materials,

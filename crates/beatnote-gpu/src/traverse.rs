@@ -5,9 +5,12 @@ use glam::Vec3;
 
 pub use crate::geometry::RecordLayout;
 use crate::geometry::{
-    Binding, GeometryRecords, baked_traversal_wgsl, bind_mixed, bvh_records, bvh_records_with,
+    Binding, BvhRecords, GeometryRecords, baked_traversal_wgsl, bind_mixed, bvh_records,
+    bvh_records_with,
 };
 use crate::render::{dispatch, pipeline_with_baked, read_back, wait};
+use crate::shaders::Lanes;
+use crate::wide::WideGeometry;
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
 
@@ -22,6 +25,9 @@ pub enum Tracing {
     /// Every triangle baked into the shader (`traverse_baked`, as path tracing in small
     /// enclosures does), whatever its size.
     Baked,
+    /// One ray per invocation through the wide BVH ([`crate::wide`], the GPU
+    /// strategy's), built without subgroups. `layout` and `per_record` are ignored.
+    Wide,
 }
 
 /// Closest hit of each ray: (t, source triangle index), None on a miss; the records in
@@ -34,18 +40,36 @@ pub fn closest_hits(
     per_record: Option<usize>,
     tracing: Tracing,
 ) -> Result<Vec<Option<(f32, u32)>>, GpuError> {
-    let records = match per_record {
-        Some(k) => bvh_records_with(bvh, k),
-        None => bvh_records(bvh),
+    let wide_tracing = tracing == Tracing::Wide;
+    let one_lane;
+    let ctx = if wide_tracing {
+        one_lane = ctx.with_lanes(Lanes::Single);
+        &one_lane
+    } else {
+        ctx
+    };
+    let records = match (wide_tracing, per_record) {
+        (true, _) => BvhRecords {
+            per_record: 1,
+            ..Default::default()
+        },
+        (false, Some(k)) => bvh_records_with(bvh, k),
+        (false, None) => bvh_records(bvh),
     };
     let layout = layout.unwrap_or(RecordLayout::for_records(&records));
     let baked = (tracing == Tracing::Baked).then(|| baked_traversal_wgsl(&records));
     let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
+    let wide = if wide_tracing {
+        WideGeometry::new(ctx, bvh)?
+    } else {
+        WideGeometry::placeholder(ctx)
+    };
     let [bvh_in_uniform, record_triangles] = geometry.constants();
     let constants = [
         bvh_in_uniform,
         record_triangles,
         ("PACKET_TEST", (tracing == Tracing::Packets) as u32 as f64),
+        ("WIDE_BVH", wide_tracing as u32 as f64),
     ];
     let p = pipeline_with_baked(ctx, &shaders::TRAVERSE_TEST, baked.as_deref(), &constants)?;
     let init = |label, bytes: &[u8], usage| {
@@ -66,7 +90,16 @@ pub fn closest_hits(
     let hits = init("hits", &vec![0u8; rays.len() * 8], st);
     let count = init(
         "node_count",
-        bytemuck::cast_slice(&[geometry.records, 0, 0, 0]),
+        bytemuck::cast_slice(&[
+            if wide_tracing {
+                wide.node_count
+            } else {
+                geometry.records
+            },
+            0,
+            0,
+            0,
+        ]),
         wgpu::BufferUsages::UNIFORM,
     );
     use Binding::{Buffer, Texture};
@@ -79,6 +112,8 @@ pub fn closest_hits(
             Buffer(&hits),
             Buffer(&count),
             Buffer(&geometry.uniform),
+            Buffer(&wide.nodes),
+            Buffer(&wide.triangles),
         ],
     );
     dispatch(ctx, &p, &group, rays.len() as u32);
