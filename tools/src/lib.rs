@@ -13,6 +13,8 @@ pub mod detmath;
 #[cfg(feature = "figures")]
 pub mod figures;
 pub mod glb;
+#[cfg(feature = "figures")]
+pub mod gpu_bench;
 pub mod key;
 pub mod mesh;
 #[cfg(feature = "figures")]

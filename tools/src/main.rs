@@ -60,6 +60,26 @@ enum Command {
         #[arg(long, env = "BEATNOTE_ADAPTER")]
         adapter: Option<String>,
     },
+    #[cfg(feature = "figures")]
+    /// Benchmarks the adapter (tools/gpu-bench.sh runs this): the adapters present, then
+    /// one Markdown table of scene (a) direct at 1024² and 256 spp, the Cornell box at 4
+    /// bounces, a 1M-triangle mesh and the key, chart and bust, each with both trace
+    /// strategies: paths/s, rays/s, per-stage GPU seconds, device memory.
+    GpuBench {
+        /// Small sizes (lavapipe, tests): every case shrunk to seconds.
+        #[arg(long)]
+        quick: bool,
+        /// Scenes directory (the bust's mesh is generated there when missing)
+        /// [default: the repository's scenes/]
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        /// Only this strategy (cpu-adapter or gpu) [default: both]
+        #[arg(long)]
+        strategy: Option<String>,
+        /// Vulkan adapter: an index from `beatnote adapters` or part of its name
+        #[arg(long, env = "BEATNOTE_ADAPTER")]
+        adapter: Option<String>,
+    },
     /// Regenerates every default mesh (and sidecar) under the scenes directory.
     All {
         /// Scenes directory [default: the repository's scenes/]
@@ -301,6 +321,37 @@ fn main() -> Result<()> {
                 report.renders.iter().map(|r| r.3).sum::<f64>(),
                 report.seconds,
                 opts.work.display()
+            );
+        }
+        #[cfg(feature = "figures")]
+        Command::GpuBench {
+            quick,
+            scenes: dir,
+            strategy,
+            adapter,
+        } => {
+            let dir = dir.unwrap_or(scenes);
+            beatnote_tools::ensure(&dir)?;
+            let strategies = match strategy.as_deref() {
+                None => vec![
+                    beatnote_gpu::Strategy::CpuAdapter,
+                    beatnote_gpu::Strategy::Gpu,
+                ],
+                Some(s) => vec![beatnote_gpu::Strategy::parse(s).map_err(anyhow::Error::msg)?],
+            };
+            println!("adapters:");
+            for (i, a) in beatnote_gpu::list_adapters().iter().enumerate() {
+                println!(
+                    "  {i}: {} ({:?}, {:?}), driver {} {}",
+                    a.name, a.device_type, a.backend, a.driver, a.driver_info
+                );
+            }
+            let ctx = beatnote_gpu::GpuContext::new(adapter.as_deref())?;
+            println!("benchmarking on {}\n", ctx.describe());
+            let cases = beatnote_tools::gpu_bench::cases(&dir, quick)?;
+            print!(
+                "{}",
+                beatnote_tools::gpu_bench::run(&ctx, &cases, &strategies)?
             );
         }
         Command::All { scenes: dir } => {
