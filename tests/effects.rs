@@ -48,7 +48,13 @@ fn a_plain_direct_scene_builds_and_runs_only_what_it_needs() {
     let ctx = common::gpu();
     let scene = plain();
     let (setup, _) = prepare(&scene);
-    let constants = trace_constants(&setup, RecordLayout::Uniform, 2, ctx.lanes);
+    let constants = trace_constants(
+        &setup,
+        RecordLayout::Uniform,
+        2,
+        ctx.lanes,
+        beatnote_gpu::Strategy::CpuAdapter,
+    );
     let get = |name: &str| constants.iter().find(|(n, _)| *n == name).unwrap().1;
     for (name, off) in [
         ("MAX_BOUNCES", 1.0),

@@ -172,26 +172,18 @@ fn traversal_matches_obvhs(
 fn gpu_traversal_of_empty_scene_misses() {
     let ctx = common::gpu();
     let bvh = SceneBvh::build(&[], &[]).unwrap();
-    let hits = beatnote_gpu::traverse::closest_hits(
-        &ctx,
-        &bvh,
-        &[(Vec3::ZERO, Vec3::Z)],
-        None,
-        None,
-        Tracing::Packets,
-    )
-    .unwrap();
-    assert_eq!(hits, vec![None]);
-    let wide = beatnote_gpu::traverse::closest_hits(
-        &ctx,
-        &bvh,
-        &[(Vec3::ZERO, Vec3::Z)],
-        None,
-        None,
-        Tracing::Wide,
-    )
-    .unwrap();
-    assert_eq!(wide, vec![None]);
+    for tracing in [Tracing::Packets, Tracing::Wide] {
+        let hits = beatnote_gpu::traverse::closest_hits(
+            &ctx,
+            &bvh,
+            &[(Vec3::ZERO, Vec3::Z)],
+            None,
+            None,
+            tracing,
+        )
+        .unwrap();
+        assert_eq!(hits, vec![None], "{tracing:?}");
+    }
 }
 
 /// Rays exactly parallel to two axes, running along a face of the unit cube (and so along

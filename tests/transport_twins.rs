@@ -84,6 +84,7 @@ fn more_lights_and_materials_than_the_uniform_tables_hold_match_the_twin() {
     use beatnote_gpu::trace::{UNIFORM_LIGHTS, UNIFORM_MATERIALS, tables_in_uniform};
     use beatnote_scene::Material;
     use beatnote_transport::TransportSetup;
+    const CPU_ADAPTER: beatnote_gpu::Strategy = beatnote_gpu::Strategy::CpuAdapter;
     // A floor of UNIFORM_MATERIALS + 2 triangles, each its own mesh and albedo, under the
     // box's blocks: the trace stage reads its materials from the storage buffer.
     let mut s = test_scenes::cornell_box(16, 16, 4, 2);
@@ -93,10 +94,11 @@ fn more_lights_and_materials_than_the_uniform_tables_hold_match_the_twin() {
         let albedo = 0.3 + 0.5 * (i % 7) as f32 / 7.0;
         test_scenes::add_mesh(&mut s, vec![t], Material::lambertian(albedo));
     }
-    assert!(!tables_in_uniform(&TransportSetup::new(&s)));
-    assert!(tables_in_uniform(&TransportSetup::new(
-        &test_scenes::cornell_box(4, 4, 1, 1)
-    )));
+    assert!(!tables_in_uniform(&TransportSetup::new(&s), CPU_ADAPTER));
+    assert!(tables_in_uniform(
+        &TransportSetup::new(&test_scenes::cornell_box(4, 4, 1, 1)),
+        CPU_ADAPTER
+    ));
     compare(&s, "materials in storage");
     // And more delta lights than the table holds (the materials fit).
     let mut s = test_scenes::cornell_box(8, 8, 2, 1);
@@ -106,6 +108,6 @@ fn more_lights_and_materials_than_the_uniform_tables_hold_match_the_twin() {
             power_w: 0.01,
         })
         .collect();
-    assert!(!tables_in_uniform(&TransportSetup::new(&s)));
+    assert!(!tables_in_uniform(&TransportSetup::new(&s), CPU_ADAPTER));
     compare(&s, "lights in storage");
 }

@@ -110,14 +110,7 @@ fn fetch_record(r: u32) -> Record {
 // WIDE_BVH its index in `wide_triangles`).
 fn fetch_triangle(slot: u32) -> TriangleRecord {
     if WIDE_BVH {
-        let e = wide_triangles[4u * slot];
-        let f = wide_triangles[4u * slot + 1u];
-        let g = wide_triangles[4u * slot + 2u];
-        let keys = wide_triangles[4u * slot + 3u];
-        return TriangleRecord(
-            bitcast<vec3<f32>>(e.xyz), bitcast<vec3<f32>>(f.xyz), bitcast<vec3<f32>>(g.xyz),
-            bitcast<vec3<f32>>(vec3<u32>(e.w, f.w, g.w)), keys.y, keys.z,
-        );
+        return wide_triangle(slot);
     }
     let r = slot / RECORD_TRIANGLES;
     let k = slot % RECORD_TRIANGLES;
@@ -337,13 +330,7 @@ fn baked_blocks(origin: vec3<f32>, dir: vec3<f32>, shear: RayShear, t_min: f32, 
 // triangle.
 fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool, packet: bool, lane_active: bool) -> Hit {
     if WIDE_BVH {
-        var none: Hit;
-        none.t = t_max;
-        none.triangle = NO_HIT;
-        if !lane_active {
-            return none;
-        }
-        return traverse_wide(origin, dir, t_min, t_max, any_hit);
+        return traverse_wide(origin, dir, t_min, t_max, any_hit, lane_active);
     }
     var best: Hit;
     best.triangle = NO_HIT;
@@ -452,12 +439,26 @@ fn traverse(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: 
 // ---- The GPU strategy: per-ray traversal of a compressed wide BVH (CWBVH: Ylitie,
 // Karras & Laine, HPG 2017) in storage buffers, built by obvhs
 // (beatnote_gpu::wide). No subgroup operations, no packets, no baked triangles: the
-// shape that discrete GPUs (32 or 64 lanes, caches in front of storage) run fastest.
+// established shape for GPUs with 32 or 64 lanes and caches in front of storage (not
+// measured on one here; on lavapipe it is the slower shape: docs/speed-notes.md).
 override WIDE_BVH: bool = false;
 // Keep in sync with beatnote_gpu::wide::WIDE_STACK_SIZE.
 const WIDE_STACK_SIZE: u32 = 32u;
 // Node groups still to visit: (first child node, hit bits 24..31 | inner-child mask).
 var<private> wide_stack: array<vec2<u32>, WIDE_STACK_SIZE>;
+
+// Triangle `slot` of `wide_triangles` (beatnote_gpu::wide: the records' triangle in
+// three texels, then (tie key, material, source index, 0)).
+fn wide_triangle(slot: u32) -> TriangleRecord {
+    let e = wide_triangles[4u * slot];
+    let f = wide_triangles[4u * slot + 1u];
+    let g = wide_triangles[4u * slot + 2u];
+    let keys = wide_triangles[4u * slot + 3u];
+    return TriangleRecord(
+        bitcast<vec3<f32>>(e.xyz), bitcast<vec3<f32>>(f.xyz), bitcast<vec3<f32>>(g.xyz),
+        bitcast<vec3<f32>>(vec3<u32>(e.w, f.w, g.w)), keys.y, keys.z,
+    );
+}
 
 // Byte i (0..7) of the eight held in two words.
 fn wide_byte(words: vec2<u32>, i: u32) -> u32 {
@@ -474,13 +475,13 @@ fn wide_byte(words: vec2<u32>, i: u32) -> u32 {
 // inner child 24 + its slot; a leaf its first triangle's offset (low 5 bits) and its
 // triangle count in unary (high 3 bits). Traversal visits children in the order of the
 // ray's octant (the bits of `oct` flip the slot order).
-fn traverse_wide(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
+fn traverse_wide(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool, lane_active: bool) -> Hit {
     var best: Hit;
     best.triangle = NO_HIT;
     best.t = t_max;
     // As in traverse: 0 before the first hit, so a hit at exactly t_max is refused.
     var best_key = 0u;
-    if scene_node_count() == 0u {
+    if scene_node_count() == 0u || !lane_active {
         return best;
     }
     let inv_dir = safe_inverse(dir);
@@ -549,13 +550,9 @@ fn traverse_wide(origin: vec3<f32>, dir: vec3<f32>, t_min: f32, t_max: f32, any_
             let k = firstLeadingBit(tris.y);
             tris.y &= ~(1u << k);
             let slot = tris.x + k;
-            let v0 = wide_triangles[4u * slot];
-            let v1 = wide_triangles[4u * slot + 1u];
-            let v2 = wide_triangles[4u * slot + 2u];
+            let tri = wide_triangle(slot);
             let key = wide_triangles[4u * slot + 3u].x;
-            let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t),
-                bitcast<vec3<f32>>(v0.xyz), bitcast<vec3<f32>>(v1.xyz), bitcast<vec3<f32>>(v2.xyz),
-                bitcast<vec3<f32>>(vec3<u32>(v0.w, v1.w, v2.w)));
+            let h = intersect_triangle(origin, dir, shear, t_min, next_above(best.t), tri.v0, tri.v1, tri.v2, tri.n);
             let better = (h.triangle != NO_HIT) & ((h.t < best.t) | (key < best_key));
             best = closer(best, h, slot, better);
             best_key = select(best_key, key, better);

@@ -72,7 +72,7 @@ pub fn cases(scenes: &Path, quick: bool) -> Result<Vec<Case>> {
     Ok(out)
 }
 
-/// 1.2k, 20k, 1.0M.
+/// "20k-triangle", "1.0M-triangle".
 fn count(x: f64) -> String {
     if x >= 1e6 {
         format!("{:.1}M-triangle", x / 1e6)

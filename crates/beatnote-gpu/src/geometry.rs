@@ -90,6 +90,14 @@ pub struct BvhRecords {
 }
 
 impl BvhRecords {
+    /// No records: what the stages bind when they traverse the wide BVH instead.
+    pub fn placeholder() -> Self {
+        Self {
+            per_record: 1,
+            ..Default::default()
+        }
+    }
+
     /// Records (each [`record_texels`] long), then attributes: what the texture or
     /// uniform buffer holds.
     pub fn texels(&self) -> Vec<[u32; 4]> {
@@ -268,7 +276,9 @@ pub fn baked_traversal_wgsl(records: &BvhRecords) -> String {
     s
 }
 
-fn record_triangle(bvh: &SceneBvh, order: u32) -> RecordTriangle {
+/// Triangle `order` of the CPU twin as a traversal step tests it (also the wide BVH's,
+/// [`crate::wide`]): the twin's vertices and cross(v1 − v0, v2 − v0) in f32.
+pub(crate) fn record_triangle(bvh: &SceneBvh, order: u32) -> RecordTriangle {
     let t = &bvh.triangles[order as usize];
     let [v0, v1, v2] = t.vertices();
     let n = (v1 - v0).cross(v2 - v0);

@@ -153,7 +153,8 @@ pub enum Strategy {
     /// Shaped for GPUs: one ray per invocation through a compressed wide BVH
     /// ([`crate::wide`]) in storage buffers, no subgroup operations (any subgroup size),
     /// no baked triangles, storage-buffer tables; dispatches of at most
-    /// `PATHS_PER_DISPATCH` paths (well under desktop watchdogs). Forced onto
+    /// `PATHS_PER_DISPATCH` camera paths, so that a dispatch's length is bounded (against
+    /// desktop drivers' watchdogs; not yet timed on a discrete GPU). Forced onto
     /// llvmpipe (tests), it keeps the loop budget the driver needs.
     Gpu,
 }

@@ -9,8 +9,8 @@ use beatnote_transport::reference::Transient;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
 use crate::geometry::{
-    BAKE_MAX_TRIANGLES, Binding, GeometryRecords, RecordLayout, baked_traversal_wgsl, bind_mixed,
-    bvh_records, record_constants,
+    BAKE_MAX_TRIANGLES, Binding, BvhRecords, GeometryRecords, RecordLayout, baked_traversal_wgsl,
+    bind_mixed, bvh_records, record_constants,
 };
 use crate::layout::TraceParams;
 use crate::render::uniform;
@@ -32,18 +32,21 @@ pub const UNIFORM_LIGHTS: usize = 256;
 pub const UNIFORM_MATERIALS: usize = 3072;
 
 /// Whether the trace stage reads `setup`'s lights and materials from the uniform-buffer
-/// tables (cheaper on lavapipe) rather than from storage buffers (any number).
-pub fn tables_in_uniform(setup: &TransportSetup) -> bool {
-    setup.lights.len() <= UNIFORM_LIGHTS && setup.materials.len() <= UNIFORM_MATERIALS
+/// tables (cheaper on lavapipe) rather than from storage buffers (any number): the
+/// CPU-adapter strategy's choice when they fit. The GPU strategy reads storage buffers.
+pub fn tables_in_uniform(setup: &TransportSetup, strategy: Strategy) -> bool {
+    strategy != Strategy::Gpu
+        && setup.lights.len() <= UNIFORM_LIGHTS
+        && setup.materials.len() <= UNIFORM_MATERIALS
 }
 
 /// The uniform tables' bytes: the lights, then the materials, each padded to its
 /// capacity (zeros when the tables are not used: the binding is declared either way).
-fn uniform_tables(setup: &TransportSetup, used: bool) -> Vec<u8> {
+fn uniform_tables(setup: &TransportSetup, strategy: Strategy) -> Vec<u8> {
     let light = std::mem::size_of::<beatnote_transport::DeltaLight>();
     let material = std::mem::size_of::<beatnote_transport::SurfaceMaterial>();
     let mut bytes = vec![0u8; UNIFORM_LIGHTS * light + UNIFORM_MATERIALS * material];
-    if used && tables_in_uniform(setup) {
+    if tables_in_uniform(setup, strategy) {
         let l: &[u8] = bytemuck::cast_slice(&setup.lights);
         let m: &[u8] = bytemuck::cast_slice(&setup.materials);
         bytes[..l.len()].copy_from_slice(l);
@@ -137,12 +140,13 @@ fn is_llvmpipe(ctx: &GpuContext) -> bool {
 }
 
 /// The override constants of the trace pipeline for `setup` (SPEC §8: what the scene
-/// does not ask for is compiled out).
+/// does not ask for is compiled out) under `strategy` (resolved: not Auto).
 pub fn trace_constants(
     setup: &TransportSetup,
     layout: RecordLayout,
     per_record: usize,
     lanes: Lanes,
+    strategy: Strategy,
 ) -> Vec<(&'static str, f64)> {
     let has = |kind| setup.materials.iter().any(|m| m.kind == kind) as u32 as f64;
     let [bvh_in_uniform, record_triangles] = record_constants(layout, per_record);
@@ -160,8 +164,12 @@ pub fn trace_constants(
         ("HAS_MIRROR", has(sampling::KIND_MIRROR)),
         bvh_in_uniform,
         record_triangles,
-        ("TABLES_IN_UNIFORM", tables_in_uniform(setup) as u32 as f64),
+        (
+            "TABLES_IN_UNIFORM",
+            tables_in_uniform(setup, strategy) as u32 as f64,
+        ),
         ("PACKETS", (lanes != Lanes::Single) as u32 as f64),
+        ("WIDE_BVH", (strategy == Strategy::Gpu) as u32 as f64),
     ]
 }
 
@@ -182,27 +190,14 @@ impl TraceStage {
         let gpu_shaped = strategy == Strategy::Gpu;
         // The GPU strategy builds its stage without subgroups (any subgroup size), and
         // on llvmpipe keeps the one-lane loop budget.
-        let one_lane;
-        let ctx = if gpu_shaped {
-            one_lane = ctx.with_lanes(Lanes::Single);
-            &one_lane
-        } else {
-            ctx
-        };
+        let ctx = &ctx.with_lanes(if gpu_shaped { Lanes::Single } else { ctx.lanes });
         // The GPU strategy traverses the wide BVH: the records are placeholders.
         let records = if gpu_shaped {
-            crate::geometry::BvhRecords {
-                per_record: 1,
-                ..Default::default()
-            }
+            BvhRecords::placeholder()
         } else {
             bvh_records(bvh)
         };
-        let wide = if gpu_shaped {
-            WideGeometry::new(ctx, bvh)?
-        } else {
-            WideGeometry::placeholder(ctx)
-        };
+        let wide = WideGeometry::for_stage(ctx, bvh, gpu_shaped)?;
         let path_tracing = setup.max_bounces > 1 || setup.has_emitters();
         let count = records.triangle_count();
         let bake = match traversal {
@@ -227,17 +222,14 @@ impl TraceStage {
         let baked = bake.then(|| baked_traversal_wgsl(&records));
         let layout = RecordLayout::for_records(&records);
         let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
-        let mut constants = trace_constants(setup, geometry.layout, geometry.per_record, ctx.lanes);
+        let mut constants = trace_constants(
+            setup,
+            geometry.layout,
+            geometry.per_record,
+            ctx.lanes,
+            strategy,
+        );
         constants.push(("PHASOR_LINES", phasor_lines as f64));
-        constants.push(("WIDE_BVH", gpu_shaped as u32 as f64));
-        if gpu_shaped {
-            // Storage buffers behind caches, for any number of lights and materials.
-            for c in &mut constants {
-                if c.0 == "TABLES_IN_UNIFORM" {
-                    c.1 = 0.0;
-                }
-            }
-        }
         let pipeline = pipeline_with_baked(ctx, &shaders::TRACE, baked.as_deref(), &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
@@ -250,7 +242,7 @@ impl TraceStage {
             &ctx.device,
             &wgpu::util::BufferInitDescriptor {
                 label: Some("trace_tables"),
-                contents: &uniform_tables(setup, !gpu_shaped),
+                contents: &uniform_tables(setup, strategy),
                 usage: wgpu::BufferUsages::UNIFORM,
             },
         );
@@ -299,11 +291,7 @@ impl TraceStage {
             origin_mode: setup.fixed_origin_quanta.is_some() as u32,
             fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
             light_count: setup.lights.len() as u32,
-            node_count: if gpu_shaped {
-                wide.node_count
-            } else {
-                geometry.records
-            },
+            node_count: wide.scene_node_count(&geometry),
             seed: setup.seed,
             sample_begin: 0,
             sample_end: 0,

@@ -41,29 +41,20 @@ pub fn closest_hits(
     tracing: Tracing,
 ) -> Result<Vec<Option<(f32, u32)>>, GpuError> {
     let wide_tracing = tracing == Tracing::Wide;
-    let one_lane;
-    let ctx = if wide_tracing {
-        one_lane = ctx.with_lanes(Lanes::Single);
-        &one_lane
+    let ctx = &ctx.with_lanes(if wide_tracing {
+        Lanes::Single
     } else {
-        ctx
-    };
+        ctx.lanes
+    });
     let records = match (wide_tracing, per_record) {
-        (true, _) => BvhRecords {
-            per_record: 1,
-            ..Default::default()
-        },
+        (true, _) => BvhRecords::placeholder(),
         (false, Some(k)) => bvh_records_with(bvh, k),
         (false, None) => bvh_records(bvh),
     };
     let layout = layout.unwrap_or(RecordLayout::for_records(&records));
     let baked = (tracing == Tracing::Baked).then(|| baked_traversal_wgsl(&records));
     let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
-    let wide = if wide_tracing {
-        WideGeometry::new(ctx, bvh)?
-    } else {
-        WideGeometry::placeholder(ctx)
-    };
+    let wide = WideGeometry::for_stage(ctx, bvh, wide_tracing)?;
     let [bvh_in_uniform, record_triangles] = geometry.constants();
     let constants = [
         bvh_in_uniform,
@@ -90,16 +81,7 @@ pub fn closest_hits(
     let hits = init("hits", &vec![0u8; rays.len() * 8], st);
     let count = init(
         "node_count",
-        bytemuck::cast_slice(&[
-            if wide_tracing {
-                wide.node_count
-            } else {
-                geometry.records
-            },
-            0,
-            0,
-            0,
-        ]),
+        bytemuck::cast_slice(&[wide.scene_node_count(&geometry), 0, 0, 0]),
         wgpu::BufferUsages::UNIFORM,
     );
     use Binding::{Buffer, Texture};

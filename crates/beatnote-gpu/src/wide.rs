@@ -22,6 +22,7 @@ use obvhs::{
     triangle::Triangle,
 };
 
+use crate::geometry::record_triangle;
 use crate::{GpuContext, GpuError};
 
 /// Entries of the shader's node-group stack. Keep in sync with `WIDE_STACK_SIZE` in
@@ -75,29 +76,13 @@ pub fn wide_bvh(bvh: &SceneBvh) -> WideBvh {
         .primitive_indices
         .iter()
         .map(|&key| {
+            // The records' triangle (the same bits as the CPU twin's), then its keys.
+            let tested: [u32; 12] = bytemuck::cast(record_triangle(bvh, key));
             let t = &bvh.triangles[key as usize];
-            let [v0, v1, v2] = t.vertices();
-            // As the records and the CPU twin compute it: the same bits.
-            let n = (v1 - v0).cross(v2 - v0);
-            let b = |x: f32| x.to_bits();
-            [
-                b(t.v0[0]),
-                b(t.v0[1]),
-                b(t.v0[2]),
-                b(n.x),
-                b(t.v1[0]),
-                b(t.v1[1]),
-                b(t.v1[2]),
-                b(n.y),
-                b(t.v2[0]),
-                b(t.v2[1]),
-                b(t.v2[2]),
-                b(n.z),
-                key,
-                t.material,
-                t.source_index,
-                0,
-            ]
+            let mut words = [0; TRIANGLE_WORDS];
+            words[..12].copy_from_slice(&tested);
+            words[12..15].copy_from_slice(&[key, t.material, t.source_index]);
+            words
         })
         .collect();
     WideBvh {
@@ -130,13 +115,18 @@ fn depth(cw: &CwBvh) -> usize {
 pub(crate) struct WideGeometry {
     pub nodes: wgpu::Buffer,
     pub triangles: wgpu::Buffer,
-    /// Nodes (the shader's `scene_node_count()`; 0 for an empty scene).
-    pub node_count: u32,
+    /// The stage traverses it (`WIDE_BVH`); false: placeholders.
+    pub used: bool,
+    node_count: u32,
     pub bytes: u64,
 }
 
 impl WideGeometry {
-    pub fn new(ctx: &GpuContext, bvh: &SceneBvh) -> Result<Self, GpuError> {
+    /// `bvh`'s wide BVH when `used`, else placeholders.
+    pub fn for_stage(ctx: &GpuContext, bvh: &SceneBvh, used: bool) -> Result<Self, GpuError> {
+        if !used {
+            return Ok(Self::upload(ctx, &WideBvh::default(), false));
+        }
         let wide = wide_bvh(bvh);
         if wide.depth > WIDE_STACK_SIZE {
             return Err(GpuError::TooLarge(format!(
@@ -145,7 +135,8 @@ impl WideGeometry {
                 wide.depth
             )));
         }
-        let bytes = (wide.triangles.len() * TRIANGLE_WORDS * 4) as u64;
+        let bytes = (wide.triangles.len() * TRIANGLE_WORDS * 4)
+            .max(wide.nodes.len() * NODE_WORDS * 4) as u64;
         if bytes > ctx.max_binding_bytes() {
             return Err(GpuError::TooLarge(format!(
                 "the scene's {} triangles need {} MiB of storage and the device binds at most {} MiB",
@@ -154,21 +145,27 @@ impl WideGeometry {
                 ctx.max_binding_bytes() >> 20
             )));
         }
-        Ok(Self::upload(ctx, &wide))
+        Ok(Self::upload(ctx, &wide, true))
     }
 
-    /// Buffers the stages bind when they traverse something else.
-    pub fn placeholder(ctx: &GpuContext) -> Self {
-        Self::upload(ctx, &WideBvh::default())
+    /// The shader's `scene_node_count()`: the wide BVH's nodes when the stage traverses
+    /// it, else the BVH2 records' (0 for an empty scene).
+    pub fn scene_node_count(&self, records: &crate::geometry::GeometryRecords) -> u32 {
+        if self.used {
+            self.node_count
+        } else {
+            records.records
+        }
     }
 
-    fn upload(ctx: &GpuContext, wide: &WideBvh) -> Self {
+    fn upload(ctx: &GpuContext, wide: &WideBvh, used: bool) -> Self {
         let nodes = crate::render::storage(ctx, "wide_nodes", &wide.nodes, 1);
         let triangles = crate::render::storage(ctx, "wide_triangles", &wide.triangles, 1);
         Self {
             bytes: nodes.size() + triangles.size(),
             nodes,
             triangles,
+            used,
             node_count: wide.nodes.len() as u32,
         }
     }
