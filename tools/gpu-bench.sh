@@ -42,9 +42,4 @@ if ! ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; then
         [ -e "$d/libvulkan.so.1" ] && export LD_LIBRARY_PATH="$PWD/$d${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
     done
 fi
-# The device may have no runtime directory (headless); lavapipe complains without one.
-if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
-    XDG_RUNTIME_DIR="$(mktemp -d)"
-    export XDG_RUNTIME_DIR
-fi
 exec timeout 480 "$bin" gpu-bench --scenes scenes "${quick[@]}" "$@"
