@@ -22,8 +22,9 @@
 // instead of its bin's mean), and the modulation stage only turns those into frames.
 // Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl,
 // shared/phase.wgsl; appended:
-// the scene's baked triangles (or shared/baked_none.wgsl) and shared/lanes.wgsl (or
-// lanes_single.wgsl), which holds the entry point.
+// the scene's baked triangles (or shared/baked_none.wgsl), shared/wide.wgsl (GPU
+// strategy; else shared/wide_none.wgsl) and shared/lanes.wgsl (or lanes_single.wgsl),
+// which holds the entry point.
 
 // Effects are opt-in (SPEC §8): these specialise the pipeline, so a direct-light render
 // of a scene without emitters or lens runs none of that code.
@@ -177,7 +178,8 @@ struct TraceState {
 // (re, im, c_re, c_im). Keep in sync with beatnote_gpu::trace::PHASOR_BYTES.
 @group(0) @binding(12) var<storage, read> phasor_lines: array<Line>;
 @group(0) @binding(13) var<storage, read_write> phasors: array<vec4<f32>>;
-// The GPU strategy's wide BVH (WIDE_BVH, shared/geometry.wgsl); placeholders otherwise.
+// The GPU strategy's wide BVH (shared/wide.wgsl); the CPU-adapter build does not use
+// them (and binds nothing here).
 @group(0) @binding(14) var<storage, read> wide_nodes: array<vec4<u32>>;
 @group(0) @binding(15) var<storage, read> wide_triangles: array<vec4<u32>>;
 

@@ -1,6 +1,7 @@
 // Test stage: closest hit of a list of rays (checks BVH traversal against obvhs).
 // Prepended: shared/geometry.wgsl; appended: the baked triangles (or
-// shared/baked_none.wgsl), then shared/lanes.wgsl or lanes_single.wgsl.
+// shared/baked_none.wgsl), shared/wide.wgsl or wide_none.wgsl, then shared/lanes.wgsl
+// or lanes_single.wgsl.
 
 struct TestRay {
     origin: vec3<f32>,
@@ -15,6 +16,7 @@ struct TestRay {
 @group(0) @binding(2) var<storage, read_write> hits: array<vec2<u32>>;
 @group(0) @binding(3) var<uniform> node_count: vec4<u32>;
 @group(0) @binding(4) var<uniform> bvh_uniform: array<vec4<u32>, GEOMETRY_UNIFORM_TEXELS>;
+// The wide BVH (shared/wide.wgsl builds only).
 @group(0) @binding(5) var<storage, read> wide_nodes: array<vec4<u32>>;
 @group(0) @binding(6) var<storage, read> wide_triangles: array<vec4<u32>>;
 

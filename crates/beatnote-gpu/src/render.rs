@@ -415,16 +415,18 @@ pub(crate) fn pipeline_with_constants(
     stage: &shaders::StageSource,
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
-    pipeline_with_baked(ctx, stage, None, constants)
+    pipeline_with_baked(ctx, stage, None, false, constants)
 }
 
 /// The same, with `baked` triangles (the generated `traverse_baked`,
 /// [`crate::geometry::baked_traversal_wgsl`]) in a stage that traverses; such a stage's
-/// `BAKED` constant says whether they were given.
+/// `BAKED` constant says whether they were given. `wide`: the GPU strategy's build,
+/// with the wide-BVH traversal (shared/wide.wgsl).
 pub(crate) fn pipeline_with_baked(
     ctx: &GpuContext,
     stage: &shaders::StageSource,
     baked: Option<&str>,
+    wide: bool,
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     let mut constants = constants.to_vec();
@@ -446,7 +448,7 @@ pub(crate) fn pipeline_with_baked(
             .map(|(n, v)| format!("{n}={:016x}", v.to_bits()))
             .collect();
         format!(
-            "{}|{:?}|{:016x}|{}",
+            "{}|{:?}|{:016x}|wide={wide}|{}",
             stage.name,
             ctx.lanes,
             h.finish(),
@@ -458,13 +460,13 @@ pub(crate) fn pipeline_with_baked(
     }
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
     stage
-        .validate_with(ctx.lanes, baked)
+        .validate_with(ctx.lanes, baked, wide)
         .map_err(GpuError::Shader)?;
     let module = ctx
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(stage.name),
-            source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked).into()),
+            source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked, wide).into()),
         });
     let pipeline = ctx
         .device

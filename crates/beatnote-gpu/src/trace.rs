@@ -20,7 +20,7 @@ use crate::render::{
 };
 use crate::shaders::Lanes;
 use crate::timing::PassTimer;
-use crate::wide::WideGeometry;
+use crate::wide::{WideGeometry, scene_node_count};
 use crate::{GpuContext, GpuError, shaders};
 
 /// Keep in sync with `@workgroup_size` of `main` in shaders/shared/lanes*.wgsl.
@@ -169,7 +169,6 @@ pub fn trace_constants(
             tables_in_uniform(setup, strategy) as u32 as f64,
         ),
         ("PACKETS", (lanes != Lanes::Single) as u32 as f64),
-        ("WIDE_BVH", (strategy == Strategy::Gpu) as u32 as f64),
     ]
 }
 
@@ -230,7 +229,13 @@ impl TraceStage {
             strategy,
         );
         constants.push(("PHASOR_LINES", phasor_lines as f64));
-        let pipeline = pipeline_with_baked(ctx, &shaders::TRACE, baked.as_deref(), &constants)?;
+        let pipeline = pipeline_with_baked(
+            ctx,
+            &shaders::TRACE,
+            baked.as_deref(),
+            gpu_shaped,
+            &constants,
+        )?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
         crate::context::release_freed_heap();
@@ -291,7 +296,7 @@ impl TraceStage {
             origin_mode: setup.fixed_origin_quanta.is_some() as u32,
             fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
             light_count: setup.lights.len() as u32,
-            node_count: wide.scene_node_count(&geometry),
+            node_count: scene_node_count(&geometry, wide.as_ref()),
             seed: setup.seed,
             sample_begin: 0,
             sample_end: 0,
@@ -322,12 +327,16 @@ impl TraceStage {
                 Buffer(&bin_ranges),
                 Buffer(lines),
                 Buffer(&phasors),
-                Buffer(&wide.nodes),
-                Buffer(&wide.triangles),
-            ],
+            ]
+            .into_iter()
+            .chain(
+                wide.iter()
+                    .flat_map(|w| [Buffer(&w.nodes), Buffer(&w.triangles)]),
+            )
+            .collect::<Vec<_>>(),
         );
         let bytes = geometry.bytes
-            + wide.bytes
+            + wide.as_ref().map_or(0, |w| w.bytes)
             + buffer_bytes(&[
                 &uniform,
                 &materials,

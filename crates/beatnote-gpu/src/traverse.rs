@@ -10,7 +10,7 @@ use crate::geometry::{
 };
 use crate::render::{dispatch, pipeline_with_baked, read_back, wait};
 use crate::shaders::Lanes;
-use crate::wide::WideGeometry;
+use crate::wide::{WideGeometry, scene_node_count};
 use crate::{GpuContext, GpuError, shaders};
 use wgpu::util::DeviceExt;
 
@@ -60,9 +60,14 @@ pub fn closest_hits(
         bvh_in_uniform,
         record_triangles,
         ("PACKET_TEST", (tracing == Tracing::Packets) as u32 as f64),
-        ("WIDE_BVH", wide_tracing as u32 as f64),
     ];
-    let p = pipeline_with_baked(ctx, &shaders::TRAVERSE_TEST, baked.as_deref(), &constants)?;
+    let p = pipeline_with_baked(
+        ctx,
+        &shaders::TRAVERSE_TEST,
+        baked.as_deref(),
+        wide_tracing,
+        &constants,
+    )?;
     let init = |label, bytes: &[u8], usage| {
         ctx.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -81,7 +86,7 @@ pub fn closest_hits(
     let hits = init("hits", &vec![0u8; rays.len() * 8], st);
     let count = init(
         "node_count",
-        bytemuck::cast_slice(&[wide.scene_node_count(&geometry), 0, 0, 0]),
+        bytemuck::cast_slice(&[scene_node_count(&geometry, wide.as_ref()), 0, 0, 0]),
         wgpu::BufferUsages::UNIFORM,
     );
     use Binding::{Buffer, Texture};
@@ -94,9 +99,13 @@ pub fn closest_hits(
             Buffer(&hits),
             Buffer(&count),
             Buffer(&geometry.uniform),
-            Buffer(&wide.nodes),
-            Buffer(&wide.triangles),
-        ],
+        ]
+        .into_iter()
+        .chain(
+            wide.iter()
+                .flat_map(|w| [Buffer(&w.nodes), Buffer(&w.triangles)]),
+        )
+        .collect::<Vec<_>>(),
     );
     dispatch(ctx, &p, &group, rays.len() as u32);
     wait(ctx)?;

@@ -110,22 +110,25 @@ fn depth(cw: &CwBvh) -> usize {
     deepest
 }
 
-/// The wide BVH on the device. The stages that can traverse it bind both buffers
-/// always; without it they hold a placeholder.
+/// The wide BVH on the device, bound by the GPU strategy's builds of the stages that
+/// traverse (after their other bindings: the CPU-adapter builds declare the two
+/// bindings but never use them, so their layouts end before).
 pub(crate) struct WideGeometry {
     pub nodes: wgpu::Buffer,
     pub triangles: wgpu::Buffer,
-    /// The stage traverses it (`WIDE_BVH`); false: placeholders.
-    pub used: bool,
     node_count: u32,
     pub bytes: u64,
 }
 
 impl WideGeometry {
-    /// `bvh`'s wide BVH when `used`, else placeholders.
-    pub fn for_stage(ctx: &GpuContext, bvh: &SceneBvh, used: bool) -> Result<Self, GpuError> {
+    /// `bvh`'s wide BVH when `used` (the GPU strategy), else None.
+    pub fn for_stage(
+        ctx: &GpuContext,
+        bvh: &SceneBvh,
+        used: bool,
+    ) -> Result<Option<Self>, GpuError> {
         if !used {
-            return Ok(Self::upload(ctx, &WideBvh::default(), false));
+            return Ok(None);
         }
         let wide = wide_bvh(bvh);
         if wide.depth > WIDE_STACK_SIZE {
@@ -145,30 +148,24 @@ impl WideGeometry {
                 ctx.max_binding_bytes() >> 20
             )));
         }
-        Ok(Self::upload(ctx, &wide, true))
-    }
-
-    /// The shader's `scene_node_count()`: the wide BVH's nodes when the stage traverses
-    /// it, else the BVH2 records' (0 for an empty scene).
-    pub fn scene_node_count(&self, records: &crate::geometry::GeometryRecords) -> u32 {
-        if self.used {
-            self.node_count
-        } else {
-            records.records
-        }
-    }
-
-    fn upload(ctx: &GpuContext, wide: &WideBvh, used: bool) -> Self {
         let nodes = crate::render::storage(ctx, "wide_nodes", &wide.nodes, 1);
         let triangles = crate::render::storage(ctx, "wide_triangles", &wide.triangles, 1);
-        Self {
+        Ok(Some(Self {
             bytes: nodes.size() + triangles.size(),
             nodes,
             triangles,
-            used,
             node_count: wide.nodes.len() as u32,
-        }
+        }))
     }
+}
+
+/// The shader's `scene_node_count()`: the wide BVH's nodes when the stage traverses it,
+/// else the BVH2 records' (0 for an empty scene).
+pub(crate) fn scene_node_count(
+    records: &crate::geometry::GeometryRecords,
+    wide: Option<&WideGeometry>,
+) -> u32 {
+    wide.map_or(records.records, |w| w.node_count)
 }
 
 #[cfg(test)]

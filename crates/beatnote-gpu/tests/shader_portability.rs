@@ -1,5 +1,5 @@
 //! Every compute stage, in every build the renderer makes (one lane or subgroups, with
-//! and without baked triangles), specialised with each of its override constants at each
+//! and without baked triangles, and the GPU strategy's wide-BVH build), specialised with each of its override constants at each
 //! value a render can ask for, passes naga's SPIR-V (Vulkan), MSL (Metal) and HLSL (DX12)
 //! back ends. naga keeps both sides of a branch on a constant, so every statement is
 //! translated whatever the constants; the values vary what the constant expressions fold
@@ -61,16 +61,21 @@ fn constant_sets(module: &naga::Module) -> Vec<PipelineConstants> {
     sets
 }
 
-fn translate_everywhere(stage: &StageSource, lanes: Lanes, baked: Option<&str>) -> usize {
+fn translate_everywhere(
+    stage: &StageSource,
+    lanes: Lanes,
+    baked: Option<&str>,
+    wide: bool,
+) -> usize {
     let module = stage
-        .validate_with(lanes, baked)
+        .validate_with(lanes, baked, wide)
         .unwrap_or_else(|e| panic!("{e}"));
     let info = validate(&module);
     let entry = (naga::ShaderStage::Compute, "main".to_string());
     let sets = constant_sets(&module);
     for constants in &sets {
         let what = format!(
-            "{} ({lanes:?}, baked: {}) with {constants:?}",
+            "{} ({lanes:?}, baked: {}, wide: {wide}) with {constants:?}",
             stage.name,
             baked.is_some()
         );
@@ -170,10 +175,14 @@ fn every_stage_and_constant_translates_to_spirv_msl_and_hlsl() {
             &[Lanes::Single]
         };
         for &lanes in lane_builds {
-            translated += translate_everywhere(stage, lanes, None);
+            translated += translate_everywhere(stage, lanes, None, false);
             if stage.traverses {
-                translated += translate_everywhere(stage, lanes, Some(&baked));
+                translated += translate_everywhere(stage, lanes, Some(&baked), false);
             }
+        }
+        // The GPU strategy's build: one lane, the wide BVH, nothing baked.
+        if stage.traverses {
+            translated += translate_everywhere(stage, Lanes::Single, None, true);
         }
     }
     eprintln!("{translated} specialised modules, each to SPIR-V, MSL and HLSL");
