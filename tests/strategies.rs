@@ -143,3 +143,13 @@ fn auto_picks_the_cpu_adapter_strategy_on_lavapipe_and_baked_needs_it() {
         .to_string();
     assert!(err.contains("CPU-adapter strategy"), "{err}");
 }
+
+#[test]
+fn a_ray_straight_down_a_large_flat_mesh_stays_within_the_loop_budget() {
+    // 8×8 px: the centre pixel-corner probe runs parallel to x and y. Taking the slabs of
+    // those axes to hold it everywhere made it enter every box of the 20k-triangle grid
+    // (past llvmpipe's loop budget: a "render too large" error, in both strategies).
+    let mut scene = test_scenes::blocks_plane(8, 8, 1, 20_000);
+    scene.film.temporal_bins = 2048;
+    assert_strategies_agree("flat mesh", &scene, &[RenderOptions::default()]);
+}

@@ -157,12 +157,17 @@ fn flat_axes(inv_dir: vec3<f32>) -> vec3<bool> {
 // Slab test: the entry distance (≥ t_min) when the ray meets the box within
 // (t_min, t_max), else BOX_MISS. The far distance is widened by 4 ulp so that rounding
 // never culls a box the watertight triangle test would hit. On an axis the ray is
-// parallel to (`flat`) the slab is taken to hold the ray for every t: conservative (the
-// triangle test decides), and a ray running exactly along a face still meets the
+// parallel to (`flat`: safe_inverse made the component ±1e30) the slab holds the ray
+// for every t where the origin lies in it, bounds included ((bmin − o)·(bmax − o) ≤ 0,
+// the two slab distances' product): a ray running exactly along a face still meets the
 // triangles touching it, where (bmax − o)·1e30 = 0 would have ended the slab at t = 0.
-// (Deciding it exactly, origin inside the slab or not, cost 5.7 % of scene (a)'s trace
-// time and 3.7 % of (b)'s in compares and selects; only rays parallel to an axis lose
-// culling.)
+// Outside it the ±1e30 distances miss (or, for 0 < |d| < 1e-30, meet the slab only
+// beyond 1e23 m for a box 0.1 µm away). Taking every such slab to hold the ray, as this
+// test did before, let a ray straight down a large flat mesh (a pixel-corner probe at
+// the image centre) enter every box of it: 10⁵ triangles ran past llvmpipe's loop
+// budget. The product costs nothing measurable (5 alternating runs on llvmpipe: (a)
+// trace 0.184 s against 0.197 s, (b) through the BVH 0.366 against 0.366); comparing
+// the origin with both bounds cost 6–8 %.
 // min/max without NaN handling (no operand here is NaN): lavapipe's min and max
 // spend a compare and a blend on NaN rules.
 fn min_plain(a: f32, b: f32) -> f32 {
@@ -177,8 +182,10 @@ fn box_entry(origin: vec3<f32>, inv_dir: vec3<f32>, flat: vec3<bool>, t_min: f32
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
     let t0_near = t0 < t1;
-    let lo = select(select(t1, t0, t0_near), vec3<f32>(-1e38), flat);
-    let hi = select(select(t0, t1, t0_near), vec3<f32>(1e38), flat);
+    let holds = flat & (t0 * t1 <= vec3<f32>(0.0));
+    // (Not NaN: t0 and t1 are finite; a product that overflows is +inf, outside.)
+    let lo = select(select(t1, t0, t0_near), vec3<f32>(-1e38), holds);
+    let hi = select(select(t0, t1, t0_near), vec3<f32>(1e38), holds);
     let near = max_plain(max_plain(max_plain(lo.x, lo.y), lo.z), t_min);
     let far = min_plain(min_plain(hi.x, hi.y), hi.z) * (1.0 + 4.0 * 1.1920929e-7);
     return select(BOX_MISS, near, near <= min(far, t_max));

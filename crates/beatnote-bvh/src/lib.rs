@@ -338,10 +338,10 @@ pub fn safe_inverse(d: Vec3) -> Vec3 {
 /// The slab test's entry distance (at least `t_min`) when the ray meets the box within
 /// (t_min, t_max); the far distance is widened by 4 ulp so that rounding never culls a
 /// box the watertight triangle test would hit. On an axis the ray is parallel to (a
-/// component [`safe_inverse`] treats as zero) the slab is taken to hold the ray for every
-/// t: conservative (a ray along a face meets the triangles touching it; the triangle
-/// test decides), and cheaper on the GPU than deciding it. Twin of `box_entry` in
-/// geometry.wgsl.
+/// component [`safe_inverse`] treats as zero) the slab holds the ray for every t where
+/// the origin lies in it, bounds included (the two slab distances' product ≤ 0: a ray
+/// along a face meets the triangles touching it), and misses it elsewhere. Twin of
+/// `box_entry` in geometry.wgsl (see there).
 pub fn box_entry(
     origin: Vec3,
     inv_dir: Vec3,
@@ -353,8 +353,9 @@ pub fn box_entry(
     let t0 = (bmin - origin) * inv_dir;
     let t1 = (bmax - origin) * inv_dir;
     let flat = inv_dir.abs().cmpge(Vec3::splat(1e30));
-    let lo = Vec3::select(flat, Vec3::splat(-1e38), t0.min(t1));
-    let hi = Vec3::select(flat, Vec3::splat(1e38), t0.max(t1));
+    let holds = flat & (t0 * t1).cmple(Vec3::ZERO);
+    let lo = Vec3::select(holds, Vec3::splat(-1e38), t0.min(t1));
+    let hi = Vec3::select(holds, Vec3::splat(1e38), t0.max(t1));
     let near = lo.max_element().max(t_min);
     let far = hi.min_element() * (1.0 + 4.0 * f32::EPSILON);
     (near <= far.min(t_max)).then_some(near)
