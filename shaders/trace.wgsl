@@ -23,8 +23,9 @@
 // Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl,
 // shared/phase.wgsl; appended:
 // the scene's baked triangles (or shared/baked_none.wgsl), shared/wide.wgsl (GPU
-// strategy; else shared/wide_none.wgsl) and shared/lanes.wgsl (or lanes_single.wgsl),
-// which holds the entry point.
+// strategy; else shared/wide_none.wgsl), shared/lists.wgsl (camera rays against
+// candidate lists; else shared/lists_none.wgsl) and shared/lanes.wgsl (or
+// lanes_single.wgsl), which holds the entry point.
 
 // Effects are opt-in (SPEC §8): these specialise the pipeline, so a direct-light render
 // of a scene without emitters or lens runs none of that code.
@@ -100,7 +101,9 @@ struct TraceParams {
     // 1.0, opaque to the compiler: Kahan's compensation (t − s) − y is algebraically
     // zero, and lavapipe's optimiser folds it away unless t is written t·one.
     one: f32,
-    pad0: u32,
+    // The first pixel of the render's range: camera list k holds pixels list_origin + 8k ..
+    // (shared/lists.wgsl).
+    list_origin: u32,
     pad1: u32,
     pad2: u32,
 }
@@ -227,6 +230,11 @@ var<private> st: TraceState;
 var<private> hist_base: u32;
 var<private> bin_range: vec2<u32>;
 var<private> phasor_acc: array<vec4<f32>, MAX_PHASOR_LINES>;
+// phasor_lines, read once per invocation: on lavapipe a storage load runs lane by lane
+// with a bounds check, and reading a line at every contribution cost about a third of a
+// direct-light render (scene (a), profiled); the loops over lines have a constant trip
+// count and unroll, so these stay in registers.
+var<private> lines_cache: array<Line, MAX_PHASOR_LINES>;
 
 fn scene_node_count() -> u32 {
     return params.node_count;
@@ -375,7 +383,7 @@ fn add_phasors(rel: f32, weight: f32) {
     for (var j = 0u; j < PHASOR_LINES; j++) {
         // Counted like every loop of the tracer (lavapipe's loop limit, iteration_budget).
         loop_iterations += 1u;
-        let line = phasor_lines[j];
+        let line = lines_cache[j];
         let cs = cos_sin_cycles(phase_of_fixed(bin_phase_fixed(line, hdr.origin_quanta, bin), line.per_metre, residual_m));
         let v = weight * vec2<f32>(cs.x, -cs.y);
         // Kahan, as the bins (see TraceParams::one).
@@ -613,7 +621,12 @@ fn trace_direct_sample(pixel: u32, xy: vec2<f32>, s: u32, rotation: vec2<f32>, g
     if !ghost {
         st.rays += 1u;
     }
-    let hit = closest_surface(ray.origin, ray.dir, true, true);
+    var hit: SurfaceHit;
+    if CAMERA_LISTS {
+        hit = closest_camera_hit(ray.origin, ray.dir);
+    } else {
+        hit = closest_surface(ray.origin, ray.dir, true, true);
+    }
     let t0 = hit.t_m + ray.path_offset_m;
     next_event(pixel, s, 0u, make_vertex(hit, ray.dir), hit.hit && !ghost, t0, 0.0, 1.0 / f32(params.spp));
 }
@@ -749,8 +762,12 @@ fn stage_main(gid: vec3<u32>) {
         st = states[me];
     }
     bin_range = bin_ranges[me];
+    if CAMERA_LISTS {
+        load_packet_list(local);
+    }
     let phasor_base = me * PHASOR_LINES;
     for (var j = 0u; j < PHASOR_LINES; j++) {
+        lines_cache[j] = phasor_lines[j];
         if params.first_dispatch != 0u {
             phasor_acc[j] = vec4<f32>(0.0);
         } else {

@@ -350,7 +350,7 @@ fn world_moves() -> Vec<(&'static str, DQuat, DVec3)> {
         (
             "non-round, all axes",
             DQuat::IDENTITY,
-            DVec3::new(123_456.789, -98_765.4321, 4_321.1234),
+            DVec3::new(123_456.789, -98_765.432_1, 4_321.123_4),
         ),
         (
             "UTM-like 10^6 m",

@@ -459,13 +459,19 @@ impl RenderReport {
         t += &match (
             self.result.stats.strategy,
             self.result.stats.baked_triangles,
+            self.result.stats.camera_lists,
         ) {
-            (beatnote_gpu::Strategy::Gpu, _) => {
+            (beatnote_gpu::Strategy::Gpu, ..) => {
                 "  strategy gpu: one ray per invocation through the wide BVH (storage buffers)\n"
                     .to_string()
             }
-            (_, 0) => "  strategy cpu-adapter: packets of rays traverse the BVH\n".to_string(),
-            (_, n) => format!(
+            (_, 0, Some(mean)) => format!(
+                "  strategy cpu-adapter: camera rays test their packet's candidate list ({mean:.1} triangles on average), shadow rays traverse the BVH\n"
+            ),
+            (_, 0, None) => {
+                "  strategy cpu-adapter: packets of rays traverse the BVH\n".to_string()
+            }
+            (_, n, _) => format!(
                 "  strategy cpu-adapter: rays test all {n} triangles, baked into the trace shader (a small scene: cheaper than the BVH)\n"
             ),
         };

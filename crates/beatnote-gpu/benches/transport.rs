@@ -14,8 +14,9 @@
 //! `--only` takes a comma-separated list; `--repeat N` times each case N times and keeps
 //! the fastest (the others' load on a shared machine only ever slows a run down);
 //! `--bvh` traces every case through the BVH (`Traversal::Bvh`) instead of letting small
-//! path-traced scenes bake their triangles into the shader. Each line says which ran
-//! ("bvh" or "baked").
+//! path-traced scenes bake their triangles into the shader and direct-light scenes test
+//! camera rays against candidate lists. Each line says which ran ("bvh", "baked" or
+//! "lists").
 //!
 //! After each scaling sweep (triangles 1k → 1M, pixels, spp, bins) the exponent k of the
 //! least-squares power law `time ∝ x^k` ([`beatnote_gpu::scaling::PowerLaw`]) is printed
@@ -115,15 +116,14 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
         )
         .expect(what)
     };
-    // Warm-up on a tiny copy: the process's first render pays one-time device and driver
+    // Warm-up at 1 spp: the process's first render pays one-time device and driver
     // setup outside the timing, and builds the pipeline variants the case uses (the
     // device keeps them: GpuContext's memo), as mitransient's warm-up JITs its kernels:
-    // `total` is a warm render. A variant the warm-up did not build (the cost model may
-    // choose another tracer output at other spp) is built inside `total`.
+    // `total` is a warm render. (The same image: whether camera lists pay depends on
+    // what each packet of pixels sees.) A variant the warm-up did not build (the cost
+    // model may choose another tracer output at other spp) is built inside `total`.
     {
         let mut warm = setup.clone();
-        warm.camera.width = 8;
-        warm.camera.height = 8;
         warm.spp = 1;
         go(&warm, "warm-up");
     }
@@ -164,12 +164,15 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
         setup.max_bounces,
         setup.bins,
         scene.geometry.triangles.len(),
-        match (st.baked_triangles > 0, st.phasor_lines > 0) {
-            (true, false) => "baked",
-            (false, false) => "bvh",
-            (true, true) => "baked+ph",
-            (false, true) => "bvh+ph",
-        },
+        format!(
+            "{}{}",
+            match (st.baked_triangles > 0, st.camera_lists.is_some()) {
+                (true, _) => "baked",
+                (false, true) => "lists",
+                (false, false) => "bvh",
+            },
+            if st.phasor_lines > 0 { "+ph" } else { "" }
+        ),
         trace_s,
         st.paths as f64 / trace_s,
         st.rays as f64 / trace_s,

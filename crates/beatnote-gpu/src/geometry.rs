@@ -698,16 +698,35 @@ pub(crate) enum Binding<'a> {
     Texture(&'a wgpu::TextureView),
 }
 
+/// Bindings 0, 1, … in order.
 pub(crate) fn bind_mixed(
     ctx: &GpuContext,
     pipeline: &wgpu::ComputePipeline,
     bindings: &[Binding],
 ) -> wgpu::BindGroup {
+    let numbered: Vec<(u32, &Binding)> = (0..).zip(bindings).collect();
+    bind_entries(ctx, pipeline, &numbered)
+}
+
+/// Each binding at its number (a layout may skip numbers).
+pub(crate) fn bind_numbered(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    bindings: &[(u32, Binding)],
+) -> wgpu::BindGroup {
+    let numbered: Vec<(u32, &Binding)> = bindings.iter().map(|(i, b)| (*i, b)).collect();
+    bind_entries(ctx, pipeline, &numbered)
+}
+
+fn bind_entries(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    bindings: &[(u32, &Binding)],
+) -> wgpu::BindGroup {
     let entries: Vec<wgpu::BindGroupEntry> = bindings
         .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
+        .map(|&(i, b)| wgpu::BindGroupEntry {
+            binding: i,
             resource: match b {
                 Binding::Buffer(buf) => buf.as_entire_binding(),
                 Binding::Texture(view) => wgpu::BindingResource::TextureView(view),

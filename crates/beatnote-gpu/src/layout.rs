@@ -37,7 +37,9 @@ pub struct TraceParams {
     pub iteration_budget: u32,
     /// Always 1.0 (see `TraceParams::one` in trace.wgsl).
     pub one: f32,
-    pub _pad: [u32; 3],
+    /// The render's first pixel: camera list k holds pixels `list_origin + 8k ..`.
+    pub list_origin: u32,
+    pub _pad: [u32; 2],
 }
 
 /// Keep in sync with `SampleParams` in shaders/sampling_test.wgsl.

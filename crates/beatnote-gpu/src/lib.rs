@@ -3,6 +3,7 @@
 //! twin elsewhere (`beatnote_transport::reference`, `beatnote_sensor::decode`) that
 //! the tests compare against.
 
+pub mod camera_lists;
 pub mod context;
 pub mod geometry;
 pub mod layout;

@@ -132,6 +132,10 @@ pub enum Traversal {
     /// Every triangle baked into the shader, whatever the estimate says (direct light
     /// too; to measure the choice): an error past [`crate::geometry::BAKE_MAX_TRIANGLES`].
     Baked,
+    /// Camera rays test their packet's candidate list ([`crate::camera_lists`]) whatever
+    /// the estimate says; `Auto` does so in direct-light pinhole renders on lavapipe when
+    /// the lists are short. An error where they do not apply.
+    CameraLists,
 }
 
 /// How the trace stage is shaped for the adapter it runs on. Both strategies give the
@@ -256,6 +260,9 @@ pub struct RenderStats {
     pub histogram_bytes: u64,
     /// Triangles baked into the trace shader ([`Traversal::Auto`]); 0: the BVH.
     pub baked_triangles: u32,
+    /// Camera rays tested candidate lists ([`Traversal::CameraLists`]): their mean
+    /// candidates per packet of 8 pixels; None: the BVH (or baked triangles).
+    pub camera_lists: Option<f64>,
     /// Lines whose phasors the tracer summed itself (0: it wrote histograms).
     pub phasor_lines: u32,
     /// The strategy the trace stage ran ([`Strategy::Auto`] resolved).
@@ -415,18 +422,18 @@ pub(crate) fn pipeline_with_constants(
     stage: &shaders::StageSource,
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
-    pipeline_with_baked(ctx, stage, None, false, constants)
+    pipeline_with_baked(ctx, stage, None, shaders::Build::Records, constants)
 }
 
 /// The same, with `baked` triangles (the generated `traverse_baked`,
 /// [`crate::geometry::baked_traversal_wgsl`]) in a stage that traverses; such a stage's
-/// `BAKED` constant says whether they were given. `wide`: the GPU strategy's build,
-/// with the wide-BVH traversal (shared/wide.wgsl).
+/// `BAKED` constant says whether they were given. `build`: what else the stage's text
+/// carries (the GPU strategy's wide-BVH traversal, camera lists).
 pub(crate) fn pipeline_with_baked(
     ctx: &GpuContext,
     stage: &shaders::StageSource,
     baked: Option<&str>,
-    wide: bool,
+    build: shaders::Build,
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     let mut constants = constants.to_vec();
@@ -448,7 +455,7 @@ pub(crate) fn pipeline_with_baked(
             .map(|(n, v)| format!("{n}={:016x}", v.to_bits()))
             .collect();
         format!(
-            "{}|{:?}|{:016x}|wide={wide}|{}",
+            "{}|{:?}|{:016x}|{build:?}|{}",
             stage.name,
             ctx.lanes,
             h.finish(),
@@ -460,13 +467,13 @@ pub(crate) fn pipeline_with_baked(
     }
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
     stage
-        .validate_with(ctx.lanes, baked, wide)
+        .validate_with(ctx.lanes, baked, build)
         .map_err(GpuError::Shader)?;
     let module = ctx
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(stage.name),
-            source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked, wide).into()),
+            source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked, build).into()),
         });
     let pipeline = ctx
         .device
@@ -818,6 +825,7 @@ pub fn render(
         ctx,
         setup,
         bvh,
+        range.clone(),
         tile,
         options.traversal,
         strategy,
@@ -826,6 +834,7 @@ pub fn render(
     )?;
     stats.trace_device_bytes = trace.bytes;
     stats.baked_triangles = trace.baked_triangles;
+    stats.camera_lists = trace.camera_lists;
     let histogram = trace.histogram.clone();
     let headers = trace.headers.clone();
     let frames = scratch(

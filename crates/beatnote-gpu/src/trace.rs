@@ -2,15 +2,17 @@
 //! scene's effects (override constants: bounces, emitters, thin lens), the per-tile
 //! histogram/header/state buffers, and the sample passes of one tile.
 
+use std::ops::Range;
 use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::{TraceState, TransportSetup, sampling};
 
+use crate::camera_lists::{CameraLists, camera_lists};
 use crate::geometry::{
     BAKE_MAX_TRIANGLES, Binding, BvhRecords, GeometryRecords, RecordLayout, baked_traversal_wgsl,
-    bind_mixed, bvh_records, record_constants,
+    bind_numbered, bvh_records, record_constants,
 };
 use crate::layout::TraceParams;
 use crate::render::uniform;
@@ -18,7 +20,7 @@ use crate::render::{
     RenderStats, Strategy, Traversal, buffer_bytes, pipeline_with_baked, read_back, scratch,
     storage,
 };
-use crate::shaders::Lanes;
+use crate::shaders::{Build, Lanes};
 use crate::timing::PassTimer;
 use crate::wide::{WideGeometry, scene_node_count};
 use crate::{GpuContext, GpuError, shaders};
@@ -114,6 +116,8 @@ pub(crate) struct TraceStage {
     pub bytes: u64,
     /// Triangles baked into the shader (0: the BVH).
     pub baked_triangles: u32,
+    /// Camera rays test candidate lists: their mean candidates per packet.
+    pub camera_lists: Option<f64>,
     spp: u32,
 }
 
@@ -172,14 +176,63 @@ pub fn trace_constants(
     ]
 }
 
+/// The camera lists the trace stage uses for `traversal`, or None for the BVH: with
+/// `Traversal::Auto` where they apply (the CPU-adapter strategy with subgroups of 8, direct
+/// light, a pinhole, tiles of whole packets) and pay ([`CameraLists::pay`]);
+/// `Traversal::CameraLists` forces them (an error where they do not apply).
+fn camera_lists_for(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    records: &BvhRecords,
+    range: Range<u32>,
+    tile: u32,
+    traversal: Traversal,
+    strategy: Strategy,
+) -> Result<Option<CameraLists>, GpuError> {
+    let direct = setup.max_bounces <= 1 && !setup.has_emitters();
+    // A packet is 8 consecutive pixels of a tile: every tile must start a whole number
+    // of packets past the range's start (the tiles the renderer chooses are whole
+    // workgroups).
+    let applies = strategy == Strategy::CpuAdapter
+        && ctx.lanes == (Lanes::Subgroup { eight: true })
+        && direct
+        && !setup.camera.thin_lens
+        && records.triangle_count() > 0
+        && tile.is_multiple_of(crate::camera_lists::PACKET_PIXELS);
+    match traversal {
+        Traversal::CameraLists if !applies => Err(GpuError::InvalidOptions(
+            "Traversal::CameraLists needs the CPU-adapter strategy on an adapter with \
+             subgroups of 8 lanes (lavapipe), direct light (max_bounces = 1, no emitters), \
+             a pinhole camera and tiles of a multiple of 8 pixels; use Traversal::Auto"
+                .into(),
+        )),
+        Traversal::CameraLists => camera_lists(&setup.camera, records, range)
+            .map(Some)
+            .ok_or_else(|| {
+                GpuError::TooLarge(format!(
+                    "a camera list would hold more than {} candidates (or all more than {}); \
+                     use Traversal::Auto",
+                    crate::camera_lists::LIST_CAPACITY,
+                    crate::camera_lists::MAX_CANDIDATES
+                ))
+            }),
+        Traversal::Auto if applies => {
+            Ok(camera_lists(&setup.camera, records, range).filter(CameraLists::pay))
+        }
+        _ => Ok(None),
+    }
+}
+
 impl TraceStage {
     /// `lines` is the modulation stage's line table; with `phasor_lines` > 0 the tracer
     /// sums the phasors of its first `phasor_lines` lines instead of writing histograms.
+    /// `range`: the pixels the stage will trace (the camera lists cover them).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &GpuContext,
         setup: &TransportSetup,
         bvh: &SceneBvh,
+        range: Range<u32>,
         tile: u32,
         traversal: Traversal,
         strategy: Strategy,
@@ -217,7 +270,17 @@ impl TraceStage {
                 )));
             }
             Traversal::Baked => true,
+            Traversal::CameraLists => false,
         };
+        let lists = camera_lists_for(
+            ctx,
+            setup,
+            &records,
+            range.clone(),
+            tile,
+            traversal,
+            strategy,
+        )?;
         let baked = bake.then(|| baked_traversal_wgsl(&records));
         let layout = RecordLayout::for_records(&records);
         let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
@@ -229,13 +292,15 @@ impl TraceStage {
             strategy,
         );
         constants.push(("PHASOR_LINES", phasor_lines as f64));
-        let pipeline = pipeline_with_baked(
-            ctx,
-            &shaders::TRACE,
-            baked.as_deref(),
-            gpu_shaped,
-            &constants,
-        )?;
+        let build = if gpu_shaped {
+            Build::Wide
+        } else if lists.is_some() {
+            Build::CameraLists
+        } else {
+            Build::Records
+        };
+        let pipeline =
+            pipeline_with_baked(ctx, &shaders::TRACE, baked.as_deref(), build, &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
         // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
         crate::context::release_freed_heap();
@@ -305,11 +370,22 @@ impl TraceStage {
             first_dispatch: 0,
             iteration_budget: iteration_budget(ctx),
             one: 1.0,
-            _pad: [0; 3],
+            list_origin: range.start,
+            _pad: [0; 2],
         };
         let uniform = uniform(ctx, "trace_params", &params);
+        let list_buffer = lists.as_ref().map(|l| {
+            wgpu::util::DeviceExt::create_buffer_init(
+                &ctx.device,
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some("camera_lists"),
+                    contents: bytemuck::cast_slice(&l.texels),
+                    usage: wgpu::BufferUsages::STORAGE,
+                },
+            )
+        });
         use Binding::{Buffer, Texture};
-        let group = bind_mixed(
+        let group = bind_numbered(
             ctx,
             &pipeline,
             &[
@@ -333,10 +409,15 @@ impl TraceStage {
                 wide.iter()
                     .flat_map(|w| [Buffer(&w.nodes), Buffer(&w.triangles)]),
             )
+            .enumerate()
+            .map(|(i, b)| (i as u32, b))
+            // shared/lists.wgsl's binding.
+            .chain(list_buffer.iter().map(|b| (16, Buffer(b))))
             .collect::<Vec<_>>(),
         );
         let bytes = geometry.bytes
             + wide.as_ref().map_or(0, |w| w.bytes)
+            + list_buffer.as_ref().map_or(0, |b| b.size())
             + buffer_bytes(&[
                 &uniform,
                 &materials,
@@ -364,6 +445,7 @@ impl TraceStage {
             status,
             bytes,
             baked_triangles: if bake { count as u32 } else { 0 },
+            camera_lists: lists.as_ref().map(CameraLists::mean_candidates),
             spp: setup.spp,
         })
     }

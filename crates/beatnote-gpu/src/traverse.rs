@@ -65,7 +65,11 @@ pub fn closest_hits(
         ctx,
         &shaders::TRAVERSE_TEST,
         baked.as_deref(),
-        wide_tracing,
+        if wide_tracing {
+            shaders::Build::Wide
+        } else {
+            shaders::Build::Records
+        },
         &constants,
     )?;
     let init = |label, bytes: &[u8], usage| {

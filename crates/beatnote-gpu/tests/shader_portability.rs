@@ -7,7 +7,7 @@
 //! all booleans together on and off.
 
 use beatnote_gpu::geometry::{baked_traversal_wgsl, bvh_records};
-use beatnote_gpu::shaders::{self, Lanes, StageSource};
+use beatnote_gpu::shaders::{self, Build, Lanes, StageSource};
 use naga::back::PipelineConstants;
 use naga::valid::{Capabilities, ModuleInfo, ValidationFlags, Validator};
 
@@ -65,17 +65,17 @@ fn translate_everywhere(
     stage: &StageSource,
     lanes: Lanes,
     baked: Option<&str>,
-    wide: bool,
+    build: Build,
 ) -> usize {
     let module = stage
-        .validate_with(lanes, baked, wide)
+        .validate_with(lanes, baked, build)
         .unwrap_or_else(|e| panic!("{e}"));
     let info = validate(&module);
     let entry = (naga::ShaderStage::Compute, "main".to_string());
     let sets = constant_sets(&module);
     for constants in &sets {
         let what = format!(
-            "{} ({lanes:?}, baked: {}, wide: {wide}) with {constants:?}",
+            "{} ({lanes:?}, baked: {}, {build:?}) with {constants:?}",
             stage.name,
             baked.is_some()
         );
@@ -175,14 +175,18 @@ fn every_stage_and_constant_translates_to_spirv_msl_and_hlsl() {
             &[Lanes::Single]
         };
         for &lanes in lane_builds {
-            translated += translate_everywhere(stage, lanes, None, false);
+            translated += translate_everywhere(stage, lanes, None, Build::Records);
             if stage.traverses {
-                translated += translate_everywhere(stage, lanes, Some(&baked), false);
+                translated += translate_everywhere(stage, lanes, Some(&baked), Build::Records);
+            }
+            // Camera lists: packets (subgroups) only.
+            if stage.camera_lists && lanes != Lanes::Single {
+                translated += translate_everywhere(stage, lanes, None, Build::CameraLists);
             }
         }
         // The GPU strategy's build: one lane, the wide BVH, nothing baked.
         if stage.traverses {
-            translated += translate_everywhere(stage, Lanes::Single, None, true);
+            translated += translate_everywhere(stage, Lanes::Single, None, Build::Wide);
         }
     }
     eprintln!("{translated} specialised modules, each to SPIR-V, MSL and HLSL");

@@ -209,6 +209,34 @@ pub fn blocks_plane(width: u32, height: u32, spp: u32, plane_triangles: usize) -
     s
 }
 
+/// The camera inside a room: floor, ceiling and side walls reach 3 m behind it (their
+/// triangles cross the camera plane), a back wall 5 m ahead (and one behind), two blocks, and a panel
+/// made of two coincident quads of different albedo (exact ties: the lower triangle
+/// order wins, and the two differ in the result if it does not). Camera looking a
+/// little down and to the side, point light at the camera; direct light.
+pub fn room_around_camera(width: u32, height: u32, spp: u32) -> Scene {
+    let mut s = base_scene(width, height, spp);
+    s.camera.look_at_m = DVec3::new(0.3, -0.4, -1.0);
+    s.camera.fov_deg = 80.0;
+    let v = Vec3::new;
+    let (x0, x1, y0, y1, z_back, z_front) = (-2.0, 2.5, -1.2, 1.6, -5.0, 3.0);
+    // The room's six faces; the one at z_front lies wholly behind the camera.
+    let room = cuboid(v(x0, y0, z_back), v(x1, y1, z_front));
+    add_mesh(&mut s, room, Material::lambertian(0.6));
+    let mut blocks = cuboid(v(-0.8, y0, -3.0), v(-0.2, -0.6, -2.4));
+    blocks.extend(cuboid(v(0.6, y0, -2.2), v(1.0, -0.9, -1.8)));
+    add_mesh(&mut s, blocks, Material::lambertian(0.8));
+    let panel = quad(
+        v(0.2, -0.5, -3.5),
+        v(1.4, -0.5, -3.5),
+        v(1.4, 0.5, -3.0),
+        v(0.2, 0.5, -3.0),
+    );
+    add_mesh(&mut s, panel.clone(), Material::lambertian(0.3));
+    add_mesh(&mut s, panel, Material::lambertian(0.9));
+    s
+}
+
 /// Benchmark scene (b): a Cornell box 2 m wide (x, y ∈ [−1, 1], z ∈ [−4.5, −2.5], open
 /// toward the camera 2.5 m in front of it), white walls 0.7, the two side walls 0.5, two
 /// white blocks; point light at the camera; 45° field of view.
