@@ -16,8 +16,12 @@ const CAMERA_LISTS: bool = true;
 // which no ray hits). Keep in sync with beatnote_gpu::camera_lists::CameraLists.
 @group(0) @binding(16) var<storage, read> camera_lists: array<vec4<u32>>;
 
-// Keep in sync with beatnote_gpu::camera_lists::LIST_CAPACITY.
-const LIST_CAPACITY: u32 = 96u;
+// Candidates a list may hold: the render's longest list rounded up
+// (beatnote_gpu::camera_lists::shader_capacity), written here when the stage is assembled
+// (shaders::Build::CameraLists). lavapipe turns the dynamic index into list_share into a
+// ladder of selects over every entry, whose compile time grows with the array: 96
+// candidates cost 0.5 s more on a cold start than 32.
+const LIST_CAPACITY: u32 = 128u;
 
 // This invocation's packet: (first candidate texel, candidate count).
 var<private> packet_list: vec2<u32>;

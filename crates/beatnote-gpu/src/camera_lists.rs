@@ -32,8 +32,16 @@ pub const CANDIDATE_TEXELS: usize = 4;
 pub const MAX_MEAN_CANDIDATES: f64 = 24.0;
 
 /// Candidates one packet's list may hold: each lane keeps its share of the list in
-/// registers (`LIST_CAPACITY` in shaders/shared/lists.wgsl; even).
-pub const LIST_CAPACITY: usize = 96;
+/// registers (`LIST_CAPACITY` in shaders/shared/lists.wgsl, sized per render by
+/// [`shader_capacity`]).
+pub const MAX_LIST_CAPACITY: usize = 128;
+
+/// The shader's list capacity for lists of at most `longest` candidates: a power of two
+/// from 8 (few variants to compile, none much larger than needed: the compile time
+/// grows with it).
+pub fn shader_capacity(longest: usize) -> u32 {
+    longest.clamp(8, MAX_LIST_CAPACITY).next_power_of_two() as u32
+}
 
 /// Candidates the lists may hold in all (64 MiB on the device).
 pub const MAX_CANDIDATES: usize = 1 << 20;
@@ -71,7 +79,7 @@ impl CameraLists {
         self.mean_candidates() <= MAX_MEAN_CANDIDATES
     }
 
-    /// The longest list.
+    /// The longest list (padding included).
     pub fn longest(&self) -> usize {
         self.texels[..self.packets as usize]
             .iter()
@@ -194,7 +202,7 @@ fn outside(local: &[(DVec3, f64); 3], rect: Rect) -> bool {
 
 /// The candidate lists of pixels `range` (packets of 8 from `range.start`) for camera
 /// rays of `camera` (a pinhole) over `records`; None when a list would hold more than
-/// [`LIST_CAPACITY`], all more than [`MAX_CANDIDATES`], or they would cost more than
+/// [`MAX_LIST_CAPACITY`], all more than [`MAX_CANDIDATES`], or they would cost more than
 /// [`MAX_PLANE_TESTS`] to build.
 pub fn camera_lists(
     camera: &CameraBasis,
@@ -202,7 +210,7 @@ pub fn camera_lists(
     range: Range<u32>,
 ) -> Option<CameraLists> {
     let (candidates, lists) = packet_lists(camera, records, range)?;
-    if lists.iter().any(|l| l.len() > LIST_CAPACITY) {
+    if lists.iter().any(|l| l.len() > MAX_LIST_CAPACITY) {
         return None;
     }
     Some(lists_texels(&candidates, &lists))
@@ -435,6 +443,22 @@ mod tests {
             }
         }
         assert_conservative("room, 3 km from the origin", &moved, 0..45 * 31);
+    }
+
+    #[test]
+    fn the_shader_is_assembled_with_the_capacity_the_lists_need() {
+        use crate::shaders::{Build, Lanes, TRACE};
+        assert_eq!(shader_capacity(2), 8);
+        assert_eq!(shader_capacity(10), 16);
+        assert_eq!(shader_capacity(66), 128);
+        assert_eq!(shader_capacity(MAX_LIST_CAPACITY), MAX_LIST_CAPACITY as u32);
+        let lanes = Lanes::Subgroup { eight: true };
+        let text = TRACE.source_with(lanes, None, Build::CameraLists { capacity: 16 });
+        assert_eq!(text.matches("const LIST_CAPACITY: u32 = 16u;").count(), 1);
+        assert!(!text.contains("const LIST_CAPACITY: u32 = 128u;"));
+        TRACE
+            .validate_with(lanes, None, Build::CameraLists { capacity: 16 })
+            .unwrap();
     }
 
     #[test]

@@ -26,8 +26,8 @@ pub enum Build {
     #[default]
     Records,
     /// The CPU-adapter strategy's trace stage with camera-ray candidate lists
-    /// ([`crate::camera_lists`], shared/lists.wgsl).
-    CameraLists,
+    /// ([`crate::camera_lists`], shared/lists.wgsl) of at most `capacity` candidates.
+    CameraLists { capacity: u32 },
     /// The GPU strategy's: the wide-BVH traversal (shared/wide.wgsl).
     Wide,
 }
@@ -62,6 +62,8 @@ const WIDE: (&str, &str) = part!("shared/wide.wgsl");
 const WIDE_NONE: (&str, &str) = part!("shared/wide_none.wgsl");
 const LISTS: (&str, &str) = part!("shared/lists.wgsl");
 const LISTS_NONE: (&str, &str) = part!("shared/lists_none.wgsl");
+/// The line of shared/lists.wgsl that [`Build::CameraLists`] rewrites with its capacity.
+const LISTS_CAPACITY_LINE: &str = "const LIST_CAPACITY: u32 = 128u;";
 
 pub const TRACE: StageSource = StageSource {
     name: "trace",
@@ -154,17 +156,23 @@ impl StageSource {
         } else {
             &WIDE_NONE
         };
-        let lists_part = if build == Build::CameraLists {
-            &LISTS
-        } else {
-            &LISTS_NONE
+        let lists_text;
+        let lists_part = match build {
+            Build::CameraLists { capacity } => {
+                lists_text = LISTS.1.replace(
+                    LISTS_CAPACITY_LINE,
+                    &format!("const LIST_CAPACITY: u32 = {capacity}u;"),
+                );
+                (LISTS.0, lists_text.as_str())
+            }
+            _ => LISTS_NONE,
         };
         let parts = self
             .parts
             .iter()
             .chain(self.traverses.then_some(&baked_part))
             .chain(self.traverses.then_some(wide_part))
-            .chain(self.camera_lists.then_some(lists_part))
+            .chain(self.camera_lists.then_some(&lists_part))
             .chain(self.uses_lanes.then_some(&lane_part));
         for (path, text) in parts {
             s.push_str(&format!("// ---- shaders/{path}\n"));
@@ -234,7 +242,12 @@ impl StageSource {
             self.validate_with(Lanes::Single, None, Build::Wide)?;
         }
         if self.camera_lists {
-            self.validate_with(Lanes::Subgroup { eight: true }, None, Build::CameraLists)?;
+            let capacity = crate::camera_lists::MAX_LIST_CAPACITY as u32;
+            self.validate_with(
+                Lanes::Subgroup { eight: true },
+                None,
+                Build::CameraLists { capacity },
+            )?;
         }
         self.validate_for(Lanes::Single)
     }

@@ -212,7 +212,7 @@ fn camera_lists_for(
                 GpuError::TooLarge(format!(
                     "a camera list would hold more than {} candidates (or all more than {}); \
                      use Traversal::Auto",
-                    crate::camera_lists::LIST_CAPACITY,
+                    crate::camera_lists::MAX_LIST_CAPACITY,
                     crate::camera_lists::MAX_CANDIDATES
                 ))
             }),
@@ -294,8 +294,10 @@ impl TraceStage {
         constants.push(("PHASOR_LINES", phasor_lines as f64));
         let build = if gpu_shaped {
             Build::Wide
-        } else if lists.is_some() {
-            Build::CameraLists
+        } else if let Some(l) = &lists {
+            Build::CameraLists {
+                capacity: crate::camera_lists::shader_capacity(l.longest()),
+            }
         } else {
             Build::Records
         };

@@ -181,7 +181,9 @@ fn every_stage_and_constant_translates_to_spirv_msl_and_hlsl() {
             }
             // Camera lists: packets (subgroups) only.
             if stage.camera_lists && lanes != Lanes::Single {
-                translated += translate_everywhere(stage, lanes, None, Build::CameraLists);
+                let capacity = 8;
+                translated +=
+                    translate_everywhere(stage, lanes, None, Build::CameraLists { capacity });
             }
         }
         // The GPU strategy's build: one lane, the wide BVH, nothing baked.
