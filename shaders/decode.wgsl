@@ -1,6 +1,7 @@
-// Stage 3 — decode: for each measurement, frames → lock-in phasor Z = Σ_k w_k I_k →
-// phase with the system phase removed; then unwrapping across measurements (coarsest
-// first) → path length → radial and planar depth (SPEC §6).
+// Stage 3 — decode: for each decode step (a measurement, or a line of a beat comb),
+// frames → lock-in phasor Z = Σ_k w_k I_k → phase with the system phase removed; then
+// unwrapping across the steps (coarsest first) → path length → radial and planar depth
+// (SPEC §6, §12).
 // CPU twin: beatnote_sensor::decode::{decode, unwrap} (f64).
 // Prepended: shared/phase.wgsl.
 
@@ -27,17 +28,20 @@ struct DecodeParams {
     pad1: u32,
 }
 
+// One decode step: a measurement's target, or one line of a beat comb (several steps
+// then read the same capture's frames, each with its own weights).
 // Keep in sync with beatnote_gpu::layout::GpuMeasurement.
 struct Measurement {
     // conj(response) / |response|²: multiplying Z by it removes the system phase.
     inv_response: vec2<f32>,
     wavelength_m: f32,
     frames: u32,
+    // The step's capture's first frame in the pixel's frame record.
     frame_offset: u32,
     // Unambiguous window start in wavelengths: whole and fractional parts.
     window_whole: i32,
     window_frac: f32,
-    pad: u32,
+    weight_offset: u32,
 }
 
 // Keep in sync with beatnote_transport::PixelHeader.
@@ -87,7 +91,7 @@ fn lock_in(local: u32, m: Measurement) -> Phase {
     let base = local * params.frames_per_pixel + m.frame_offset;
     var z = vec2<f32>(0.0);
     for (var k = 0u; k < m.frames; k++) {
-        z += frames[base + k] * weights[m.frame_offset + k];
+        z += frames[base + k] * weights[m.weight_offset + k];
     }
     let r = vec2<f32>(z.x * m.inv_response.x - z.y * m.inv_response.y,
                       z.x * m.inv_response.y + z.y * m.inv_response.x);

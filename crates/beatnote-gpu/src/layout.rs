@@ -124,10 +124,12 @@ pub struct GpuMeasurement {
     pub inv_response: [f32; 2],
     pub wavelength_m: f32,
     pub frames: u32,
+    /// Where the step's capture's frames start in a pixel's frame record.
     pub frame_offset: u32,
     pub window_whole: i32,
     pub window_frac: f32,
-    pub _pad: u32,
+    /// Where the step's decode weights start (beat-comb steps share frames, not weights).
+    pub weight_offset: u32,
 }
 
 /// Keep in sync with `NoiseParams` in shaders/noise.wgsl.

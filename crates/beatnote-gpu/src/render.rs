@@ -654,7 +654,9 @@ fn check_modulate_loop(ctx: &GpuContext, sensor: &SensorModel, bins: u32) -> Res
     let iterations = passes * (bins as u64 + 1);
     if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu && iterations > 65_000 {
         return Err(GpuError::TooLarge(format!(
-            "the modulation stage would loop {iterations} times per pixel ({lines} spectral lines in {passes} passes × {} bins), past              the 65535 iterations a software Vulkan driver runs per invocation; lower film.temporal_bins or              sensor.harmonics (fewer lines), or render on a hardware GPU",
+            "the modulation stage would loop {iterations} times per pixel ({lines} spectral lines in {passes} passes × {} bins), past \
+             the 65535 iterations a software Vulkan driver runs per invocation; lower film.temporal_bins or \
+             sensor.harmonics (fewer lines), or render on a hardware GPU",
             bins + 1
         )));
     }
@@ -675,10 +677,10 @@ struct DecodeTables {
 }
 
 fn decode_tables(ctx: &GpuContext, setup: &TransportSetup, sensor: &SensorModel) -> DecodeTables {
-    let mut offset = 0;
     let mut descriptors = Vec::new();
     let mut weights: Vec<[f32; 2]> = Vec::new();
-    for t in &sensor.tables {
+    for step in &sensor.steps {
+        let t = &step.table;
         let inv = t.response.inv();
         let lambda = t.wavelength_m();
         let (window_whole, window_frac) = window_parts(t.window_start_m, lambda);
@@ -686,14 +688,14 @@ fn decode_tables(ctx: &GpuContext, setup: &TransportSetup, sensor: &SensorModel)
             inv_response: [inv.re as f32, inv.im as f32],
             wavelength_m: lambda as f32,
             frames: t.frames as u32,
-            frame_offset: offset,
+            frame_offset: sensor.frame_offset(step.capture) as u32,
             window_whole,
             window_frac,
-            _pad: 0,
+            weight_offset: weights.len() as u32,
         });
         weights.extend(t.decode_weight.iter().map(|c| [c.re as f32, c.im as f32]));
-        offset += t.frames as u32;
     }
+    let offset = sensor.frames_per_pixel() as u32;
     let synthetic = sensor.synthetic_wavelength_m();
     let (synthetic_window_whole, synthetic_window_frac) = synthetic.map_or((0, 0.0), |l| {
         window_parts(sensor.tables[0].window_start_m, l)

@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 
 use serde::Deserialize;
 
-use crate::element::{Element, Shape};
+use crate::element::{Element, LINE_MERGE_HZ, Shape};
 use crate::frames::{FrameSpec, Measurement};
 
 /// Kind of ToF sensor.
@@ -55,6 +55,11 @@ pub enum Unwrap {
     /// Two frequencies: the difference phase at the synthetic wavelength c/|f₁ − f₂|
     /// (paper eq. 11) gives the coarse path, the higher frequency refines it.
     Synthetic,
+    /// One cascade capture with K ≥ 2 elements a side: several of its lines (signed sums
+    /// of the elements' frequencies, `comb_lines`) decoded from the same frames, each by
+    /// its own matched filter, and unwrapped from the longest wavelength to the shortest
+    /// (SPEC §12).
+    BeatComb,
 }
 
 /// Kind of a modulating element of a cascade.
@@ -139,6 +144,11 @@ pub struct SensorConfig {
     pub harmonics: u32,
     #[serde(default)]
     pub unwrap: Unwrap,
+    /// `unwrap = "beat_comb"`: the lines to decode, one sign character per emit element
+    /// in order (`+`, `-`, `0`), e.g. `["+-", "++"]` for Ω₁ − Ω₂ then Ω₁ + Ω₂. Default:
+    /// every line whose beat is resolved and whose amplitude is at least
+    /// [`COMB_AMPLITUDE_FLOOR`] of the all-plus line's.
+    pub comb_lines: Option<Vec<String>>,
     /// Photon budget: turns frames into electrons (needed by every noise effect).
     pub photon: Option<PhotonConfig>,
     /// Noise effects, each off unless given.
@@ -147,6 +157,139 @@ pub struct SensorConfig {
     pub drift: Option<DriftConfig>,
     /// Vibration of the target along the line of sight.
     pub vibration: Option<VibrationConfig>,
+}
+
+/// The default comb keeps lines with at least this fraction of the all-plus line's
+/// amplitude |Π G D| (weaker lines are noisy coarse steps: SPEC §12).
+pub const COMB_AMPLITUDE_FLOOR: f64 = 0.01;
+
+/// One line of a beat comb: signs s_k per element, the emitted frequency Σ s_k f_k
+/// (positive: a line and its mirror are one line), its beat Σ s_k (f_emit − f_demod)
+/// and its pair's magnitude Π |G_{s_k} D_{s_k}|.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CombLine {
+    pub signs: Vec<i8>,
+    pub label: String,
+    pub emit_hz: f64,
+    pub beat_hz: f64,
+    pub magnitude: f64,
+}
+
+impl CombLine {
+    /// Path wavelength c / f, metres.
+    pub fn wavelength_m(&self) -> f64 {
+        crate::phase::C_M_PER_S / self.emit_hz
+    }
+
+    /// The beat is resolved: |β| in (0, F/2), at least F/N from every other pair
+    /// reaching the detector (all harmonics, combos and signs) whose magnitude is above
+    /// 1e-3 of this line's (SPEC §12).
+    pub fn check(&self, m: &Measurement, table: &crate::frames::FrameTable) -> Result<(), String> {
+        let beat = self.beat_hz.abs();
+        let rate = m.frame_rate_hz.unwrap_or(0.0);
+        if beat == 0.0 {
+            return Err(format!(
+                "line \"{}\" beats at 0 Hz: offset its demod elements so that their signed sum is not 0",
+                self.label
+            ));
+        }
+        if beat >= rate / 2.0 {
+            return Err(format!(
+                "line \"{}\" beats at {beat} Hz, at or above half the frame rate ({} Hz): raise frame_rate_hz above {} Hz or lower the demod offsets",
+                self.label,
+                rate / 2.0,
+                2.0 * beat
+            ));
+        }
+        if beat > m.detector_bandwidth_hz {
+            return Err(format!(
+                "line \"{}\" beats at {beat} Hz, outside the detector band of {} Hz",
+                self.label, m.detector_bandwidth_hz
+            ));
+        }
+        let resolution = rate / m.frames.len() as f64;
+        for p in &table.pairs {
+            let same_line = (p.emit_hz.abs() - self.emit_hz).abs() <= LINE_MERGE_HZ;
+            if !same_line
+                && (p.beat_hz.abs() - beat).abs() < resolution * (1.0 - 1e-9)
+                && p.magnitude > 1e-3 * self.magnitude
+            {
+                return Err(format!(
+                    "line \"{}\" ({} Hz, beat {beat} Hz) collides with the line emitted at {} Hz beating at {} Hz: their beats are closer than the frame resolution frame_rate_hz / frames = {resolution} Hz; choose other demod offsets or more frames (beatnote spectrum shows the comb)",
+                    self.label,
+                    self.emit_hz,
+                    p.emit_hz.abs(),
+                    p.beat_hz.abs()
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// "+-" → [1, −1] for `k` elements.
+fn parse_signs(text: &str, k: usize) -> Result<Vec<i8>, String> {
+    let signs: Vec<i8> = text
+        .chars()
+        .map(|c| match c {
+            '+' => Ok(1),
+            '-' | '−' => Ok(-1),
+            '0' => Ok(0),
+            other => Err(format!(
+                "`{other}` in \"{text}\": use one of +, -, 0 per emit element"
+            )),
+        })
+        .collect::<Result<_, _>>()?;
+    if signs.len() != k {
+        return Err(format!(
+            "\"{text}\" has {} sign(s); this cascade has {k} emit elements, one sign each (e.g. \"{}\")",
+            signs.len(),
+            "+".repeat(k)
+        ));
+    }
+    if signs.iter().all(|&s| s == 0) {
+        return Err(format!("\"{text}\" selects no element"));
+    }
+    Ok(signs)
+}
+
+/// The comb line of `signs` on measurement `m` (canonical: positive emitted
+/// frequency), with its pair's magnitude in `table`.
+fn comb_line(m: &Measurement, table: &crate::frames::FrameTable, signs: &[i8]) -> CombLine {
+    let demod = &m.frames[0].demod;
+    let sum = |f: &dyn Fn(usize) -> f64| -> f64 {
+        signs
+            .iter()
+            .enumerate()
+            .map(|(k, &s)| s as f64 * f(k))
+            .sum()
+    };
+    let mut emit_hz = sum(&|k| m.emit[k].frequency_hz);
+    let mut beat_hz = sum(&|k| m.emit[k].frequency_hz - demod[k].frequency_hz);
+    let mut signs = signs.to_vec();
+    if emit_hz < 0.0 {
+        emit_hz = -emit_hz;
+        beat_hz = -beat_hz;
+        signs.iter_mut().for_each(|s| *s = -*s);
+    }
+    let label: String = signs
+        .iter()
+        .map(|&s| match s {
+            1 => '+',
+            -1 => '-',
+            _ => '0',
+        })
+        .collect();
+    let magnitude = table
+        .pairs_of(emit_hz, beat_hz)
+        .fold(0.0f64, |x, p| x.max(p.magnitude));
+    CombLine {
+        signs,
+        label,
+        emit_hz,
+        beat_hz,
+        magnitude,
+    }
 }
 
 /// `[sensor.drift]`: applied independently to every element (emit and demod).
@@ -300,6 +443,7 @@ impl SensorConfig {
             amplitude_floor: default_amplitude_floor(),
             harmonics: default_harmonics(),
             unwrap: Unwrap::CoarseToFine,
+            comb_lines: None,
             photon: None,
             noise: None,
             drift: None,
@@ -402,6 +546,14 @@ impl SensorConfig {
         };
         // Coarsest (lowest target frequency) first: it fixes the unambiguous window.
         out.sort_by(|a, b| a.target_emit_hz.total_cmp(&b.target_emit_hz));
+        if self.unwrap == Unwrap::BeatComb
+            && (self.kind != SensorKind::Cascade || out[0].emit.len() < 2)
+        {
+            return Err(err(
+                "unwrap",
+                "\"beat_comb\" decodes several lines of one cascade capture: it needs type = \"cascade\" with at least two [[sensor.emit]] and two [[sensor.demod]] elements",
+            ));
+        }
         if self.unwrap == Unwrap::Synthetic && out.len() != 2 {
             return Err(err(
                 "unwrap",
@@ -699,27 +851,131 @@ impl SensorConfig {
             .drift
             .as_ref()
             .map(|d| crate::perturb::DriftProcess::new(d, elements, seed));
-        Ok(crate::frames::SensorModel {
-            tables: measurements
+        let comb = self.comb_lines_of(&measurements)?;
+        let mut actual_tables = Vec::new();
+        let tables = measurements
+            .iter()
+            .map(|m| {
+                let nominal = m.frame_table();
+                if drift.is_none() && self.vibration.is_none() {
+                    actual_tables.push(None);
+                    return nominal;
+                }
+                let actual =
+                    crate::perturb::perturbed(m, drift.as_mut(), self.vibration.as_ref(), 0.0, 0.0)
+                        .frame_table();
+                let table = nominal.with_actual_frames(&actual);
+                actual_tables.push(Some(actual));
+                table
+            })
+            .collect();
+        let mut model = crate::frames::SensorModel::from_tables(tables, self.unwrap, noise);
+        if !comb.is_empty() {
+            // One capture; each line decodes its (actual) frames with its nominal filter.
+            model.steps = comb
                 .iter()
-                .map(|m| {
-                    let nominal = m.frame_table();
-                    if drift.is_none() && self.vibration.is_none() {
-                        return nominal;
+                .map(|line| {
+                    let nominal = measurements[0].frame_table_for(line.emit_hz, line.beat_hz);
+                    crate::frames::DecodeStep {
+                        capture: 0,
+                        table: match &actual_tables[0] {
+                            Some(actual) => nominal.with_actual_frames(actual),
+                            None => nominal,
+                        },
+                        label: line.label.clone(),
                     }
-                    let actual = crate::perturb::perturbed(
-                        m,
-                        drift.as_mut(),
-                        self.vibration.as_ref(),
-                        0.0,
-                        0.0,
-                    );
-                    nominal.with_actual_frames(&actual.frame_table())
                 })
-                .collect(),
-            unwrap: self.unwrap,
-            noise,
-        })
+                .collect();
+        }
+        Ok(model)
+    }
+
+    /// `unwrap = "beat_comb"`: the comb lines decoded from the one capture, longest
+    /// wavelength first (SPEC §12); empty for every other unwrapping mode.
+    pub fn comb_lines_of(&self, ms: &[Measurement]) -> Result<Vec<CombLine>, SensorConfigError> {
+        if self.unwrap != Unwrap::BeatComb {
+            if self.comb_lines.is_some() {
+                return Err(err("comb_lines", "only with unwrap = \"beat_comb\""));
+            }
+            return Ok(Vec::new());
+        }
+        let m = &ms[0];
+        let k = m.emit.len();
+        let table = m.frame_table();
+        let all_plus = comb_line(m, &table, &vec![1; k]);
+        let mut lines = match &self.comb_lines {
+            Some(given) => {
+                if given.len() < 2 {
+                    return Err(err(
+                        "comb_lines",
+                        "a beat comb decodes at least two lines, e.g. [\"+-\", \"++\"]",
+                    ));
+                }
+                let mut out: Vec<CombLine> = Vec::new();
+                for (i, text) in given.iter().enumerate() {
+                    let field = format!("comb_lines[{i}]");
+                    let signs = parse_signs(text, k).map_err(|e| err(&field, e))?;
+                    let line = comb_line(m, &table, &signs);
+                    if line.emit_hz == 0.0 {
+                        return Err(err(
+                            &field,
+                            format!("\"{text}\" emits at 0 Hz: it carries no phase"),
+                        ));
+                    }
+                    if let Some(other) = out
+                        .iter()
+                        .find(|o| (o.emit_hz - line.emit_hz).abs() <= LINE_MERGE_HZ)
+                    {
+                        return Err(err(
+                            &field,
+                            format!(
+                                "\"{text}\" is the line \"{}\" again ({} Hz)",
+                                other.label, line.emit_hz
+                            ),
+                        ));
+                    }
+                    line.check(m, &table).map_err(|e| err(&field, e))?;
+                    if line.magnitude == 0.0 {
+                        return Err(err(&field, format!("\"{text}\" has no power")));
+                    }
+                    out.push(line);
+                }
+                out
+            }
+            None => {
+                let mut out: Vec<CombLine> = Vec::new();
+                for code in 1..3usize.pow(k as u32) {
+                    let signs: Vec<i8> = (0..k)
+                        .map(|e| ((code / 3usize.pow(e as u32)) % 3) as i8 - 1)
+                        .collect();
+                    let line = comb_line(m, &table, &signs);
+                    // Each line once (s and −s are one line), none at 0 Hz.
+                    if line.emit_hz <= 0.0
+                        || out
+                            .iter()
+                            .any(|o| (o.emit_hz - line.emit_hz).abs() <= LINE_MERGE_HZ)
+                        || line.magnitude < COMB_AMPLITUDE_FLOOR * all_plus.magnitude
+                        || line.check(m, &table).is_err()
+                    {
+                        continue;
+                    }
+                    out.push(line);
+                }
+                if out.len() < 2 {
+                    return Err(err(
+                        "comb_lines",
+                        format!(
+                            "only {} line(s) of this cascade have a resolved beat and at least {} of the all-plus line's amplitude: choose demod offsets whose signed sums differ by at least frame_rate_hz / frames, or list comb_lines",
+                            out.len(),
+                            COMB_AMPLITUDE_FLOOR
+                        ),
+                    ));
+                }
+                out
+            }
+        };
+        lines.sort_by(|a, b| a.emit_hz.total_cmp(&b.emit_hz));
+        Ok(lines)
     }
 
     /// Electrons per frame unit of laser light: étendue · QE · λ/hc · 10^(−dB/10).
@@ -829,7 +1085,8 @@ impl SensorConfig {
 
     /// Checks every field; the error names the field and what would fix it.
     pub fn validate(&self) -> Result<(), SensorConfigError> {
-        self.measurements().map(|_| ())
+        let ms = self.measurements()?;
+        self.comb_lines_of(&ms).map(|_| ())
     }
 
     /// Short description for file metadata and summaries.
