@@ -352,15 +352,21 @@ fn scene_files_load_frame_their_model_and_stay_unambiguous() {
             }
 
             // Unambiguous window of every measurement (homodyne frequency or cascade
-            // target line): paths in [2 r_min, 2 r_min + c/f).
+            // target line; a beat comb's coarsest line): paths in [2 r_min, 2 r_min + c/f).
             let (near_only, why) = WRAPS
                 .iter()
                 .find(|(f, _)| file.ends_with(f))
                 .map_or((false, ""), |&(_, why)| (true, why));
             let measurements = scene.sensor.measurements().unwrap();
             assert!(!measurements.is_empty(), "{name}: no measurement");
+            let model = scene.sensor.model().unwrap();
             for m in &measurements {
-                let window = 299_792_458.0 / m.target_emit_hz;
+                let window = match scene.sensor.unwrap {
+                    beatnote_sensor::config::Unwrap::BeatComb => {
+                        model.steps[0].table.wavelength_m()
+                    }
+                    _ => 299_792_458.0 / m.target_emit_hz,
+                };
                 let start = m.window_start_m;
                 assert!(
                     2.0 * near > start && (near_only || 2.0 * far < start + window),

@@ -128,6 +128,18 @@ enum Command {
     Spectrum {
         /// The scene file (TOML).
         scene: PathBuf,
+        /// Beat comb noise margins: the albedo of the stated return (a fronto-parallel
+        /// Lambertian surface lit by the scene's first light).
+        #[arg(long, default_value_t = 0.5)]
+        albedo: f64,
+        /// Beat comb noise margins: the stated return's distance from the camera, m
+        /// (default: the middle of the comb's unambiguous range).
+        #[arg(long, value_name = "METRES")]
+        distance_m: Option<f64>,
+        /// Print demod offsets that resolve the comb (its comb_lines, else every signed
+        /// sum of the emit elements) at the scene's frame rate and frame count.
+        #[arg(long)]
+        suggest_offsets: bool,
     },
 }
 
@@ -210,11 +222,42 @@ fn run(cli: Cli) -> Result<()> {
             print!("{}", beatnote_cli::experiments::run(&out, samples)?);
             Ok(())
         }
-        Command::Spectrum { scene } => {
+        Command::Spectrum {
+            scene,
+            albedo,
+            distance_m,
+            suggest_offsets,
+        } => {
             let loaded = beatnote_scene::load_scene(&scene)?;
+            if suggest_offsets {
+                match beatnote_cli::spectrum::suggest_offsets(&loaded.sensor) {
+                    Some(offsets) => {
+                        println!(
+                            "demod offsets that resolve the comb at {} Hz × {} frames (whole DFT bins):",
+                            loaded.sensor.frame_rate_hz.unwrap_or(0.0),
+                            loaded.sensor.frames.unwrap_or(4)
+                        );
+                        for (k, (e, d)) in loaded.sensor.emit.iter().zip(&offsets).enumerate() {
+                            println!(
+                                "  [[sensor.demod]] {k}: frequency_hz = {} (emit {} + {d} Hz)",
+                                e.frequency_hz + d,
+                                e.frequency_hz
+                            );
+                        }
+                    }
+                    None => anyhow::bail!(
+                        "no demod offsets on whole bins of frame_rate_hz / frames resolve this comb \
+                         below half the frame rate: raise frames (finer bins) or frame_rate_hz, or \
+                         list fewer comb_lines"
+                    ),
+                }
+                return Ok(());
+            }
+            let ret = beatnote_cli::spectrum::stated_return(&loaded, albedo, distance_m)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
             print!(
                 "{}",
-                beatnote_cli::spectrum::report(&loaded.sensor)
+                beatnote_cli::spectrum::report(&loaded.sensor, ret.as_ref())
                     .map_err(|e| anyhow::anyhow!("{e}"))?
             );
             Ok(())

@@ -1,6 +1,8 @@
 //! `beatnote spectrum SCENE`: what reaches the detector, before any render time is
 //! spent — the target line, every (emit, demod) pair inside the detector band, and
-//! the phase error each other line can cause after decoding.
+//! the phase error each other line can cause after decoding; for a beat comb (SPEC
+//! §12) the ladder of lines, its unambiguous range and each step's noise margin at a
+//! stated return; and demod offsets that resolve a comb (`--suggest-offsets`).
 
 use std::fmt::Write;
 
@@ -34,14 +36,228 @@ fn metres(x: f64) -> String {
     }
 }
 
-/// The report for every measurement of `sensor`.
-pub fn report(sensor: &SensorConfig) -> Result<String, beatnote_sensor::SensorConfigError> {
+/// The return the noise margins are stated for: a pixel seeing one surface.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatedReturn {
+    /// Histogram weight of the return (radiance, W·m⁻²·sr⁻¹).
+    pub weight: f64,
+    /// Its optical path, metres.
+    pub path_m: f64,
+    /// What it is, for the report ("albedo 0.5 at 1 m, the scene's light").
+    pub what: String,
+}
+
+/// The return a comb's margins are stated for: a fronto-parallel Lambertian surface of
+/// `albedo` at `distance_m` (default: the middle of the comb's unambiguous range) lit by
+/// the scene's first light at its on-axis intensity, seen from a co-located camera:
+/// weight ρ/π · I/r², path 2r. None when the sensor is not a beat comb or the scene has
+/// no light.
+pub fn stated_return(
+    scene: &beatnote_scene::Scene,
+    albedo: f64,
+    distance_m: Option<f64>,
+) -> Result<Option<StatedReturn>, String> {
+    if !(albedo.is_finite() && albedo > 0.0 && albedo <= 1.0) {
+        return Err(format!("--albedo {albedo}: give a reflectance in (0, 1]"));
+    }
+    let sensor = &scene.sensor;
+    if sensor.unwrap != beatnote_sensor::config::Unwrap::BeatComb {
+        return Ok(None);
+    }
+    let setup = beatnote_transport::TransportSetup::new(scene);
+    let Some(light) = setup.lights.first() else {
+        return Ok(None);
+    };
+    let model = sensor.model().map_err(|e| e.to_string())?;
+    let start = model.steps[0].table.window_start_m;
+    let range = distance_m.unwrap_or((start + model.steps[0].table.wavelength_m() / 2.0) / 2.0);
+    if !(range.is_finite() && range > 0.0) {
+        return Err(format!("--distance-m {range}: give a positive distance"));
+    }
+    let intensity = light.intensity_w_sr as f64;
+    Ok(Some(StatedReturn {
+        weight: albedo / std::f64::consts::PI * intensity / (range * range),
+        path_m: 2.0 * range,
+        what: format!(
+            "albedo {albedo} at {} lit by the scene's first light ({intensity:.3e} W/sr)",
+            metres(range)
+        ),
+    }))
+}
+
+/// A margin below this many σ is warned about (SPEC §12: a 5σ step fails once in
+/// 1.7 million pixels).
+pub const MARGIN_WARN_SIGMA: f64 = 5.0;
+
+/// The report for every measurement of `sensor`; with `ret` and a noise model, the
+/// beat comb's noise margins for that return.
+pub fn report(
+    sensor: &SensorConfig,
+    ret: Option<&StatedReturn>,
+) -> Result<String, beatnote_sensor::SensorConfigError> {
     let measurements = sensor.measurements()?;
     let mut out = String::new();
     for (i, m) in measurements.iter().enumerate() {
         describe(&mut out, i, measurements.len(), m);
     }
+    let comb = sensor.comb_lines_of(&measurements)?;
+    if !comb.is_empty() {
+        describe_comb(&mut out, sensor, &comb, ret)?;
+    }
     Ok(out)
+}
+
+fn describe_comb(
+    out: &mut String,
+    sensor: &SensorConfig,
+    comb: &[beatnote_sensor::config::CombLine],
+    ret: Option<&StatedReturn>,
+) -> Result<(), beatnote_sensor::SensorConfigError> {
+    let model = sensor.model()?;
+    let m = &sensor.measurements()?[0];
+    let all_plus =
+        beatnote_sensor::config::comb_line(m, &m.frame_table(), &vec![1; m.emit.len()]).magnitude;
+    let _ = writeln!(
+        out,
+        "beat comb: {} lines decoded from the one capture, longest wavelength first",
+        comb.len()
+    );
+    let _ = writeln!(
+        out,
+        "    {:>6} {:>22} {:>14} {:>12} {:>14}",
+        "line", "emitted", "λ (path)", "beat", "amplitude/++"
+    );
+    for l in comb {
+        let _ = writeln!(
+            out,
+            "    {:>6} {:>22} {:>14} {:>12} {:>14.3}",
+            format!("\"{}\"", l.label),
+            hz(l.emit_hz),
+            metres(l.wavelength_m()),
+            hz(l.beat_hz.abs()),
+            l.magnitude / all_plus
+        );
+    }
+    let coarse = model.steps[0].table.wavelength_m();
+    let start = model.steps[0].table.window_start_m;
+    let _ = writeln!(
+        out,
+        "  the ladder is unambiguous over paths [{}, {}) (ranges {} to {}); the finest line gives {} per degree",
+        metres(start),
+        metres(start + coarse),
+        metres(start / 2.0),
+        metres((start + coarse) / 2.0),
+        metres(path_per_degree_m(model.finest().target_hz()))
+    );
+    let Some(ret) = ret else {
+        return Ok(());
+    };
+    let Some(sigmas) = model.path_sigmas_m(ret.weight, ret.path_m) else {
+        let _ = writeln!(
+            out,
+            "  noise margins: the scene has no [sensor.noise] (and [sensor.photon]); add them to see each step's σ"
+        );
+        return Ok(());
+    };
+    let fail = model.unwrap_failure_probabilities(&sigmas);
+    let _ = writeln!(
+        out,
+        "  noise margins for {} (path {}, weight {:.3e} W m^-2 sr^-1):",
+        ret.what,
+        metres(ret.path_m),
+        ret.weight
+    );
+    let _ = writeln!(
+        out,
+        "    \"{}\": σ = {}",
+        model.steps[0].label,
+        metres(sigmas[0])
+    );
+    for i in 1..model.steps.len() {
+        let half = model.steps[i].table.wavelength_m() / 2.0;
+        let sigma = (sigmas[i - 1].powi(2) + sigmas[i].powi(2)).sqrt();
+        let margin = half / sigma;
+        let _ = writeln!(
+            out,
+            "    \"{}\" → \"{}\": half its wavelength {} against σ {} of the two steps = {margin:.1}σ, wrong wrap {:.1e}{}",
+            model.steps[i - 1].label,
+            model.steps[i].label,
+            metres(half),
+            metres(sigma),
+            fail[i],
+            if margin < MARGIN_WARN_SIGMA {
+                format!(
+                    "   WARNING: under {MARGIN_WARN_SIGMA}σ (more light or frames, or a stronger coarse line)"
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
+    let _ = writeln!(
+        out,
+        "    finest \"{}\": σ = {} of path ({} of range)",
+        model.steps[model.steps.len() - 1].label,
+        metres(sigmas[sigmas.len() - 1]),
+        metres(sigmas[sigmas.len() - 1] / 2.0)
+    );
+    Ok(())
+}
+
+/// Demod offsets that resolve every line of the comb `sensor` asks for (its
+/// `comb_lines`, else every signed sum of its emit elements) at its frame rate F and
+/// frame count N: offsets on whole DFT bins m_k·F/N (orthogonal beats), the smallest
+/// largest bin first. None when no offsets up to F/2 do.
+pub fn suggest_offsets(sensor: &SensorConfig) -> Option<Vec<f64>> {
+    let k = sensor.emit.len();
+    let rate = sensor.frame_rate_hz?;
+    let frames = sensor.frames.unwrap_or(4);
+    if k < 2 || sensor.demod.len() != k {
+        return None;
+    }
+    let bin = rate / frames as f64;
+    let bins = (frames / 2) as usize;
+    let wanted = sensor.comb_lines.clone().unwrap_or_else(|| {
+        let mut all = Vec::new();
+        for code in 1..3usize.pow(k as u32) {
+            let signs: String = (0..k)
+                .map(|e| ['-', '0', '+'][(code / 3usize.pow(e as u32)) % 3])
+                .collect();
+            // One of each mirror pair: the first nonzero sign is '+'.
+            if signs.trim_start_matches('0').starts_with('+') {
+                all.push(signs);
+            }
+        }
+        all
+    });
+    let mut trial = sensor.clone();
+    trial.unwrap = beatnote_sensor::config::Unwrap::BeatComb;
+    trial.comb_lines = Some(wanted);
+    // Bins m_k in 1..=bins, by increasing largest bin; within it, lexicographically.
+    for largest in 1..=bins {
+        let mut m = vec![1usize; k];
+        loop {
+            if m.iter().copied().max() == Some(largest) {
+                for (e, d) in trial.demod.iter_mut().enumerate() {
+                    d.frequency_hz = sensor.emit[e].frequency_hz + m[e] as f64 * bin;
+                }
+                if trial.model().is_ok() {
+                    return Some(m.iter().map(|&b| b as f64 * bin).collect());
+                }
+            }
+            // Next m with every entry ≤ largest.
+            let mut i = 0;
+            while i < k && m[i] == largest {
+                m[i] = 1;
+                i += 1;
+            }
+            if i == k {
+                break;
+            }
+            m[i] += 1;
+        }
+    }
+    None
 }
 
 fn describe(out: &mut String, i: usize, n: usize, m: &Measurement) {

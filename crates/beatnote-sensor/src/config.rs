@@ -254,8 +254,8 @@ fn parse_signs(text: &str, k: usize) -> Result<Vec<i8>, String> {
 }
 
 /// The comb line of `signs` on measurement `m` (canonical: positive emitted
-/// frequency), with its pair's magnitude in `table`.
-fn comb_line(m: &Measurement, table: &crate::frames::FrameTable, signs: &[i8]) -> CombLine {
+/// frequency), with its pair's magnitude in `table` (`m.frame_table()`).
+pub fn comb_line(m: &Measurement, table: &crate::frames::FrameTable, signs: &[i8]) -> CombLine {
     let demod = &m.frames[0].demod;
     let sum = |f: &dyn Fn(usize) -> f64| -> f64 {
         signs

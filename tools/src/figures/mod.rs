@@ -4,8 +4,8 @@
 //!   a cross-section across the blade (decoded against true surface height);
 //! * Fig. 6 — the resolution chart at 1 GHz and 10 GHz, and every element's height
 //!   error against its size at 500 MHz, 1 GHz and 10 GHz;
-//! * Fig. 7 — the bust at 120 MHz (Kinect-like), 500 MHz and 1 GHz (cascade), with
-//!   maps of the depth error.
+//! * Fig. 7 — the bust at 120 MHz (Kinect-like), 500 MHz and 1 GHz (cascade) and seen
+//!   by a K = 2 cascade decoded as a beat comb (SPEC §12), with maps of the depth error.
 //!
 //! Every camera renders its scene file as `beatnote render` does (same stages, same
 //! EXR), at the file's resolution or half of it (`quick`). The scene files share one
@@ -114,7 +114,7 @@ pub const FIG6: [Camera; 3] = [
     },
 ];
 
-pub const FIG7: [Camera; 3] = [
+pub const FIG7: [Camera; 4] = [
     Camera {
         scene: "bust/bust_120mhz.toml",
         label: "120 MHz homodyne (Kinect-like)",
@@ -129,6 +129,11 @@ pub const FIG7: [Camera; 3] = [
         scene: "bust/bust_1ghz.toml",
         label: "1 GHz cascade",
         frequency_hz: 1e9,
+    },
+    Camera {
+        scene: "bust/bust_comb.toml",
+        label: "beat comb 0.4 + 1.5 GHz (one capture)",
+        frequency_hz: 1.5e9,
     },
 ];
 
@@ -712,7 +717,8 @@ fn fig7(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         &format!(
             "{w}x{h} px, 1 spp, equal light (shot noise). At 1 GHz the unambiguous range (15 cm)\n\
              is less than the bust's depth (16.6 cm): the far edges of the shoulders wrap to the\n\
-             near end (dark blue above, saturated blue below)."
+             near end (dark blue above, saturated blue below). The beat comb decodes two lines of\n\
+             one K = 2 capture and unwraps them coarse to fine (37 cm of range)."
         ),
     )?;
     report.files.push(path);
