@@ -36,7 +36,8 @@ fn metres(x: f64) -> String {
     }
 }
 
-/// The return the noise margins are stated for: a pixel seeing one surface.
+/// The return the noise margins of an unwrapping ladder are stated for: a pixel seeing
+/// one surface.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StatedReturn {
     /// Histogram weight of the return (radiance, W·m⁻²·sr⁻¹).
@@ -50,8 +51,8 @@ pub struct StatedReturn {
 /// The return a comb's margins are stated for: a fronto-parallel Lambertian surface of
 /// `albedo` at `distance_m` (default: the middle of the comb's unambiguous range) lit by
 /// the scene's first light at its on-axis intensity, seen from a co-located camera:
-/// weight ρ/π · I/r², path 2r. None when the sensor is not a beat comb or the scene has
-/// no light.
+/// weight ρ/π · I/r², path 2r. None when the sensor decodes one step (nothing to
+/// unwrap) or the scene has no light.
 pub fn stated_return(
     scene: &beatnote_scene::Scene,
     albedo: f64,
@@ -61,14 +62,14 @@ pub fn stated_return(
         return Err(format!("--albedo {albedo}: give a reflectance in (0, 1]"));
     }
     let sensor = &scene.sensor;
-    if sensor.unwrap != beatnote_sensor::config::Unwrap::BeatComb {
+    let model = sensor.model().map_err(|e| e.to_string())?;
+    if model.steps.len() < 2 {
         return Ok(None);
     }
     let setup = beatnote_transport::TransportSetup::new(scene);
     let Some(light) = setup.lights.first() else {
         return Ok(None);
     };
-    let model = sensor.model().map_err(|e| e.to_string())?;
     let start = model.steps[0].table.window_start_m;
     let range = distance_m.unwrap_or((start + model.steps[0].table.wavelength_m() / 2.0) / 2.0);
     if !(range.is_finite() && range > 0.0) {
@@ -102,18 +103,133 @@ pub fn report(
     }
     let comb = sensor.comb_lines_of(&measurements)?;
     if !comb.is_empty() {
-        describe_comb(&mut out, sensor, &comb, ret)?;
+        describe_comb(&mut out, sensor, &comb)?;
+    }
+    let model = sensor.model()?;
+    if model.steps.len() > 1 {
+        describe_ladder(&mut out, sensor, &measurements, &model, ret);
     }
     Ok(out)
+}
+
+/// The unwrapping ladder of a sensor with several steps (homodyne frequencies,
+/// sequential captures, comb lines): its unambiguous range and each step's margin.
+fn describe_ladder(
+    out: &mut String,
+    sensor: &SensorConfig,
+    measurements: &[Measurement],
+    model: &beatnote_sensor::frames::SensorModel,
+    ret: Option<&StatedReturn>,
+) {
+    use beatnote_sensor::config::Unwrap;
+    let name = |i: usize| {
+        let step = &model.steps[i];
+        if step.label.is_empty() {
+            hz(step.table.target_hz())
+        } else {
+            format!("\"{}\"", step.label)
+        }
+    };
+    if !sensor.capture.is_empty() {
+        let mut order: Vec<&Measurement> = measurements.iter().collect();
+        order.sort_by(|a, b| a.frames[0].start_s.total_cmp(&b.frames[0].start_s));
+        let _ = writeln!(out, "captures, one after the other:");
+        for m in order {
+            let last = &m.frames[m.frames.len() - 1];
+            let _ = writeln!(
+                out,
+                "    {:>22} from {:.4} s to {:.4} s ({} frames)",
+                hz(m.target_emit_hz),
+                m.frames[0].start_s,
+                last.start_s + m.frame_rate_hz.map_or(last.exposure_s, |r| 1.0 / r),
+                m.frames.len()
+            );
+        }
+    }
+    let (coarse, start) = match model.synthetic_wavelength_m() {
+        Some(l) => (l, model.tables[0].window_start_m),
+        None => (
+            model.steps[0].table.wavelength_m(),
+            model.steps[0].table.window_start_m,
+        ),
+    };
+    let _ = writeln!(
+        out,
+        "unwrapping ladder ({} steps, {}): unambiguous over paths [{}, {}) (ranges {} to {}); the finest step gives {} per degree",
+        model.steps.len(),
+        match sensor.unwrap {
+            Unwrap::CoarseToFine => "coarse to fine",
+            Unwrap::Synthetic => "synthetic wavelength, then the finer",
+            Unwrap::BeatComb => "beat comb",
+        },
+        metres(start),
+        metres(start + coarse),
+        metres(start / 2.0),
+        metres((start + coarse) / 2.0),
+        metres(path_per_degree_m(model.finest().target_hz()))
+    );
+    let Some(ret) = ret else {
+        return;
+    };
+    if sensor.unwrap == Unwrap::Synthetic {
+        let _ = writeln!(
+            out,
+            "  noise margins: not computed for a synthetic wavelength (its coarse step is a phase difference)"
+        );
+        return;
+    }
+    let Some(sigmas) = model.path_sigmas_m(ret.weight, ret.path_m) else {
+        let _ = writeln!(
+            out,
+            "  noise margins: the scene has no [sensor.noise] (and [sensor.photon]); add them to see each step's σ"
+        );
+        return;
+    };
+    let fail = model.unwrap_failure_probabilities(&sigmas);
+    let _ = writeln!(
+        out,
+        "  noise margins for {} (path {}, weight {:.3e} W m^-2 sr^-1):",
+        ret.what,
+        metres(ret.path_m),
+        ret.weight
+    );
+    let _ = writeln!(out, "    {}: σ = {}", name(0), metres(sigmas[0]));
+    for i in 1..model.steps.len() {
+        let half = model.steps[i].table.wavelength_m() / 2.0;
+        let sigma = (sigmas[i - 1].powi(2) + sigmas[i].powi(2)).sqrt();
+        let margin = half / sigma;
+        let _ = writeln!(
+            out,
+            "    {} → {}: half its wavelength {} against σ {} of the two steps = {margin:.1}σ, wrong wrap {:.1e}{}",
+            name(i - 1),
+            name(i),
+            metres(half),
+            metres(sigma),
+            fail[i],
+            if margin < MARGIN_WARN_SIGMA {
+                format!(
+                    "   WARNING: under {MARGIN_WARN_SIGMA}σ (more light or frames, or a stronger coarse line)"
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
+    let last = sigmas.len() - 1;
+    let _ = writeln!(
+        out,
+        "    finest {}: σ = {} of path ({} of range)",
+        name(last),
+        metres(sigmas[last]),
+        metres(sigmas[last] / 2.0)
+    );
 }
 
 fn describe_comb(
     out: &mut String,
     sensor: &SensorConfig,
     comb: &[beatnote_sensor::config::CombLine],
-    ret: Option<&StatedReturn>,
 ) -> Result<(), beatnote_sensor::SensorConfigError> {
-    let model = sensor.model()?;
     let m = &sensor.measurements()?[0];
     let all_plus =
         beatnote_sensor::config::comb_line(m, &m.frame_table(), &vec![1; m.emit.len()]).magnitude;
@@ -138,69 +254,6 @@ fn describe_comb(
             l.magnitude / all_plus
         );
     }
-    let coarse = model.steps[0].table.wavelength_m();
-    let start = model.steps[0].table.window_start_m;
-    let _ = writeln!(
-        out,
-        "  the ladder is unambiguous over paths [{}, {}) (ranges {} to {}); the finest line gives {} per degree",
-        metres(start),
-        metres(start + coarse),
-        metres(start / 2.0),
-        metres((start + coarse) / 2.0),
-        metres(path_per_degree_m(model.finest().target_hz()))
-    );
-    let Some(ret) = ret else {
-        return Ok(());
-    };
-    let Some(sigmas) = model.path_sigmas_m(ret.weight, ret.path_m) else {
-        let _ = writeln!(
-            out,
-            "  noise margins: the scene has no [sensor.noise] (and [sensor.photon]); add them to see each step's σ"
-        );
-        return Ok(());
-    };
-    let fail = model.unwrap_failure_probabilities(&sigmas);
-    let _ = writeln!(
-        out,
-        "  noise margins for {} (path {}, weight {:.3e} W m^-2 sr^-1):",
-        ret.what,
-        metres(ret.path_m),
-        ret.weight
-    );
-    let _ = writeln!(
-        out,
-        "    \"{}\": σ = {}",
-        model.steps[0].label,
-        metres(sigmas[0])
-    );
-    for i in 1..model.steps.len() {
-        let half = model.steps[i].table.wavelength_m() / 2.0;
-        let sigma = (sigmas[i - 1].powi(2) + sigmas[i].powi(2)).sqrt();
-        let margin = half / sigma;
-        let _ = writeln!(
-            out,
-            "    \"{}\" → \"{}\": half its wavelength {} against σ {} of the two steps = {margin:.1}σ, wrong wrap {:.1e}{}",
-            model.steps[i - 1].label,
-            model.steps[i].label,
-            metres(half),
-            metres(sigma),
-            fail[i],
-            if margin < MARGIN_WARN_SIGMA {
-                format!(
-                    "   WARNING: under {MARGIN_WARN_SIGMA}σ (more light or frames, or a stronger coarse line)"
-                )
-            } else {
-                String::new()
-            }
-        );
-    }
-    let _ = writeln!(
-        out,
-        "    finest \"{}\": σ = {} of path ({} of range)",
-        model.steps[model.steps.len() - 1].label,
-        metres(sigmas[sigmas.len() - 1]),
-        metres(sigmas[sigmas.len() - 1] / 2.0)
-    );
     Ok(())
 }
 

@@ -8,14 +8,7 @@ use beatnote_sensor::config::{NoiseConfig, PhotonConfig, SensorConfig, Unwrap};
 fn comb(emit: &[f64], offsets: &[f64], rate: f64, frames: u32) -> SensorConfig {
     let mut cfg = SensorConfig::mz_cascade(emit, offsets, rate, frames);
     cfg.unwrap = Unwrap::BeatComb;
-    cfg.photon = Some(PhotonConfig {
-        wavelength_m: 850e-9,
-        quantum_efficiency: 0.5,
-        pixel_pitch_m: Some(10e-6),
-        f_number: Some(2.0),
-        collection_factor_m2_sr: None,
-        attenuation_db: 0.0,
-    });
+    cfg.photon = Some(PhotonConfig::lens(10e-6, 2.0));
     cfg.noise = Some(NoiseConfig {
         shot: true,
         ..Default::default()
@@ -108,4 +101,41 @@ fn suggested_offsets_resolve_the_comb() {
     few.noise = None;
     few.photon = None;
     assert_eq!(suggest_offsets(&few), None);
+}
+
+#[test]
+fn a_sequence_of_captures_shows_its_schedule_and_ladder() {
+    let mut cfg = comb(&[1e9], &[10.0], 40.0, 4);
+    cfg.unwrap = Unwrap::CoarseToFine;
+    cfg.capture = vec![
+        Default::default(),
+        beatnote_sensor::config::CaptureConfig {
+            emit: vec![beatnote_sensor::config::ElementConfig {
+                frequency_hz: 1e8,
+                ..cfg.emit[0].clone()
+            }],
+            demod: vec![beatnote_sensor::config::ElementConfig {
+                frequency_hz: 1e8 + 5.0,
+                ..cfg.demod[0].clone()
+            }],
+            frame_rate_hz: Some(20.0),
+            frames: Some(8),
+            exposure_s: None,
+        },
+    ];
+    let ret = StatedReturn {
+        weight: 1e-2,
+        path_m: 2.0,
+        what: "a test return".into(),
+    };
+    let text = report(&cfg, Some(&ret)).unwrap();
+    for want in [
+        "captures, one after the other:",
+        "1.000000000 GHz from 0.0000 s to 0.1000 s (4 frames)",
+        "100.000000 MHz from 0.1000 s to 0.5000 s (8 frames)",
+        "unwrapping ladder (2 steps, coarse to fine): unambiguous over paths [0.000 nm, 2.9979 m)",
+        "100.000000 MHz → 1.000000000 GHz: half its wavelength 149.8962 mm",
+    ] {
+        assert!(text.contains(want), "missing {want:?} in\n{text}");
+    }
 }

@@ -99,6 +99,22 @@ pub struct ElementConfig {
     pub bandwidth_hz: Option<f64>,
 }
 
+/// One `[[sensor.capture]]` of a cascade taking several captures in sequence; what it
+/// omits is `[sensor]`'s.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaptureConfig {
+    /// `[[sensor.capture.emit]]`: this capture's modulators before the scene.
+    #[serde(default)]
+    pub emit: Vec<ElementConfig>,
+    /// `[[sensor.capture.demod]]`: this capture's modulators after it.
+    #[serde(default)]
+    pub demod: Vec<ElementConfig>,
+    pub frame_rate_hz: Option<f64>,
+    pub frames: Option<u32>,
+    pub exposure_s: Option<f64>,
+}
+
 /// `[sensor]` in a scene file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -121,6 +137,11 @@ pub struct SensorConfig {
     /// Cascade: the modulators after the scene (the receive side), in series.
     #[serde(default)]
     pub demod: Vec<ElementConfig>,
+    /// Cascade: captures taken one after the other, each with its own chains, frame
+    /// rate and frame count (defaults: the fields above), unwrapped together as homodyne
+    /// frequencies are. Capture i starts when capture i − 1's last frame period ends.
+    #[serde(default)]
+    pub capture: Vec<CaptureConfig>,
     /// Cascade: camera frame rate F, Hz; frame k starts at start_s + k/F.
     pub frame_rate_hz: Option<f64>,
     /// Cascade: number of frames N (default 4).
@@ -357,6 +378,21 @@ pub struct PhotonConfig {
     pub attenuation_db: f64,
 }
 
+impl PhotonConfig {
+    /// Square pixels of `pixel_pitch_m` behind a lens of `f_number`, 850 nm, quantum
+    /// efficiency 0.5, no attenuation (the budget of the paper's figures: 10 µm at f/2).
+    pub fn lens(pixel_pitch_m: f64, f_number: f64) -> Self {
+        Self {
+            wavelength_m: default_wavelength(),
+            quantum_efficiency: default_qe(),
+            pixel_pitch_m: Some(pixel_pitch_m),
+            f_number: Some(f_number),
+            collection_factor_m2_sr: None,
+            attenuation_db: 0.0,
+        }
+    }
+}
+
 fn default_wavelength() -> f64 {
     850e-9
 }
@@ -434,6 +470,7 @@ impl SensorConfig {
             phase_steps_deg: vec![0.0, 90.0, 180.0, 270.0],
             emit: Vec::new(),
             demod: Vec::new(),
+            capture: Vec::new(),
             frame_rate_hz: None,
             frames: None,
             start_s: 0.0,
@@ -481,6 +518,28 @@ impl SensorConfig {
             frames: Some(frames),
             ..Self::homodyne(Waveform::Sine, 1.0)
         }
+    }
+
+    /// Captures of single Mach–Zehnder modulators taken one after the other
+    /// (`[[sensor.capture]]`), each `(emit Hz, demod offset Hz, frame rate Hz, frames)`,
+    /// unwrapped coarse to fine.
+    pub fn mz_sequence(captures: &[(f64, f64, f64, u32)]) -> Self {
+        let (e, d, rate, n) = captures[0];
+        let mut cfg = Self::mz_cascade(&[e], &[d], rate, n);
+        cfg.capture = captures
+            .iter()
+            .map(|&(e, d, rate, n)| {
+                let one = Self::mz_cascade(&[e], &[d], rate, n);
+                CaptureConfig {
+                    emit: one.emit,
+                    demod: one.demod,
+                    frame_rate_hz: Some(rate),
+                    frames: Some(n),
+                    exposure_s: None,
+                }
+            })
+            .collect();
+        cfg
     }
 
     fn homodyne_defaults(&self) -> (Option<Waveform>, Vec<f64>, Vec<f64>) {
@@ -542,10 +601,16 @@ impl SensorConfig {
         let window_start_m = 2.0 * self.range_min_m;
         let mut out = match self.kind {
             SensorKind::Homodyne => self.homodyne_measurements(bandwidth, window_start_m)?,
-            SensorKind::Cascade => vec![self.cascade_measurement(bandwidth, window_start_m)?],
+            SensorKind::Cascade => self.cascade_measurements(bandwidth, window_start_m)?,
         };
         // Coarsest (lowest target frequency) first: it fixes the unambiguous window.
         out.sort_by(|a, b| a.target_emit_hz.total_cmp(&b.target_emit_hz));
+        if self.unwrap == Unwrap::BeatComb && !self.capture.is_empty() {
+            return Err(err(
+                "unwrap",
+                "\"beat_comb\" decodes the lines of one capture; with [[sensor.capture]] unwrap the captures with \"coarse_to_fine\" or \"synthetic\"",
+            ));
+        }
         if self.unwrap == Unwrap::BeatComb
             && (self.kind != SensorKind::Cascade || out[0].emit.len() < 2)
         {
@@ -636,11 +701,12 @@ impl SensorConfig {
         for (field, given) in [
             ("emit", !self.emit.is_empty()),
             ("demod", !self.demod.is_empty()),
+            ("capture", !self.capture.is_empty()),
         ] {
             if given {
                 return Err(err(
                     field,
-                    "only for type = \"cascade\"; a homodyne camera demodulates with its own waveform",
+                    "only for type = \"cascade\"; a homodyne camera demodulates with its own waveform (its frequencies_hz are its sequence)",
                 ));
             }
         }
@@ -728,11 +794,13 @@ impl SensorConfig {
             .collect())
     }
 
-    fn cascade_measurement(
+    /// The cascade's captures in time order: the `[sensor]` chains as one capture, or
+    /// every `[[sensor.capture]]`, each starting when the one before it ends.
+    fn cascade_measurements(
         &self,
         bandwidth: f64,
         window_start_m: f64,
-    ) -> Result<Measurement, SensorConfigError> {
+    ) -> Result<Vec<Measurement>, SensorConfigError> {
         for (field, given) in [
             ("waveform", self.waveform.is_some()),
             ("preset", self.preset.is_some()),
@@ -746,59 +814,122 @@ impl SensorConfig {
                 ));
             }
         }
-        if self.emit.is_empty() || self.demod.is_empty() {
+        if self.capture.is_empty() {
+            return Ok(vec![self.cascade_capture(
+                "",
+                &CaptureConfig::default(),
+                self.start_s,
+                bandwidth,
+                window_start_m,
+            )?]);
+        }
+        let mut start = self.start_s;
+        let mut out = Vec::new();
+        for (i, c) in self.capture.iter().enumerate() {
+            let m = self.cascade_capture(
+                &format!("capture[{i}]."),
+                c,
+                start,
+                bandwidth,
+                window_start_m,
+            )?;
+            // The next capture starts when this one's last frame period ends.
+            start += m.frames.len() as f64 / m.frame_rate_hz.unwrap_or(1.0);
+            out.push(m);
+        }
+        Ok(out)
+    }
+
+    /// One cascade capture from `c`, every field it omits taken from `[sensor]`; fields
+    /// in errors are prefixed with `prefix` (`capture[1].`).
+    fn cascade_capture(
+        &self,
+        prefix: &str,
+        c: &CaptureConfig,
+        start_s: f64,
+        bandwidth: f64,
+        window_start_m: f64,
+    ) -> Result<Measurement, SensorConfigError> {
+        let field = |name: &str| {
+            // A field the capture does not give is [sensor]'s own.
+            format!("{prefix}{name}")
+        };
+        let (emit_cfg, emit_field) = if c.emit.is_empty() {
+            (&self.emit, "emit".to_string())
+        } else {
+            (&c.emit, field("emit"))
+        };
+        let (demod_cfg, demod_field) = if c.demod.is_empty() {
+            (&self.demod, "demod".to_string())
+        } else {
+            (&c.demod, field("demod"))
+        };
+        if emit_cfg.is_empty() || demod_cfg.is_empty() {
+            let what = if prefix.is_empty() {
+                "a cascade needs at least one [[sensor.emit]] and one [[sensor.demod]] element"
+            } else {
+                "a capture needs emit and demod elements: its own [[sensor.capture.emit]] / [[sensor.capture.demod]], or [sensor]'s"
+            };
             return Err(err(
-                if self.emit.is_empty() {
-                    "emit"
+                if emit_cfg.is_empty() {
+                    &emit_field
                 } else {
-                    "demod"
+                    &demod_field
                 },
-                "a cascade needs at least one [[sensor.emit]] and one [[sensor.demod]] element",
+                what,
             ));
         }
-        if self.emit.len() != self.demod.len() {
+        if emit_cfg.len() != demod_cfg.len() {
             return Err(err(
-                "demod",
+                &demod_field,
                 format!(
                     "{} demod elements for {} emit elements: each emit modulator k beats against demod k",
-                    self.demod.len(),
-                    self.emit.len()
+                    demod_cfg.len(),
+                    emit_cfg.len()
                 ),
             ));
         }
-        let emit = self
-            .emit
+        let emit = emit_cfg
             .iter()
             .enumerate()
-            .map(|(i, e)| e.element(&format!("emit[{i}]")))
+            .map(|(i, e)| e.element(&format!("{emit_field}[{i}]")))
             .collect::<Result<Vec<_>, _>>()?;
-        let demod = self
-            .demod
+        let demod = demod_cfg
             .iter()
             .enumerate()
-            .map(|(i, e)| e.element(&format!("demod[{i}]")))
+            .map(|(i, e)| e.element(&format!("{demod_field}[{i}]")))
             .collect::<Result<Vec<_>, _>>()?;
+        let (rate_field, rate) = match c.frame_rate_hz {
+            Some(r) => (field("frame_rate_hz"), Some(r)),
+            None => ("frame_rate_hz".to_string(), self.frame_rate_hz),
+        };
         let frame_rate = positive(
-            "frame_rate_hz",
-            self.frame_rate_hz
-                .ok_or_else(|| err("frame_rate_hz", "required for a cascade, e.g. 40"))?,
+            &rate_field,
+            rate.ok_or_else(|| err(&rate_field, "required for a cascade, e.g. 40"))?,
             "Hz",
         )?;
-        let frames = self.frames.unwrap_or(4);
+        let (frames_field, frames) = match c.frames {
+            Some(n) => (field("frames"), n),
+            None => ("frames".to_string(), self.frames.unwrap_or(4)),
+        };
         if frames < 3 {
             return Err(err(
-                "frames",
+                &frames_field,
                 format!("{frames} frames cannot determine offset, amplitude and phase; give ≥ 3"),
             ));
         }
         let period = 1.0 / frame_rate;
-        let exposure_s = match self.exposure_s {
-            Some(t) => positive("exposure_s", t, "s")?,
+        let (exposure_field, exposure) = match c.exposure_s {
+            Some(t) => (field("exposure_s"), Some(t)),
+            None => ("exposure_s".to_string(), self.exposure_s),
+        };
+        let exposure_s = match exposure {
+            Some(t) => positive(&exposure_field, t, "s")?,
             None => period,
         };
         if exposure_s > period * (1.0 + 1e-12) {
             return Err(err(
-                "exposure_s",
+                &exposure_field,
                 format!(
                     "{exposure_s} s is longer than the frame period 1/frame_rate_hz = {period} s"
                 ),
@@ -816,7 +947,7 @@ impl SensorConfig {
             frames: (0..frames)
                 .map(|k| FrameSpec {
                     demod: demod.clone(),
-                    start_s: self.start_s + k as f64 * period,
+                    start_s: start_s + k as f64 * period,
                     exposure_s,
                     emit_phase_rad: Vec::new(),
                     vibration: None,
@@ -852,21 +983,39 @@ impl SensorConfig {
             .as_ref()
             .map(|d| crate::perturb::DriftProcess::new(d, elements, seed));
         let comb = self.comb_lines_of(&measurements)?;
-        let mut actual_tables = Vec::new();
+        // Drift and vibration are realised in time order (sequential captures: capture i
+        // after capture i − 1), whatever the unwrapping order of the tables.
+        let mut by_time: Vec<usize> = (0..measurements.len()).collect();
+        by_time.sort_by(|&a, &b| {
+            measurements[a].frames[0]
+                .start_s
+                .total_cmp(&measurements[b].frames[0].start_s)
+        });
+        let mut actual_tables: Vec<Option<crate::frames::FrameTable>> =
+            vec![None; measurements.len()];
+        if drift.is_some() || self.vibration.is_some() {
+            for &i in &by_time {
+                actual_tables[i] = Some(
+                    crate::perturb::perturbed(
+                        &measurements[i],
+                        drift.as_mut(),
+                        self.vibration.as_ref(),
+                        0.0,
+                        0.0,
+                    )
+                    .frame_table(),
+                );
+            }
+        }
         let tables = measurements
             .iter()
-            .map(|m| {
+            .zip(&actual_tables)
+            .map(|(m, actual)| {
                 let nominal = m.frame_table();
-                if drift.is_none() && self.vibration.is_none() {
-                    actual_tables.push(None);
-                    return nominal;
+                match actual {
+                    Some(actual) => nominal.with_actual_frames(actual),
+                    None => nominal,
                 }
-                let actual =
-                    crate::perturb::perturbed(m, drift.as_mut(), self.vibration.as_ref(), 0.0, 0.0)
-                        .frame_table();
-                let table = nominal.with_actual_frames(&actual);
-                actual_tables.push(Some(actual));
-                table
             })
             .collect();
         let mut model = crate::frames::SensorModel::from_tables(tables, self.unwrap, noise);

@@ -500,6 +500,24 @@ impl SensorModel {
         self.steps.iter().map(|s| s.table.clone()).collect()
     }
 
+    /// The noise-free frames of every capture (frame units) for a pixel that sees one
+    /// return of histogram weight `weight` at path `path_m`.
+    pub fn single_return_frames(&self, weight: f64, path_m: f64) -> Vec<Vec<f64>> {
+        self.tables
+            .iter()
+            .map(|t| {
+                let phasors: Vec<Complex64> = t
+                    .line_hz
+                    .iter()
+                    .map(|&f| {
+                        weight * Complex64::from_polar(1.0, -2.0 * PI * f * path_m / C_M_PER_S)
+                    })
+                    .collect();
+                crate::decode::frames_from_phasors(t, &phasors)
+            })
+            .collect()
+    }
+
     /// The predicted path noise σ_L (m) of every decode step for a pixel that sees one
     /// return of histogram weight `return_weight` at path `path_m`, from the noise model
     /// (SPEC §7 with each line's own amplitude, §12): σ_φ = √(2(B + σ_r²)/N) / A, B the
@@ -508,19 +526,11 @@ impl SensorModel {
     pub fn path_sigmas_m(&self, return_weight: f64, path_m: f64) -> Option<Vec<f64>> {
         let noise = self.noise.as_ref()?;
         let electrons: Vec<Vec<f64>> = self
-            .tables
+            .single_return_frames(return_weight, path_m)
             .iter()
             .zip(noise)
-            .map(|(t, n)| {
-                let phasors: Vec<Complex64> = t
-                    .line_hz
-                    .iter()
-                    .map(|&f| {
-                        return_weight
-                            * Complex64::from_polar(1.0, -2.0 * PI * f * path_m / C_M_PER_S)
-                    })
-                    .collect();
-                crate::decode::frames_from_phasors(t, &phasors)
+            .map(|(frames, n)| {
+                frames
                     .iter()
                     .zip(&n.offset_e)
                     .map(|(f, o)| f * n.electrons_per_unit + o)

@@ -2,37 +2,17 @@
 //! amplitudes against the product of the elements' coefficients, unwrapping from one
 //! capture across the whole coarse window, and the schedules that must be refused.
 
+use beatnote_sensor::SensorConfigError;
 use beatnote_sensor::bessel::bessel_j;
 use beatnote_sensor::config::{SensorConfig, Unwrap};
-use beatnote_sensor::decode::frames_from_phasors;
 use beatnote_sensor::element::Element;
-use beatnote_sensor::frames::SensorModel;
 use beatnote_sensor::phase::C_M_PER_S;
-use beatnote_sensor::{Complex64, SensorConfigError};
 
 /// SPEC §12's example: Ω = 1 GHz and 0.9 GHz, δ = 10 and 25 Hz, F = 280 Hz, N = 56.
 fn spec_example() -> SensorConfig {
     let mut cfg = SensorConfig::mz_cascade(&[1e9, 0.9e9], &[10.0, 25.0], 280.0, 56);
     cfg.unwrap = Unwrap::BeatComb;
     cfg
-}
-
-/// The frames of every capture of one pixel seeing a single path of weight `w`.
-fn single_path_frames(model: &SensorModel, path_m: f64, w: f64) -> Vec<f64> {
-    model
-        .tables
-        .iter()
-        .flat_map(|t| {
-            let phasors: Vec<Complex64> = t
-                .line_hz
-                .iter()
-                .map(|&f| {
-                    w * Complex64::from_polar(1.0, -std::f64::consts::TAU * f * path_m / C_M_PER_S)
-                })
-                .collect();
-            frames_from_phasors(t, &phasors)
-        })
-        .collect()
 }
 
 fn error_of(cfg: &SensorConfig) -> SensorConfigError {
@@ -101,7 +81,7 @@ fn each_line_has_the_product_of_its_elements_coefficients() {
     }
     // And every decoded line reads the return's weight back.
     let model = cfg.model().unwrap();
-    let frames = single_path_frames(&model, 1.234, 0.6);
+    let frames = model.single_return_frames(0.6, 1.234).concat();
     let (decoded, _) = model.decode_pixel(&frames);
     for (d, s) in decoded.iter().zip(&model.steps) {
         assert!(
@@ -126,7 +106,7 @@ fn one_capture_unwraps_across_the_whole_coarse_window() {
     let n = 997;
     for i in 0..n {
         let path = 0.5 + coarse * (i as f64 + 0.5) / n as f64;
-        let (decoded, u) = model.decode_pixel(&single_path_frames(&model, path, 1.0));
+        let (decoded, u) = model.decode_pixel(&model.single_return_frames(1.0, path).concat());
         assert!(u.consistent, "path {path}: steps disagree");
         assert!((u.path_m - path).abs() < 1e-9, "path {path}: {}", u.path_m);
         // Every step alone is right modulo its own wavelength.
@@ -140,7 +120,7 @@ fn one_capture_unwraps_across_the_whole_coarse_window() {
     let mut single = spec_example();
     single.unwrap = Unwrap::CoarseToFine;
     let alone = single.model().unwrap();
-    let (_, u) = alone.decode_pixel(&single_path_frames(&alone, 2.0, 1.0));
+    let (_, u) = alone.decode_pixel(&alone.single_return_frames(1.0, 2.0).concat());
     assert!(
         (u.path_m - 2.0).abs() > 0.1,
         "one line cannot reach 2 m: {}",
@@ -156,7 +136,7 @@ fn a_chosen_subset_decodes_in_wavelength_order() {
     let labels: Vec<&str> = model.steps.iter().map(|s| s.label.as_str()).collect();
     // "-+" is the line "+-" (its mirror), and it is the coarser.
     assert_eq!(labels, ["+-", "++"]);
-    let (_, u) = model.decode_pixel(&single_path_frames(&model, 2.345, 1.0));
+    let (_, u) = model.decode_pixel(&model.single_return_frames(1.0, 2.345).concat());
     assert!((u.path_m - 2.345).abs() < 1e-9);
 }
 
