@@ -11,6 +11,7 @@
 //! EXR), at the file's resolution or half of it (`quick`). The scene files share one
 //! photon budget with shot noise, so the cameras compare at equal light.
 
+pub mod bandlimit;
 pub mod experiments;
 pub mod measure;
 pub mod paper;
@@ -166,6 +167,8 @@ pub struct FigureReport {
     pub slopes: Vec<paper::PhaseSlope>,
     /// Fig. 12: the cyclic error of one and two MZs a side against H.
     pub cyclic: Vec<paper::CyclicError>,
+    /// The global frequency bandlimit of the corner and the Cornell box.
+    pub bandlimits: Vec<bandlimit::Bandlimit>,
     /// (scene, width, height, seconds) per render.
     pub renders: Vec<(String, u32, u32, f64)>,
     /// The text of `measurements.md`.
@@ -192,6 +195,7 @@ pub fn make_figures(
         bust: Vec::new(),
         slopes: Vec::new(),
         cyclic: Vec::new(),
+        bandlimits: Vec::new(),
         renders: Vec::new(),
         measurements: String::new(),
         seconds: 0.0,
@@ -243,6 +247,14 @@ pub fn make_figures(
         &report.slopes,
         &report.cyclic,
     )?);
+    let (width, spp) = if opts.quick { (16, 64) } else { (32, 256) };
+    report.bandlimits = vec![
+        bandlimit::bandlimit(ctx, "30 cm corner", bandlimit::corner_scene, width, spp)?,
+        bandlimit::bandlimit(ctx, "Cornell box", bandlimit::cornell_scene, width, spp)?,
+    ];
+    report
+        .files
+        .extend(bandlimit::bandlimit_figure(&opts.out, &report.bandlimits)?);
 
     report.measurements = measurements_text(&report, opts.quick);
     let md = opts.out.join("measurements.md");
@@ -864,6 +876,62 @@ fn measurements_text(r: &FigureReport, quick: bool) -> String {
          one MZ the 3rd harmonic's beat (3·40 Hz) aliases onto the target beat of a 4-bucket-like \
          schedule, and the measured error matches the closed form; with two, only products of \
          two higher harmonics do, and the error stays at the f32 floor of H = 1 (0.1 µm)."
+    );
+    let _ = writeln!(
+        s,
+        "\n## The global frequency bandlimit\n\nMean |decoded − first-hit range| over the \
+         pixels (every sample through the pixel centre: one surface point each), noise-free, \
+         after {} bounces (converged: the bias at 30 MHz against bounces below); beside it the \
+         shot-noise σ of the same pixels at the figures' photon budget (4-bucket sine, 25 ms \
+         frames).\n\n| scene | 30 MHz | 100 MHz | 1 GHz | 10 GHz | bias < 1 % of 30 MHz from | bias < σ from |\n|---|---|---|---|---|---|---|",
+        bandlimit::BOUNCES
+    );
+    let hz = |f: Option<f64>| {
+        f.map_or("above 10 GHz".to_string(), |f| {
+            format!("{:.0} MHz", f / 1e6)
+        })
+    };
+    for b in &r.bandlimits {
+        let at = |f: f64| {
+            b.points
+                .iter()
+                .min_by(|x, y| {
+                    (x.frequency_hz / f)
+                        .ln()
+                        .abs()
+                        .total_cmp(&(y.frequency_hz / f).ln().abs())
+                })
+                .map_or(f64::NAN, |p| p.bias_m)
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            b.name,
+            fmt_len(at(30e6)),
+            fmt_len(at(1e8)),
+            fmt_len(at(1e9)),
+            fmt_len(at(1e10)),
+            hz(b.below_one_percent_hz),
+            hz(b.below_sigma_hz)
+        );
+    }
+    for b in &r.bandlimits {
+        let _ = writeln!(
+            s,
+            "\n{} at 30 MHz against bounces: {}.",
+            b.name,
+            b.convergence
+                .iter()
+                .map(|(n, e)| format!("{n}: {}", fmt_len(*e)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nThe paper argues that for tabletop scenes global illumination stops biasing depth \
+         somewhere between 600 MHz and 6 GHz; the frequencies above are where these two scenes \
+         cross 1 % of their 30 MHz bias and their shot-noise σ."
     );
     let _ = writeln!(s, "\n## Renders\n\n| scene file | pixels |\n|---|---|");
     for (scene, w, h, _) in &r.renders {

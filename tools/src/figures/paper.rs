@@ -219,7 +219,7 @@ pub fn kappas() -> [f64; 3] {
     [1, 2, 3].map(|n| beatnote_sensor::bessel::bessel_j(2 * n - 1, 1.0).powi(2))
 }
 
-fn series(
+pub(super) fn series(
     label: &str,
     colour: RGBColor,
     points: Vec<(f64, f64)>,
