@@ -70,8 +70,24 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         write_diff_png(path, &c, args.diff_range)?;
         println!("wrote {}", path.display());
     }
-    let violations = c.violations(&args.tolerances());
-    if violations.is_empty() {
+    let tolerances = args.tolerances();
+    let violations = c.violations(&tolerances);
+    let none_given = [
+        tolerances.max_rmse,
+        tolerances.max_abs,
+        tolerances.max_p99,
+        tolerances.max_mask_mismatch,
+    ]
+    .iter()
+    .all(Option::is_none);
+    if none_given {
+        // A report is not a verdict: a 1 % depth change would have "passed".
+        println!(
+            "no tolerance given, so nothing was checked: add --max-rmse, --max-abs, --max-p99 \
+             or --max-mask-mismatch to pass or fail"
+        );
+        Ok(())
+    } else if violations.is_empty() {
         println!("PASS");
         Ok(())
     } else {

@@ -46,7 +46,7 @@ fn compare_reports_and_enforces_tolerances() {
     write(&b, 0.000_976_562_5, true); // 2⁻¹⁰: exact in f32
     let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
 
-    // No tolerance: a report, success.
+    // No tolerance: a report, success, and no verdict.
     let o = beatnote(&["compare", a, b]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
@@ -54,7 +54,11 @@ fn compare_reports_and_enforces_tolerances() {
     assert!(t.contains("max abs  9.765625e-4"), "{t}");
     assert!(t.contains("at (1, 1)"), "{t}");
     assert!(t.contains("1 valid only in A"), "{t}");
-    assert!(t.contains("PASS"), "{t}");
+    assert!(!t.contains("PASS"), "{t}");
+    assert!(
+        t.contains("no tolerance given, so nothing was checked"),
+        "{t}"
+    );
 
     // Within tolerances.
     let o = beatnote(&[

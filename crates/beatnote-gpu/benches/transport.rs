@@ -318,6 +318,8 @@ fn with(mut scene: Scene, bins: u32) -> Scene {
 }
 
 fn main() {
+    // Before any thread: no XDG_RUNTIME_DIR complaints on headless machines.
+    beatnote_gpu::context::quiet_headless_vulkan();
     let args: Vec<String> = std::env::args().collect();
     let quick = args.iter().any(|a| a == "--quick");
     let traversal = if args.iter().any(|a| a == "--bvh") {
