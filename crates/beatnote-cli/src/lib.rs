@@ -7,6 +7,7 @@ pub mod budget;
 pub mod compare;
 pub mod experiments;
 pub mod faults;
+pub mod init;
 pub mod pipeline;
 pub mod plot;
 pub mod shard;

@@ -35,6 +35,13 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Write a commented starter scene (scene.toml, floor.obj, block.obj) that renders
+    /// as is into DIR (default: the current directory); overwrites nothing.
+    Init {
+        /// Where to write it.
+        #[arg(default_value = ".")]
+        dir: PathBuf,
+    },
     /// Render a scene file to a depth EXR and a PNG preview.
     Render {
         /// The scene file (TOML).
@@ -145,6 +152,16 @@ enum Command {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Init { dir } => {
+            for path in beatnote_cli::init::init(&dir)? {
+                println!("wrote {}", path.display());
+            }
+            println!(
+                "render it: beatnote render {}",
+                dir.join("scene.toml").display()
+            );
+            Ok(())
+        }
         Command::Adapters => {
             beatnote_gpu::context::backends().map_err(|e| anyhow::anyhow!(e))?;
             let adapters = beatnote_gpu::list_adapters();
