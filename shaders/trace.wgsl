@@ -231,9 +231,9 @@ var<private> hist_base: u32;
 var<private> bin_range: vec2<u32>;
 var<private> phasor_acc: array<vec4<f32>, MAX_PHASOR_LINES>;
 // phasor_lines, read once per invocation: on lavapipe a storage load runs lane by lane
-// with a bounds check, and reading a line at every contribution cost about a third of a
-// direct-light render (scene (a), profiled); the loops over lines have a constant trip
-// count and unroll, so these stay in registers.
+// with a bounds check; read at every contribution, scene (a) traced in 0.192–0.199 s
+// through the BVH instead of 0.159–0.176 s (256 spp). The loops over lines have a
+// constant trip count and unroll, so these stay in registers.
 var<private> lines_cache: array<Line, MAX_PHASOR_LINES>;
 
 fn scene_node_count() -> u32 {

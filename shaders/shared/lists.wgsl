@@ -27,8 +27,8 @@ const LIST_CAPACITY: u32 = 128u;
 var<private> packet_list: vec2<u32>;
 // This lane's share of the packet's list, loaded once per dispatch: texel 8j + lane of
 // the candidates, so pair j is candidate 2j in lanes 0..3 and 2j + 1 in lanes 4..7.
-// (Every sample tests the same list: reading it from the storage buffer at every sample
-// ran lane by lane and cost half the trace time of scene (a).)
+// (Every sample tests the same list: read from the storage buffer at every sample, lane
+// by lane, scene (a) traced in 0.133–0.143 s instead of 0.088–0.101 s at 256 spp.)
 var<private> list_share: array<vec4<u32>, LIST_CAPACITY / 2u>;
 
 // Every lane of the subgroup calls it (uniform control flow); lane 0's packet is every

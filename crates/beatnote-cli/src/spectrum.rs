@@ -294,7 +294,7 @@ pub fn suggest_offsets(sensor: &SensorConfig) -> Option<Vec<f64>> {
                 for (e, d) in trial.demod.iter_mut().enumerate() {
                     d.frequency_hz = sensor.emit[e].frequency_hz + m[e] as f64 * bin;
                 }
-                if trial.model().is_ok() {
+                if trial.validate().is_ok() {
                     return Some(m.iter().map(|&b| b as f64 * bin).collect());
                 }
             }

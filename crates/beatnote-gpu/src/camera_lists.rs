@@ -26,10 +26,15 @@ pub const PACKET_PIXELS: u32 = 8;
 /// shaders/shared/lists.wgsl.
 pub const CANDIDATE_TEXELS: usize = 4;
 
-/// The lists pay when a packet has at most this many candidates on average (measured on
-/// lavapipe, see docs/speed-notes.md: a candidate costs about a ninth of a BVH step, and
-/// a packet of camera rays takes ~10 steps through the blocks plane's 98 triangles).
+/// The lists are used when a packet has at most this many candidates on average. Not a
+/// measured crossover: the measured cases are far below it (scene (a): 3.4 a packet,
+/// trace 0.084–0.101 s against 0.159–0.176 s through the BVH; the key 6.1, the chart 7.7),
+/// and the 288k-triangle bust (92) keeps the BVH. Where between the two the BVH wins has
+/// not been measured.
 pub const MAX_MEAN_CANDIDATES: f64 = 24.0;
+
+/// The binding of the lists in shared/lists.wgsl (after the wide BVH's 14 and 15).
+pub const LISTS_BINDING: u32 = 16;
 
 /// Candidates one packet's list may hold: each lane keeps its share of the list in
 /// registers (`LIST_CAPACITY` in shaders/shared/lists.wgsl, sized per render by
@@ -214,15 +219,6 @@ pub fn camera_lists(
         return None;
     }
     Some(lists_texels(&candidates, &lists))
-}
-
-/// The length of every packet's list (None as for [`camera_lists`], but no capacity).
-pub fn list_lengths(
-    camera: &CameraBasis,
-    records: &BvhRecords,
-    range: Range<u32>,
-) -> Option<Vec<usize>> {
-    packet_lists(camera, records, range).map(|(_, lists)| lists.iter().map(Vec::len).collect())
 }
 
 /// Every triangle of `records` and, per packet, the indices of its candidates in

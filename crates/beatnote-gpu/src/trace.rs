@@ -376,16 +376,9 @@ impl TraceStage {
             _pad: [0; 2],
         };
         let uniform = uniform(ctx, "trace_params", &params);
-        let list_buffer = lists.as_ref().map(|l| {
-            wgpu::util::DeviceExt::create_buffer_init(
-                &ctx.device,
-                &wgpu::util::BufferInitDescriptor {
-                    label: Some("camera_lists"),
-                    contents: bytemuck::cast_slice(&l.texels),
-                    usage: wgpu::BufferUsages::STORAGE,
-                },
-            )
-        });
+        let list_buffer = lists
+            .as_ref()
+            .map(|l| storage(ctx, "camera_lists", &l.texels, 1));
         use Binding::{Buffer, Texture};
         let group = bind_numbered(
             ctx,
@@ -413,8 +406,11 @@ impl TraceStage {
             )
             .enumerate()
             .map(|(i, b)| (i as u32, b))
-            // shared/lists.wgsl's binding.
-            .chain(list_buffer.iter().map(|b| (16, Buffer(b))))
+            .chain(
+                list_buffer
+                    .iter()
+                    .map(|b| (crate::camera_lists::LISTS_BINDING, Buffer(b))),
+            )
             .collect::<Vec<_>>(),
         );
         let bytes = geometry.bytes

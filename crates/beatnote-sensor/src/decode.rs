@@ -134,7 +134,12 @@ pub struct Unwrapped {
 /// orders them). One measurement: its window. Coarse-to-fine: each finer one picks
 /// the wrap nearest the coarser path. Synthetic: the difference phase of two
 /// frequencies at c/|f₁ − f₂| gives the coarse path (paper eq. 11), then refine.
-pub fn unwrap(tables: &[FrameTable], decoded: &[Decoded], mode: Unwrap) -> Unwrapped {
+pub fn unwrap<T: std::borrow::Borrow<FrameTable>>(
+    tables: &[T],
+    decoded: &[Decoded],
+    mode: Unwrap,
+) -> Unwrapped {
+    let tables: Vec<&FrameTable> = tables.iter().map(|t| t.borrow()).collect();
     let (mut path, mut consistent, first_refined) = match mode {
         Unwrap::Synthetic if tables.len() == 2 => {
             let lambda = crate::phase::C_M_PER_S / (tables[1].target_hz() - tables[0].target_hz());

@@ -495,11 +495,6 @@ impl SensorModel {
         }
     }
 
-    /// The decode steps' tables, coarsest first (what [`crate::decode::unwrap`] takes).
-    pub fn step_tables(&self) -> Vec<FrameTable> {
-        self.steps.iter().map(|s| s.table.clone()).collect()
-    }
-
     /// The noise-free frames of every capture (frame units) for a pixel that sees one
     /// return of histogram weight `weight` at path `path_m`.
     pub fn single_return_frames(&self, weight: f64, path_m: f64) -> Vec<Vec<f64>> {
@@ -510,7 +505,11 @@ impl SensorModel {
                     .line_hz
                     .iter()
                     .map(|&f| {
-                        weight * Complex64::from_polar(1.0, -2.0 * PI * f * path_m / C_M_PER_S)
+                        weight
+                            * Complex64::from_polar(
+                                1.0,
+                                -2.0 * PI * crate::phase::cycles_f64(f, path_m),
+                            )
                     })
                     .collect();
                 crate::decode::frames_from_phasors(t, &phasors)
@@ -593,7 +592,8 @@ impl SensorModel {
                 crate::decode::decode(&s.table, &frames[at..at + s.table.frames])
             })
             .collect();
-        let unwrapped = crate::decode::unwrap(&self.step_tables(), &decoded, self.unwrap);
+        let tables: Vec<&FrameTable> = self.steps.iter().map(|s| &s.table).collect();
+        let unwrapped = crate::decode::unwrap(&tables, &decoded, self.unwrap);
         (decoded, unwrapped)
     }
 

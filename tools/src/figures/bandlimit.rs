@@ -14,6 +14,7 @@ use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, modulate_and_deco
 use beatnote_scene::{Material, PixelSampling, Scene};
 use beatnote_sensor::SensorConfig;
 use beatnote_sensor::config::{NoiseConfig, PhotonConfig, Waveform};
+use beatnote_sensor::phase::cycles_f64;
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::test_scenes;
@@ -153,7 +154,7 @@ pub fn bias_at(
         let cos = dir.dot(cam.forward) as f64;
         // First-hit path: out and back along the centre ray (the light at the camera).
         let truth = 2.0 * h.truth_depth_m as f64 / cos;
-        let mut e = (p.phase_cycles as f64 - (truth / lambda).fract()) * lambda;
+        let mut e = (p.phase_cycles as f64 - cycles_f64(frequency_hz, truth)) * lambda;
         e -= (e / lambda).round() * lambda;
         sum += (e / 2.0).abs();
         let weight: f64 = tr.pixel_bins(i).iter().map(|b| b[0] as f64).sum();
@@ -194,16 +195,19 @@ pub fn bandlimit(
     spp: u32,
 ) -> Result<Bandlimit> {
     let mut convergence = Vec::new();
+    let mut last = None;
     for b in [1, 2, 4, 8, BOUNCES] {
         let (setup, tr) = transient(ctx, &make(width, spp, b))?;
         convergence.push((b, bias_at(ctx, &setup, &tr, 30e6)?.bias_m));
+        last = Some((setup, tr));
     }
-    let (setup, tr) = transient(ctx, &make(width, spp, BOUNCES))?;
+    // The sweep reads the last (BOUNCES) transient; its 30 MHz bias is the last above.
+    let (setup, tr) = last.expect("BOUNCES was rendered");
+    let at30 = convergence[convergence.len() - 1].1;
     let points = sweep_hz()
         .into_iter()
         .map(|f| bias_at(ctx, &setup, &tr, f))
         .collect::<Result<Vec<_>>>()?;
-    let at30 = bias_at(ctx, &setup, &tr, 30e6)?.bias_m;
     let from = |ok: &dyn Fn(&BiasPoint) -> bool| {
         (0..points.len())
             .find(|&i| points[i..].iter().all(ok))
