@@ -151,6 +151,11 @@ pub struct SensorConfig {
     pub start_s: f64,
     /// Exposure of one frame, seconds (cascade default 1/F, homodyne default 1e-3).
     pub exposure_s: Option<f64>,
+    /// Homodyne: time from one frame's start to the next, seconds (default: the
+    /// exposure). Taps are taken in order, frequency after frequency: frame k of
+    /// frequency i starts at start_s + (i·taps + k)·frame_period_s. Only a scene in
+    /// motion sees the difference.
+    pub frame_period_s: Option<f64>,
     /// Lines whose beat |ν + μ| exceeds this average out on the detector (default 1 kHz).
     pub detector_bandwidth_hz: Option<f64>,
     /// Start of the unambiguous window as a radial distance in metres: the coarsest
@@ -475,6 +480,7 @@ impl SensorConfig {
             frames: None,
             start_s: 0.0,
             exposure_s: None,
+            frame_period_s: None,
             detector_bandwidth_hz: None,
             range_min_m: 0.0,
             amplitude_floor: default_amplitude_floor(),
@@ -756,6 +762,21 @@ impl SensorConfig {
             Some(t) => positive("exposure_s", t, "s")?,
             None => 1e-3,
         };
+        let period_s = match self.frame_period_s {
+            Some(p) => {
+                let p = positive("frame_period_s", p, "s")?;
+                if p < exposure_s * (1.0 - 1e-12) {
+                    return Err(err(
+                        "frame_period_s",
+                        format!(
+                            "{p} s is shorter than the exposure {exposure_s} s: a frame cannot start before the one before it ends; raise frame_period_s or lower exposure_s"
+                        ),
+                    ));
+                }
+                p
+            }
+            None => exposure_s,
+        };
         let shape = match waveform {
             Waveform::Sine => Shape::Sine { depth: 1.0 },
             Waveform::Square => Shape::Square { duty: 0.5 },
@@ -763,7 +784,8 @@ impl SensorConfig {
         };
         Ok(freqs
             .iter()
-            .map(|&f| Measurement {
+            .enumerate()
+            .map(|(i, &f)| Measurement {
                 emit: vec![Element {
                     shape: shape.clone(),
                     frequency_hz: f,
@@ -778,7 +800,8 @@ impl SensorConfig {
                             frequency_hz: f,
                             phase_rad: psi.to_radians(),
                         }],
-                        start_s: self.start_s + k as f64 * exposure_s,
+                        // In order: every tap of frequency i − 1, then those of i.
+                        start_s: self.start_s + (i * steps.len() + k) as f64 * period_s,
                         exposure_s,
                         emit_phase_rad: Vec::new(),
                         vibration: None,
@@ -813,6 +836,12 @@ impl SensorConfig {
                     "only for type = \"homodyne\"; a cascade is set by [[sensor.emit]] and [[sensor.demod]]",
                 ));
             }
+        }
+        if self.frame_period_s.is_some() {
+            return Err(err(
+                "frame_period_s",
+                "only for type = \"homodyne\"; cascade frame k starts at start_s + k / frame_rate_hz",
+            ));
         }
         if self.capture.is_empty() {
             return Ok(vec![self.cascade_capture(
@@ -962,6 +991,58 @@ impl SensorConfig {
         })
     }
 
+    /// The measurements as the camera records them: with drift and vibration realised
+    /// from `seed` (as [`model_seeded`](Self::model_seeded) does), else the nominal
+    /// ones. A scene in motion integrates its frames from these.
+    pub fn recorded_measurements(&self, seed: u64) -> Result<Vec<Measurement>, SensorConfigError> {
+        let measurements = self.measurements()?;
+        Ok(self
+            .perturbed_measurements(&measurements, seed)
+            .unwrap_or(measurements))
+    }
+
+    /// Drift and vibration realised in time order (sequential captures: capture i after
+    /// capture i − 1), whatever the unwrapping order; None when neither is asked for.
+    fn perturbed_measurements(
+        &self,
+        measurements: &[Measurement],
+        seed: u64,
+    ) -> Option<Vec<Measurement>> {
+        if self.drift.is_none() && self.vibration.is_none() {
+            return None;
+        }
+        let elements: usize = measurements
+            .iter()
+            .map(|m| m.emit.len() + m.frames[0].demod.len())
+            .max()
+            .unwrap_or(0);
+        let mut drift = self
+            .drift
+            .as_ref()
+            .map(|d| crate::perturb::DriftProcess::new(d, elements, seed));
+        let mut by_time: Vec<usize> = (0..measurements.len()).collect();
+        by_time.sort_by(|&a, &b| {
+            measurements[a].frames[0]
+                .start_s
+                .total_cmp(&measurements[b].frames[0].start_s)
+        });
+        let mut out: Vec<Option<Measurement>> = vec![None; measurements.len()];
+        for &i in &by_time {
+            out[i] = Some(crate::perturb::perturbed(
+                &measurements[i],
+                drift.as_mut(),
+                self.vibration.as_ref(),
+                0.0,
+                0.0,
+            ));
+        }
+        Some(
+            out.into_iter()
+                .map(|m| m.expect("every measurement realised"))
+                .collect(),
+        )
+    }
+
     /// The frame tables of every measurement, the unwrapping mode and the noise.
     pub fn model(&self) -> Result<crate::frames::SensorModel, SensorConfigError> {
         self.model_seeded(0)
@@ -973,40 +1054,12 @@ impl SensorConfig {
     pub fn model_seeded(&self, seed: u64) -> Result<crate::frames::SensorModel, SensorConfigError> {
         let measurements = self.measurements()?;
         let noise = self.noise_models(&measurements)?;
-        let elements: usize = measurements
-            .iter()
-            .map(|m| m.emit.len() + m.frames[0].demod.len())
-            .max()
-            .unwrap_or(0);
-        let mut drift = self
-            .drift
-            .as_ref()
-            .map(|d| crate::perturb::DriftProcess::new(d, elements, seed));
         let comb = self.comb_lines_of(&measurements)?;
-        // Drift and vibration are realised in time order (sequential captures: capture i
-        // after capture i − 1), whatever the unwrapping order of the tables.
-        let mut by_time: Vec<usize> = (0..measurements.len()).collect();
-        by_time.sort_by(|&a, &b| {
-            measurements[a].frames[0]
-                .start_s
-                .total_cmp(&measurements[b].frames[0].start_s)
-        });
-        let mut actual_tables: Vec<Option<crate::frames::FrameTable>> =
-            vec![None; measurements.len()];
-        if drift.is_some() || self.vibration.is_some() {
-            for &i in &by_time {
-                actual_tables[i] = Some(
-                    crate::perturb::perturbed(
-                        &measurements[i],
-                        drift.as_mut(),
-                        self.vibration.as_ref(),
-                        0.0,
-                        0.0,
-                    )
-                    .frame_table(),
-                );
-            }
-        }
+        let actual_tables: Vec<Option<crate::frames::FrameTable>> =
+            match self.perturbed_measurements(&measurements, seed) {
+                Some(recorded) => recorded.iter().map(|m| Some(m.frame_table())).collect(),
+                None => vec![None; measurements.len()],
+            };
         let tables = measurements
             .iter()
             .zip(&actual_tables)

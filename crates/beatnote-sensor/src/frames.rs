@@ -250,6 +250,35 @@ impl Measurement {
     /// `target_beat_hz` (a beat-comb line, SPEC §12): its own matched filter and
     /// response.
     pub fn frame_table_for(&self, target_emit_hz: f64, target_beat_hz: f64) -> FrameTable {
+        self.table(target_emit_hz, target_beat_hz, 0.0)
+    }
+
+    /// The frames of a return whose path changes at the constant rate `path_rate_m_s`
+    /// (its phasor taken at t = 0): each line's exposure integral ∫ e^{iΔt} e^{−iνL̇t/c} dt
+    /// is a sinc about the Doppler-shifted beat Δ − νL̇/c, in closed form (SPEC §13).
+    /// The f64 reference a scene in motion is tested against.
+    pub fn frame_table_with_path_rate(&self, path_rate_m_s: f64) -> FrameTable {
+        self.table(self.target_emit_hz, self.target_beat_hz, path_rate_m_s)
+    }
+
+    /// This measurement with only frame `frame` exposed, over [`start_s`, `start_s` +
+    /// `exposure_s`] (every other frame's exposure is 0, so its row of the table is 0):
+    /// a scene in motion integrates each exposure piece by piece, the scene placed
+    /// where it is during each piece.
+    pub fn exposed_window(&self, frame: usize, start_s: f64, exposure_s: f64) -> Measurement {
+        let mut out = self.clone();
+        for (k, f) in out.frames.iter_mut().enumerate() {
+            if k == frame {
+                f.start_s = start_s;
+                f.exposure_s = exposure_s;
+            } else {
+                f.exposure_s = 0.0;
+            }
+        }
+        out
+    }
+
+    fn table(&self, target_emit_hz: f64, target_beat_hz: f64, path_rate_m_s: f64) -> FrameTable {
         let nominal_emit = chain_lines(&self.emit, self.harmonics);
         let mut line_hz: Vec<f64> = Vec::new();
         let mut rows: Vec<Vec<(usize, Complex64)>> = Vec::new();
@@ -271,8 +300,14 @@ impl Measurement {
             };
             for (nu, mu) in self.detected(emit, frame) {
                 let beat_hz = nu.frequency_hz + mu.frequency_hz;
+                // The beat as the detector sees it: shifted where the path moves.
+                let seen_hz = if path_rate_m_s == 0.0 {
+                    beat_hz
+                } else {
+                    beat_hz - nu.frequency_hz * path_rate_m_s / C_M_PER_S
+                };
                 let integral = match frame.vibration {
-                    None => exposure_integral(beat_hz, frame.start_s, frame.exposure_s),
+                    None => exposure_integral(seen_hz, frame.start_s, frame.exposure_s),
                     Some(v) => vibrating_exposure_integral(
                         beat_hz,
                         nu.frequency_hz,
@@ -364,6 +399,14 @@ impl FrameTable {
         out.line_hz = actual.line_hz.clone();
         out.coeff = actual.coeff.clone();
         out.target = actual.target;
+        out
+    }
+
+    /// The same table recording nothing (every coefficient 0): a capture that is not
+    /// exposed while a scene in motion is traced at some instant.
+    pub fn silenced(&self) -> FrameTable {
+        let mut out = self.clone();
+        out.coeff.iter_mut().for_each(|c| *c = 0.0.into());
         out
     }
 
