@@ -104,7 +104,9 @@ struct TraceParams {
     // The first pixel of the render's range: camera list k holds pixels list_origin + 8k ..
     // (shared/lists.wgsl).
     list_origin: u32,
-    pad1: u32,
+    // Samples sample_first .. sample_first + spp are this render's (a scene in motion
+    // traces each piece of an exposure with its own share of the pixel's samples).
+    sample_first: u32,
     pad2: u32,
 }
 
@@ -465,7 +467,7 @@ fn init_pixel(pixel: u32) {
     hdr.truth_depth_m = -1.0;
     hdr.overflow_samples = 0u;
     hdr.lit_samples = 0u;
-    st = TraceState(vec2<u32>(NO_BIN), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), 0.0, 0.0, 1u, 0u);
+    st = TraceState(vec2<u32>(NO_BIN), vec2<f32>(0.0), vec2<f32>(0.0), vec2<f32>(0.0), 0.0, 0.0, 1u, params.sample_first);
     let first_hit = params.origin_mode == 0u;
     let probes = select(1u, 5u, first_hit && params.sampling == 1u);
     var shortest = 3.0e38;
@@ -824,7 +826,7 @@ fn stage_main(gid: vec3<u32>) {
     if loop_iterations >= 2u * params.iteration_budget {
         atomicStore(&status[1], 1u);
     }
-    if s >= params.spp {
+    if s >= params.sample_first + params.spp {
         flush();
     }
     headers[me] = hdr;

@@ -39,7 +39,9 @@ pub struct TraceParams {
     pub one: f32,
     /// The render's first pixel: camera list k holds pixels `list_origin + 8k ..`.
     pub list_origin: u32,
-    pub _pad: [u32; 2],
+    /// Samples `sample_first .. sample_first + spp` are this render's.
+    pub sample_first: u32,
+    pub _pad: u32,
 }
 
 /// Keep in sync with `SampleParams` in shaders/sampling_test.wgsl.
@@ -221,7 +223,8 @@ mod tests {
             origin_mode => "origin_mode", fixed_origin_quanta => "fixed_origin_quanta", light_count => "light_count",
             node_count => "node_count", seed => "seed", sample_begin => "sample_begin", sample_end => "sample_end",
             emitter_count => "emitter_count", rr_start_bounce => "rr_start_bounce",
-            first_dispatch => "first_dispatch", iteration_budget => "iteration_budget", one => "one"]);
+            first_dispatch => "first_dispatch", iteration_budget => "iteration_budget", one => "one",
+            list_origin => "list_origin", sample_first => "sample_first"]);
         use beatnote_transport::{DeltaLight, Emitter, SurfaceMaterial, TraceState};
         check!(&trace, "Light", DeltaLight, [position => "position", intensity_w_sr => "intensity_w_sr",
             direction => "direction", cos_cutoff => "cos_cutoff", cos_beam => "cos_beam"]);

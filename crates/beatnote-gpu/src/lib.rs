@@ -21,7 +21,7 @@ pub mod wide;
 pub use context::{GpuContext, list_adapters};
 pub use render::{
     RenderOptions, RenderResult, RenderStats, StageStats, Strategy, TransientSink, TransportOutput,
-    Traversal, modulate_and_decode, render,
+    Traversal, decode_frames, modulate_and_decode, render,
 };
 
 /// Everything that can go wrong on the device side, with what to do about it.

@@ -34,6 +34,9 @@ pub struct RenderOptions {
     pub keep_transient: bool,
     /// Return every pixel's frames.
     pub keep_frames: bool,
+    /// Return every pixel's tracer header (truth depth, lit and overflow samples): a
+    /// scene in motion decodes frames summed over several traces with them.
+    pub keep_headers: bool,
     /// Render only these pixels (row-major indices, `start..end`, end ≤ width·height);
     /// None renders all. Every pixel is independent (random streams keyed by absolute
     /// pixel), so a range decodes bit for bit as it does in a full render: this is how
@@ -269,12 +272,16 @@ pub struct RenderStats {
     pub strategy: Strategy,
     /// Sample–light pairs that fell past the last bin.
     pub overflow_samples: u64,
+    /// Traces a scene in motion took, each of the scene at one instant (0: static).
+    pub motion_traces: u32,
+    /// Pieces each exposure of a scene in motion was cut into.
+    pub motion_pieces: u32,
     pub seconds: f64,
 }
 
 impl RenderStats {
     /// Adds `seconds` of host time and `dispatches` compute passes to stage `name`.
-    pub(crate) fn add(&mut self, name: &'static str, seconds: f64, dispatches: u32) {
+    pub fn add(&mut self, name: &'static str, seconds: f64, dispatches: u32) {
         match self.stages.iter_mut().find(|s| s.name == name) {
             Some(s) => {
                 s.seconds += seconds;
@@ -288,6 +295,36 @@ impl RenderStats {
                 device_bytes: 0,
             }),
         }
+    }
+
+    /// Adds another render's work to this one's (a scene in motion is several traces):
+    /// stage times and passes, rays, paths and overflow; device bytes are the larger.
+    pub fn absorb(&mut self, other: &RenderStats) {
+        for s in &other.stages {
+            self.add(s.name, s.seconds, s.dispatches);
+            let mine = self
+                .stages
+                .iter_mut()
+                .find(|m| m.name == s.name)
+                .expect("added above");
+            mine.device_bytes = mine.device_bytes.max(s.device_bytes);
+            mine.gpu_seconds = match (mine.gpu_seconds, s.gpu_seconds) {
+                (None, None) => None,
+                (a, b) => Some(a.unwrap_or(0.0) + b.unwrap_or(0.0)),
+            };
+        }
+        self.tiles += other.tiles;
+        self.tile_pixels = self.tile_pixels.max(other.tile_pixels);
+        self.paths += other.paths;
+        self.rays += other.rays;
+        self.rays_upper_bound += other.rays_upper_bound;
+        self.trace_device_bytes = self.trace_device_bytes.max(other.trace_device_bytes);
+        self.histogram_bytes = self.histogram_bytes.max(other.histogram_bytes);
+        self.baked_triangles = self.baked_triangles.max(other.baked_triangles);
+        self.camera_lists = self.camera_lists.or(other.camera_lists);
+        self.phasor_lines = self.phasor_lines.max(other.phasor_lines);
+        self.strategy = other.strategy;
+        self.overflow_samples += other.overflow_samples;
     }
 
     /// Records the device bytes of stage `name`, if it ran.
@@ -316,6 +353,8 @@ pub struct RenderResult {
     pub steady: Option<Vec<f32>>,
     /// [pixel][frame] when `keep_frames`.
     pub frames: Option<Vec<f32>>,
+    /// Every pixel's tracer header when `keep_headers`.
+    pub headers: Option<Vec<PixelHeader>>,
     pub frames_per_pixel: usize,
     pub stats: RenderStats,
 }
@@ -902,6 +941,9 @@ pub fn render(
     let mut all_frames = options
         .keep_frames
         .then(|| Vec::with_capacity(range_len as usize * frames_per_pixel as usize));
+    let mut all_headers = options
+        .keep_headers
+        .then(|| Vec::with_capacity(range_len as usize));
     let work_total = range_len as f64 * setup.spp as f64;
     let mut tile_start = range.start;
     while tile_start < range.end {
@@ -923,6 +965,14 @@ pub fn render(
         )?;
         let states = trace.read_states(ctx, count)?;
         stats.rays += states.iter().map(|st| st.rays as u64).sum::<u64>();
+        if let Some(h) = all_headers.as_mut() {
+            h.extend(read_back::<PixelHeader>(
+                ctx,
+                &headers,
+                0,
+                count as u64 * 16,
+            )?);
+        }
         if let Some(st) = steady.as_mut() {
             st.extend(states.iter().map(|st| st.steady_w - st.steady_c));
         }
@@ -1027,6 +1077,7 @@ pub fn render(
         transient,
         steady,
         frames: all_frames,
+        headers: all_headers,
         frames_per_pixel: frames_per_pixel as usize,
         stats,
     })
@@ -1047,11 +1098,6 @@ pub fn modulate_and_decode(
     let histogram = storage(ctx, "histogram", &transient.histogram, 1);
     let headers = storage(ctx, "headers", &transient.headers, 1);
     let frames = scratch(ctx, "frames", count as u64 * frames_per_pixel as u64 * 4);
-    let decoded = scratch(
-        ctx,
-        "decoded",
-        count as u64 * std::mem::size_of::<DecodedPixel>() as u64,
-    );
     check_modulate_loop(ctx, sensor, transient.bins)?;
     let modulation = modulation_tables(ctx, sensor, transient.bin_width_m);
     let p = ModulateParams {
@@ -1073,24 +1119,87 @@ pub fn modulate_and_decode(
         &no_phasors,
     );
     dispatch(ctx, &pipelines.modulate, &g, count);
-    if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
-        noise.run_tile(ctx, transient.first_pixel, count, &mut PassTimer::off())?;
+    let out = noise_then_decode(
+        ctx,
+        &pipelines,
+        setup,
+        sensor,
+        &headers,
+        &frames,
+        transient.first_pixel,
+        count,
+    )?;
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Validation(e.to_string()));
+    }
+    Ok(out)
+}
+
+/// Runs only the noise and decode stages over given frames ([pixel][frame], pixels
+/// `first_pixel ..` in order) with the tracer's `headers` of those pixels: a scene in
+/// motion sums its frames over several traces, then decodes them once.
+pub fn decode_frames(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    sensor: &SensorModel,
+    headers: &[PixelHeader],
+    first_pixel: u32,
+    frames: &[f32],
+) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let pipelines = Pipelines::new(ctx, sensor, false)?;
+    let count = headers.len() as u32;
+    let per_pixel = sensor.frames_per_pixel();
+    if frames.len() != headers.len() * per_pixel {
+        return Err(GpuError::InvalidOptions(format!(
+            "{} frame values for {count} pixels of {per_pixel} frames",
+            frames.len()
+        )));
+    }
+    let headers = storage(ctx, "headers", headers, 1);
+    let frames = storage(ctx, "frames", frames, 1);
+    let out = noise_then_decode(
+        ctx,
+        &pipelines,
+        setup,
+        sensor,
+        &headers,
+        &frames,
+        first_pixel,
+        count,
+    )?;
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Validation(e.to_string()));
+    }
+    Ok(out)
+}
+
+/// The noise stage (if the sensor asks for it) and the decode over `count` pixels'
+/// frames, the first being absolute pixel `first_pixel`; returns the decoded pixels and
+/// the frames as the decode read them.
+#[allow(clippy::too_many_arguments)]
+fn noise_then_decode(
+    ctx: &GpuContext,
+    pipelines: &Pipelines,
+    setup: &TransportSetup,
+    sensor: &SensorModel,
+    headers: &wgpu::Buffer,
+    frames: &wgpu::Buffer,
+    first_pixel: u32,
+    count: u32,
+) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
+    let frames_per_pixel = sensor.frames_per_pixel() as u32;
+    if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, frames)? {
+        noise.run_tile(ctx, first_pixel, count, &mut PassTimer::off())?;
     }
     let dec = decode_tables(ctx, setup, sensor);
     let mut p = dec.params;
-    p.tile_start = transient.first_pixel;
+    p.tile_start = first_pixel;
     p.tile_pixels = count;
     let u = uniform(ctx, "decode_params", &p);
     // The decoded buffer is indexed by absolute pixel: size it to cover first_pixel.
-    let decoded_all = if transient.first_pixel == 0 {
-        decoded
-    } else {
-        scratch(
-            ctx,
-            "decoded",
-            (transient.first_pixel + count) as u64 * std::mem::size_of::<DecodedPixel>() as u64,
-        )
-    };
+    let px = std::mem::size_of::<DecodedPixel>() as u64;
+    let decoded = scratch(ctx, "decoded", (first_pixel + count) as u64 * px);
     let g = bind(
         ctx,
         &pipelines.decode,
@@ -1098,24 +1207,15 @@ pub fn modulate_and_decode(
             &u,
             &dec.measurements,
             &dec.weights,
-            &frames,
-            &headers,
-            &decoded_all,
+            frames,
+            headers,
+            &decoded,
         ],
     );
     dispatch(ctx, &pipelines.decode, &g, count);
     wait(ctx)?;
-    let px = std::mem::size_of::<DecodedPixel>() as u64;
-    let out = read_back(
-        ctx,
-        &decoded_all,
-        transient.first_pixel as u64 * px,
-        count as u64 * px,
-    )?;
-    let f = read_back(ctx, &frames, 0, count as u64 * frames_per_pixel as u64 * 4)?;
-    if let Some(e) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Validation(e.to_string()));
-    }
+    let out = read_back(ctx, &decoded, first_pixel as u64 * px, count as u64 * px)?;
+    let f = read_back(ctx, frames, 0, count as u64 * frames_per_pixel as u64 * 4)?;
     Ok((out, f))
 }
 

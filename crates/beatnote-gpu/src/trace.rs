@@ -373,7 +373,8 @@ impl TraceStage {
             iteration_budget: iteration_budget(ctx),
             one: 1.0,
             list_origin: range.start,
-            _pad: [0; 2],
+            sample_first: setup.first_sample,
+            _pad: 0,
         };
         let uniform = uniform(ctx, "trace_params", &params);
         let list_buffer = lists
@@ -477,10 +478,13 @@ impl TraceStage {
             Some(count as u64 * std::mem::size_of::<BinRange>() as u64),
         );
         ctx.queue.submit([enc.finish()]);
-        let mut s = 0;
-        while s < self.spp || s == 0 {
+        // Absolute sample indices: this render's run of the pixel's sample sequence.
+        let first = self.params.sample_first;
+        let end = first + self.spp;
+        let mut s = first;
+        while s < end || s == first {
             self.params.sample_begin = s;
-            self.params.sample_end = (s + samples_per_pass).min(self.spp);
+            self.params.sample_end = (s + samples_per_pass).min(end);
             loop {
                 let t = Instant::now();
                 ctx.queue
@@ -512,8 +516,8 @@ impl TraceStage {
                     break;
                 }
             }
-            progress(self.params.sample_end);
-            s = self.params.sample_end.max(1);
+            progress(self.params.sample_end - first);
+            s = self.params.sample_end.max(first + 1);
         }
         Ok(())
     }

@@ -147,7 +147,12 @@ pub const NO_BIN: u32 = u32::MAX;
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransportSetup {
     pub camera: CameraBasis,
+    /// Samples traced per pixel: indices `first_sample .. first_sample + spp` of the
+    /// pixel's sample sequence, each weighted 1/spp.
     pub spp: u32,
+    /// 0 for a whole render; a scene in motion gives each piece of an exposure its own
+    /// run of the sequence (stratified in time).
+    pub first_sample: u32,
     pub center_sampling: bool,
     pub seed: [u32; 2],
     pub bins: u32,
@@ -173,6 +178,7 @@ impl TransportSetup {
         Self {
             camera: CameraBasis::new(&scene.camera, &scene.geometry.frame),
             spp: scene.camera.spp,
+            first_sample: 0,
             center_sampling: scene.camera.sampling == PixelSampling::Center,
             seed: random::seed_words(scene.seed),
             bins: scene.film.temporal_bins,

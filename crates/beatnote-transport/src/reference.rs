@@ -181,7 +181,7 @@ pub fn trace(bvh: &SceneBvh, setup: &TransportSetup, first_pixel: u32, count: u3
             bin_width_m: setup.bin_width_m,
         };
         init_pixel(bvh, setup, pixel, &mut px);
-        for s in 0..setup.spp {
+        for s in setup.first_sample..setup.first_sample + setup.spp {
             trace_sample(bvh, setup, pixel, s, &mut px);
         }
         px.flush();

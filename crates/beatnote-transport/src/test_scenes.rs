@@ -169,6 +169,7 @@ pub fn base_scene(width: u32, height: u32, spp: u32) -> Scene {
             directory: PathBuf::from("out"),
             name: "scene".into(),
         },
+        motion: None,
     }
 }
 
