@@ -1,6 +1,7 @@
 //! `beatnote bench SCENE`: what accuracy costs in time. Sweeps one setting at a time
 //! from the scene's own values (spp, bounces, bins, bin width, harmonics, frames,
-//! resolution, noise), renders in memory, and measures the time of every stage and the
+//! resolution, noise; for a scene in motion, pieces per exposure and the scene held
+//! still), renders in memory, and measures the time of every stage and the
 //! depth error against the noise-free first-hit depth. Writes CSV and a Markdown table
 //! with the Pareto front (no other run is both faster and more accurate) marked, and a
 //! plot of error against time ([`crate::bench_plot`]).
@@ -174,6 +175,21 @@ fn variants(base: &Scene, quick: bool) -> Vec<(&'static str, String, Scene)> {
         ..Default::default()
     });
     v.push(("noise", "shot + 3 e⁻ read".to_string(), s));
+    // A scene in motion: what the motion costs (the scene held still at t = 0), and what
+    // more pieces per exposure buy (motion.rs).
+    if let Some(motion) = &base.motion {
+        let mut s = base.clone();
+        s.motion = None;
+        v.push(("motion", "held still at t = 0".to_string(), s));
+        for n in [1u32, 2, 4, 8] {
+            let mut s = base.clone();
+            s.motion = Some(beatnote_scene::Motion {
+                substeps: Some(n),
+                ..motion.clone()
+            });
+            v.push(("motion_substeps", n.to_string(), s));
+        }
+    }
     v.retain(|(_, _, s)| s.sensor.validate().is_ok());
     v
 }

@@ -8,6 +8,7 @@ pub mod compare;
 pub mod experiments;
 pub mod faults;
 pub mod init;
+pub mod motion;
 pub mod pipeline;
 pub mod plot;
 pub mod shard;

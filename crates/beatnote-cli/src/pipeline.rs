@@ -86,11 +86,20 @@ pub fn render_in_memory(
     scene: &Scene,
     options: &RenderOptions,
 ) -> Result<InMemoryRender> {
+    let sensor = sensor_model(scene)?;
+    if scene.motion.is_some() {
+        let m = crate::motion::render(ctx, scene, &sensor, options, &mut |_| {})?;
+        let valid = validity(&m.result.pixels, scene.sensor.amplitude_floor);
+        return Ok(InMemoryRender {
+            result: m.result,
+            valid,
+            bvh_seconds: m.bvh_seconds,
+        });
+    }
     let t = Instant::now();
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
         .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
     let bvh_seconds = t.elapsed().as_secs_f64();
-    let sensor = sensor_model(scene)?;
     let result = beatnote_gpu::render(
         ctx,
         &TransportSetup::new(scene),
@@ -276,11 +285,17 @@ pub fn render_scene(
         request.save_frames,
         request.max_memory_mb,
     )?;
+    // A scene in motion builds a BVH per instant it is traced at (motion.rs).
     let t = Instant::now();
-    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
-    let bvh_seconds = t.elapsed().as_secs_f64();
-    let duplicates_removed = bvh.duplicates_removed;
+    let bvh = match scene.motion {
+        None => Some(
+            SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?,
+        ),
+        Some(_) => None,
+    };
+    let mut bvh_seconds = t.elapsed().as_secs_f64();
+    let duplicates_removed = bvh.as_ref().map_or(0, |b| b.duplicates_removed);
     let setup = TransportSetup::new(&scene);
     let sensor = sensor_model(&scene)?;
     let total = scene.camera.width_px * scene.camera.height_px;
@@ -314,9 +329,18 @@ pub fn render_scene(
     // Device loss and uncaptured device errors become this render's error (faults.rs).
     let faults = crate::faults::FaultWatch::install(ctx);
     faults.preflight(ctx)?;
-    let result = faults
-        .run(|| beatnote_gpu::render(ctx, &setup, &bvh, &sensor, &options, progress))
-        .with_context(|| format!("rendering {}", scene_path.display()))?;
+    let result = match &bvh {
+        Some(bvh) => faults
+            .run(|| beatnote_gpu::render(ctx, &setup, bvh, &sensor, &options, progress))
+            .with_context(|| format!("rendering {}", scene_path.display()))?,
+        None => {
+            let m = faults
+                .run(|| crate::motion::render(ctx, &scene, &sensor, &options, progress))
+                .with_context(|| format!("rendering {}", scene_path.display()))?;
+            bvh_seconds += m.bvh_seconds;
+            m.result
+        }
+    };
     if let Some(files) = transient_files {
         files.finish()?;
     }
@@ -484,6 +508,13 @@ impl RenderReport {
                 "  the tracer summed the phasors of {n} lines at every path (no histogram, no bin-by-bin modulation)\n"
             ),
         };
+        let s = &self.result.stats;
+        if s.motion_traces > 0 {
+            t += &format!(
+                "  the scene moves: {} traces, each of the scene at its own instant ({} piece(s) of every exposure, one more at the middle of the capture for the truth); their frames summed, then decoded once\n",
+                s.motion_traces, s.motion_pieces
+            );
+        }
         t
     }
 

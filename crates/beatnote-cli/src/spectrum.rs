@@ -130,18 +130,29 @@ fn describe_ladder(
             format!("\"{}\"", step.label)
         }
     };
-    if !sensor.capture.is_empty() {
+    // What a scene in motion sees: the measurements in time order (docs/motion.md).
+    if !sensor.capture.is_empty() || measurements.len() > 1 {
         let mut order: Vec<&Measurement> = measurements.iter().collect();
         order.sort_by(|a, b| a.frames[0].start_s.total_cmp(&b.frames[0].start_s));
-        let _ = writeln!(out, "captures, one after the other:");
+        let what = if sensor.capture.is_empty() {
+            "frequencies"
+        } else {
+            "captures"
+        };
+        let _ = writeln!(out, "{what}, one after the other:");
         for m in order {
             let last = &m.frames[m.frames.len() - 1];
+            let period = match (m.frame_rate_hz, m.frames.len()) {
+                (Some(r), _) => 1.0 / r,
+                (None, n) if n > 1 => m.frames[1].start_s - m.frames[0].start_s,
+                (None, _) => last.exposure_s,
+            };
             let _ = writeln!(
                 out,
                 "    {:>22} from {:.4} s to {:.4} s ({} frames)",
                 hz(m.target_emit_hz),
                 m.frames[0].start_s,
-                last.start_s + m.frame_rate_hz.map_or(last.exposure_s, |r| 1.0 / r),
+                last.start_s + period,
                 m.frames.len()
             );
         }

@@ -23,6 +23,8 @@ pub struct Scene {
     pub film: Film,
     pub sensor: SensorConfig,
     pub output: OutputPaths,
+    /// What moves, and how (SPEC §13); None: a static scene, rendered from one instant.
+    pub motion: Option<crate::motion::Motion>,
 }
 
 impl Scene {
@@ -65,6 +67,16 @@ impl Scene {
             geometry.push_world(tri.map(moved), material);
         }
         scene.geometry = geometry;
+        if let Some(motion) = &mut scene.motion {
+            for t in motion
+                .meshes
+                .iter_mut()
+                .flatten()
+                .chain(motion.camera.as_mut())
+            {
+                *t = t.rigidly_moved(rotation, translation_m);
+            }
+        }
         scene
     }
 }

@@ -1,0 +1,330 @@
+//! Rendering a scene in motion (SPEC §13): every frame sees the scene over its own
+//! exposure.
+//!
+//! Each exposure is cut into `substeps` equal pieces. Piece j of frame k is traced with
+//! the scene placed where it is at the piece's middle ([`Scene::at_time`]) and with its
+//! own run of each pixel's samples (samples are stratified over the pieces, so every
+//! frame still sees all `spp` sub-pixel positions), and is modulated with that frame's
+//! frame-table row integrated over the piece alone
+//! ([`Measurement::exposed_window`]). The frames of all pieces are summed in f64 and
+//! decoded once, with the camera where it is at the middle of the whole schedule.
+//!
+//! Accuracy: for a path that changes linearly within a piece the phase of every piece is
+//! exact (the piece's midpoint), and its amplitude is off by a factor common to all
+//! pieces, sinc((Δ − δ)h/2) / sinc(Δh/2) with δ the Doppler shift and h the piece's
+//! length, so the decoded phase is unbiased. The automatic piece count keeps every
+//! path's phase change within a piece under [`MAX_PHASE_STEP_RAD`] at the sensor's
+//! highest line and every surface's movement under half a pixel, which bounds the
+//! rest (curved paths, blur quantised to the pieces).
+//!
+//! Cost: pieces × frames traces, each of `spp / pieces` samples (at least 1): about
+//! `frames` times a static render's transport, plus a BVH build per piece.
+
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use beatnote_bvh::SceneBvh;
+use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, RenderStats};
+use beatnote_scene::Scene;
+use beatnote_sensor::frames::{Measurement, SensorModel};
+use beatnote_sensor::phase::C_M_PER_S;
+use beatnote_transport::{PixelHeader, TransportSetup};
+
+/// Largest phase change of any path within one piece of an exposure, radians, at the
+/// sensor's highest line (the automatic piece count keeps under it).
+pub const MAX_PHASE_STEP_RAD: f64 = 0.1;
+/// Largest movement of a surface within one piece, in pixels where it is seen.
+pub const MAX_PIXEL_STEP: f64 = 0.5;
+/// The automatic piece count stops here (set `[motion] substeps` for more).
+pub const MAX_AUTO_SUBSTEPS: u32 = 64;
+
+/// One trace of a scene in motion: piece [`start_s`, `start_s` + `exposure_s`] of frame
+/// `frame` of capture `capture`, traced with samples `first_sample ..` `+ samples`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionStep {
+    pub capture: usize,
+    pub frame: usize,
+    pub start_s: f64,
+    pub exposure_s: f64,
+    pub first_sample: u32,
+    pub samples: u32,
+}
+
+impl MotionStep {
+    /// The instant the scene is placed at: the piece's middle.
+    pub fn time_s(&self) -> f64 {
+        self.start_s + self.exposure_s / 2.0
+    }
+}
+
+/// Pieces per exposure: `[motion] substeps`, else the fewest that keep every path's
+/// phase step under [`MAX_PHASE_STEP_RAD`] and every surface's step under
+/// [`MAX_PIXEL_STEP`] pixels (at most [`MAX_AUTO_SUBSTEPS`]).
+pub fn substeps(scene: &Scene, measurements: &[Measurement]) -> u32 {
+    let Some(motion) = &scene.motion else {
+        return 1;
+    };
+    if let Some(n) = motion.substeps {
+        return n;
+    }
+    let exposure_s = measurements
+        .iter()
+        .flat_map(|m| &m.frames)
+        .map(|f| f.exposure_s)
+        .fold(0.0, f64::max);
+    let highest_hz = measurements
+        .iter()
+        .map(|m| m.frame_table().line_hz.iter().copied().fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    let cam = scene.camera.position_m;
+    // Every world vertex with the entry (material) it belongs to.
+    let vertices: Vec<_> = scene
+        .geometry
+        .world_triangles()
+        .zip(&scene.geometry.material_index)
+        .flat_map(|(t, &m)| t.map(|p| (m, p)))
+        .collect();
+    // Pixel pitch at unit distance.
+    let pitch_per_m =
+        2.0 * (scene.camera.fov_deg.to_radians() / 2.0).tan() / scene.camera.width_px as f64;
+    let mut speed_m_s = 0.0f64;
+    let mut pixel_rate_per_s = 0.0f64;
+    let mut consider = |speed: f64, nearest_m: f64| {
+        speed_m_s = speed_m_s.max(speed);
+        pixel_rate_per_s = pixel_rate_per_s.max(speed / (pitch_per_m * nearest_m.max(1e-6)));
+    };
+    for (i, trajectory) in motion.meshes.iter().enumerate() {
+        let Some(t) = trajectory else { continue };
+        let mine = vertices.iter().filter(|(m, _)| *m as usize == i);
+        let reach = mine
+            .clone()
+            .map(|(_, p)| (*p - t.pivot_m).length())
+            .fold(0.0, f64::max);
+        let nearest = mine
+            .map(|(_, p)| (*p - cam).length())
+            .fold(f64::INFINITY, f64::min);
+        consider(t.max_speed_m_s(reach), nearest);
+    }
+    if let Some(t) = &motion.camera {
+        let (reach, nearest) = vertices
+            .iter()
+            .fold((0.0f64, f64::INFINITY), |(r, n), (_, p)| {
+                let d = (*p - cam).length();
+                (r.max(d), n.min(d))
+            });
+        consider(t.max_speed_m_s(reach), nearest);
+    }
+    // A path has two legs (out and back), each changing at most at `speed`.
+    let phase_step =
+        2.0 * std::f64::consts::PI * highest_hz * 2.0 * speed_m_s * exposure_s / C_M_PER_S;
+    let pixel_step = pixel_rate_per_s * exposure_s;
+    let need = (phase_step / MAX_PHASE_STEP_RAD).max(pixel_step / MAX_PIXEL_STEP);
+    (need.ceil() as u32).clamp(1, MAX_AUTO_SUBSTEPS)
+}
+
+/// Every trace of the render, in time order within each capture: `substeps` pieces of
+/// every frame. With `spp` ≥ `substeps` the pieces share the pixel's samples out in
+/// runs; with fewer samples than pieces every piece traces all of them.
+pub fn plan(measurements: &[Measurement], substeps: u32, spp: u32) -> Vec<MotionStep> {
+    let n = substeps.max(1);
+    let mut steps = Vec::new();
+    for (capture, m) in measurements.iter().enumerate() {
+        for (frame, f) in m.frames.iter().enumerate() {
+            let piece_s = f.exposure_s / n as f64;
+            for j in 0..n {
+                let (first_sample, samples) = if spp >= n {
+                    let a = (j as u64 * spp as u64 / n as u64) as u32;
+                    let b = ((j as u64 + 1) * spp as u64 / n as u64) as u32;
+                    (a, b - a)
+                } else {
+                    (0, spp)
+                };
+                steps.push(MotionStep {
+                    capture,
+                    frame,
+                    start_s: f.start_s + j as f64 * piece_s,
+                    exposure_s: piece_s,
+                    first_sample,
+                    samples,
+                });
+            }
+        }
+    }
+    steps
+}
+
+/// The sensor as one piece records it: that piece of its frame's row, every other
+/// frame of every capture silent, no noise (noise is drawn once, on the summed frames).
+pub fn step_model(full: &SensorModel, recorded: &[Measurement], step: &MotionStep) -> SensorModel {
+    let tables = full
+        .tables
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            if i == step.capture {
+                let piece = recorded[i].exposed_window(step.frame, step.start_s, step.exposure_s);
+                t.with_actual_frames(&piece.frame_table())
+            } else {
+                t.silenced()
+            }
+        })
+        .collect();
+    SensorModel {
+        tables,
+        unwrap: full.unwrap,
+        noise: None,
+        steps: full.steps.clone(),
+    }
+}
+
+/// The middle of the whole schedule: where the decode places the camera and the truth.
+pub fn mid_time_s(measurements: &[Measurement]) -> f64 {
+    let frames = measurements.iter().flat_map(|m| &m.frames);
+    let first = frames
+        .clone()
+        .map(|f| f.start_s)
+        .fold(f64::INFINITY, f64::min);
+    let last = frames
+        .map(|f| f.start_s + f.exposure_s)
+        .fold(f64::NEG_INFINITY, f64::max);
+    (first + last) / 2.0
+}
+
+/// What a render in motion returns besides the image: BVH build time, summed.
+pub struct MotionRender {
+    pub result: RenderResult,
+    pub bvh_seconds: f64,
+}
+
+/// Renders a scene in motion (see the module's text); `options` as for a static render,
+/// except that no transient can be kept (it would differ from piece to piece).
+pub fn render(
+    ctx: &GpuContext,
+    scene: &Scene,
+    sensor: &SensorModel,
+    options: &RenderOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<MotionRender> {
+    let start = Instant::now();
+    if options.keep_transient || options.transient_sink.is_some() {
+        bail!(
+            "{}: the scene moves, so each frame sees other path lengths; a transient \
+             (--save-transient) is only written for a static scene",
+            scene.output.name
+        );
+    }
+    let recorded = scene
+        .sensor
+        .recorded_measurements(0)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let pieces = substeps(scene, &recorded);
+    let steps = plan(&recorded, pieces, scene.camera.spp);
+    let per_pixel = sensor.frames_per_pixel();
+    let mut stats = RenderStats::default();
+    let mut bvh_seconds = 0.0;
+    let mut sum: Vec<f64> = Vec::new();
+    let mut lit = Vec::new();
+    let mut overflow = Vec::new();
+    let step_options = RenderOptions {
+        keep_frames: true,
+        keep_headers: true,
+        keep_transient: false,
+        transient_sink: None,
+        ..options.clone()
+    };
+    let trace = |at: &Scene,
+                 setup: &TransportSetup,
+                 model: &SensorModel,
+                 bvh_seconds: &mut f64,
+                 progress: &mut dyn FnMut(f64)| {
+        let t = Instant::now();
+        let bvh = SceneBvh::build(&at.geometry.triangles, &at.geometry.material_index)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
+        *bvh_seconds += t.elapsed().as_secs_f64();
+        beatnote_gpu::render(ctx, setup, &bvh, model, &step_options, progress)
+            .with_context(|| format!("rendering {}", scene.output.name))
+    };
+    for (i, step) in steps.iter().enumerate() {
+        let at = scene.at_time(step.time_s());
+        let mut setup = TransportSetup::new(&at);
+        setup.first_sample = step.first_sample;
+        setup.spp = step.samples;
+        let model = step_model(sensor, &recorded, step);
+        let r = trace(&at, &setup, &model, &mut bvh_seconds, &mut |f| {
+            progress((i as f64 + f) / (steps.len() as f64 + 1.0))
+        })?;
+        let frames = r.frames.as_ref().expect("kept");
+        let headers = r.headers.as_ref().expect("kept");
+        if sum.is_empty() {
+            sum = vec![0.0; frames.len()];
+            lit = vec![0u32; headers.len()];
+            overflow = vec![0u32; headers.len()];
+        }
+        // Only this piece's frame is non-zero; adding every frame keeps this simple.
+        for (s, &f) in sum.iter_mut().zip(frames) {
+            *s += f as f64;
+        }
+        for (j, h) in headers.iter().enumerate() {
+            lit[j] = lit[j].saturating_add(h.lit_samples);
+            overflow[j] = overflow[j].saturating_add(h.overflow_samples);
+        }
+        stats.absorb(&r.stats);
+    }
+    // The truth and the decode's camera: the scene at the middle of the schedule (one
+    // sample: the truth is the pixel-centre ray's first hit).
+    let mid = scene.at_time(mid_time_s(&recorded));
+    let mut mid_setup = TransportSetup::new(&mid);
+    mid_setup.spp = 1;
+    let truth = trace(
+        &mid,
+        &mid_setup,
+        &step_model(sensor, &recorded, &steps[0]),
+        &mut bvh_seconds,
+        &mut |f| progress((steps.len() as f64 + f) / (steps.len() as f64 + 1.0)),
+    )?;
+    stats.absorb(&truth.stats);
+    let headers: Vec<PixelHeader> = truth
+        .headers
+        .expect("kept")
+        .iter()
+        .zip(lit.iter().zip(&overflow))
+        .map(|(h, (&lit_samples, &overflow_samples))| PixelHeader {
+            lit_samples,
+            overflow_samples,
+            ..*h
+        })
+        .collect();
+    let frames: Vec<f32> = sum.iter().map(|&f| f as f32).collect();
+    let first_pixel = options.pixel_range.as_ref().map_or(0, |r| r.start);
+    let t = Instant::now();
+    let (pixels, frames) = beatnote_gpu::decode_frames(
+        ctx,
+        &TransportSetup::new(&mid),
+        sensor,
+        &headers,
+        first_pixel,
+        &frames,
+    )
+    .with_context(|| format!("decoding {}", scene.output.name))?;
+    stats.add("decode", t.elapsed().as_secs_f64(), 1);
+    debug_assert_eq!(frames.len(), pixels.len() * per_pixel);
+    stats.motion_traces = steps.len() as u32 + 1;
+    stats.motion_pieces = pieces;
+    stats.overflow_samples = pixels.iter().map(|p| p.overflow_samples as u64).sum();
+    stats.seconds = start.elapsed().as_secs_f64();
+    progress(1.0);
+    Ok(MotionRender {
+        result: RenderResult {
+            width: scene.camera.width_px,
+            height: scene.camera.height_px,
+            pixels,
+            transient: None,
+            steady: None,
+            frames: options.keep_frames.then_some(frames),
+            headers: None,
+            frames_per_pixel: per_pixel,
+            stats,
+        },
+        bvh_seconds,
+    })
+}
