@@ -16,6 +16,8 @@ use glam::DVec3;
 pub struct Rendered {
     pub image: ExrImage,
     pub seconds: f64,
+    /// Traces of a scene in motion (0: static).
+    pub traces: u32,
 }
 
 impl Rendered {
@@ -45,6 +47,7 @@ pub fn render(ctx: &GpuContext, scene: &Scene) -> Result<Rendered> {
     Ok(Rendered {
         image: depth_image(scene, &r.result, &r.valid),
         seconds: start.elapsed().as_secs_f64(),
+        traces: r.result.stats.motion_traces,
     })
 }
 

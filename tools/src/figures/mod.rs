@@ -14,6 +14,7 @@
 pub mod bandlimit;
 pub mod experiments;
 pub mod measure;
+pub mod motion;
 pub mod paper;
 /// The drawing helpers, shared with `beatnote bench` (its error-against-time plot).
 pub use beatnote_cli::plot;
@@ -169,6 +170,8 @@ pub struct FigureReport {
     pub cyclic: Vec<paper::CyclicError>,
     /// The global frequency bandlimit of the corner and the Cornell box.
     pub bandlimits: Vec<bandlimit::Bandlimit>,
+    /// The key in motion, every camera × motion.
+    pub motion: Vec<motion::MotionShot>,
     /// (scene, width, height, seconds) per render.
     pub renders: Vec<(String, u32, u32, f64)>,
     /// The text of `measurements.md`.
@@ -196,6 +199,7 @@ pub fn make_figures(
         slopes: Vec::new(),
         cyclic: Vec::new(),
         bandlimits: Vec::new(),
+        motion: Vec::new(),
         renders: Vec::new(),
         measurements: String::new(),
         seconds: 0.0,
@@ -255,6 +259,20 @@ pub fn make_figures(
     report
         .files
         .extend(bandlimit::bandlimit_figure(&opts.out, &report.bandlimits)?);
+    let (moving, path) = motion::motion_figure(ctx, opts)?;
+    for m in &moving {
+        log(&format!(
+            "key {} {}: {} traces in {:.2} s, rms {} , {:.2} % flying",
+            m.camera,
+            m.motion,
+            m.traces,
+            m.seconds,
+            fmt_len(m.error.rms_m),
+            100.0 * m.flying_fraction
+        ));
+    }
+    report.motion = moving;
+    report.files.push(path);
 
     report.measurements = measurements_text(&report, opts.quick);
     let md = opts.out.join("measurements.md");
@@ -328,6 +346,18 @@ fn depth_raster(r: &Rendered, range: (f64, f64)) -> Raster {
         range.0,
         range.1,
         ColourMap::Turbo,
+    )
+}
+
+/// Z − Z_true over the valid pixels, on the diverging map over ±`e_range` metres.
+fn error_raster(r: &Rendered, e_range: f64) -> Raster {
+    Raster::map(
+        r.width(),
+        r.height(),
+        &error_values(r),
+        -e_range,
+        e_range,
+        ColourMap::Diverging,
     )
 }
 
@@ -703,15 +733,7 @@ fn fig7(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
             String::new()
         };
         error_tiles.push(Tile {
-            image: Raster::map(
-                r.width(),
-                r.height(),
-                &error_values(r),
-                -e_range,
-                e_range,
-                ColourMap::Diverging,
-            )
-            .scaled(k),
+            image: error_raster(r, e_range).scaled(k),
             title: format!(
                 "σ(Z − Z_true) = {}\n{}",
                 fmt_len(shot.error.robust_sigma_m),
@@ -933,6 +955,26 @@ fn measurements_text(r: &FigureReport, quick: bool) -> String {
          somewhere between 600 MHz and 6 GHz; the frequencies above are where these two scenes \
          cross 1 % of their 30 MHz bias and their shot-noise σ."
     );
+    let _ = writeln!(
+        s,
+        "\n## The key in motion\n\nFour frames of 25 ms (a 100 ms capture); error against the \
+         key's depth at mid-capture over valid pixels; flying: valid pixels off by more than \
+         5 σ of the still key (docs/motion.md).\n\n\
+         | camera | motion | traces | rms | median | σ (robust) | flying |\n|---|---|---|---|---|---|---|"
+    );
+    for m in &r.motion {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {:.2} % |",
+            m.camera,
+            m.motion,
+            m.traces,
+            fmt_len(m.error.rms_m),
+            fmt_len(m.error.median_m),
+            fmt_len(m.error.robust_sigma_m),
+            100.0 * m.flying_fraction
+        );
+    }
     let _ = writeln!(s, "\n## Renders\n\n| scene file | pixels |\n|---|---|");
     for (scene, w, h, _) in &r.renders {
         let _ = writeln!(s, "| `scenes/{scene}` | {w}×{h} |");
