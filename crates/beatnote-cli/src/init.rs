@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 pub const SCENE_TOML: &str = r#"# A starter scene (written by `beatnote init`): a 20 cm block on a floor, seen from
 # 1.2 m above by a 120 MHz 4-bucket homodyne camera with its light at the camera.
 # Render it with `beatnote render scene.toml`; the depth EXR and a PNG preview go to
-# out/. Every key, its unit and default: the README's "Scene files" section.
+# out/. Every key, its unit and default: docs/scene-format.md in beatnote's repository.
 version = 1
 seed = 1                      # same scene + seed → the same file, whatever the tiling
 
