@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs the README's sharded-render examples through local loops, as the batch engines
+# Runs the sharded-render examples of docs/outputs.md through local loops, as the batch engines
 # would run them, and checks that every merged EXR and PNG is byte-identical to the
 # unsharded render:
 #   - Slurm job array: tools/batch/shards.sbatch once per array task with
@@ -7,7 +7,7 @@
 #   - Kubernetes Indexed Job: the container command of tools/batch/shards-job.yaml once
 #     per pod with JOB_COMPLETION_INDEX=0..7, then that of tools/batch/merge-job.yaml
 #     (SCENE and OUT, which the manifests set for the pods, point at local paths here);
-#   - GNU parallel: the README one-liner (xargs -P with the same {} substitution where
+#   - GNU parallel: the docs' one-liner (xargs -P with the same {} substitution where
 #     parallel is not installed).
 # BEATNOTE=/path/to/beatnote skips the release build. Needs a Vulkan adapter (lavapipe).
 set -euo pipefail

@@ -11,7 +11,7 @@ fn experiments_reproduce_the_trends() {
     let dir = tempfile::tempdir().unwrap();
     let summary = run(dir.path(), 40).unwrap();
     assert!(summary.contains("27.32°"), "{summary}");
-    // The photon level the README quotes (3.0e11 e⁻ per frame).
+    // The photon level docs/paper.md quotes (3.0e11 e⁻ per frame).
     let e = dc_electrons_per_frame(&prototype(10.0, 0.0)).unwrap();
     assert!((e / 3.0e11 - 1.0).abs() < 0.01, "{e:e} e⁻ per frame");
     for f in [

@@ -16,7 +16,7 @@ fn plane_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane")
 }
 
-/// The README's plane, small, with jittered sampling and shot noise so that the random
+/// The default plane scene, small, with jittered sampling and shot noise so that the random
 /// streams (sub-pixel positions and the noise, both keyed by absolute pixel) matter,
 /// and an amplitude floor that invalidates the dim corners: the mask depends on the
 /// whole image's largest amplitude, which no single shard sees.
@@ -258,8 +258,8 @@ fn shard_requests_that_cannot_work_are_refused() {
     assert!(e.contains("--save-frames"), "{e}");
 }
 
-/// The README's Slurm, Kubernetes and GNU parallel examples (tools/batch/), run through
-/// local loops by tools/shard-example.sh with the binary under test.
+/// The Slurm, Kubernetes and GNU parallel examples of docs/outputs.md (tools/batch/),
+/// run through local loops by tools/shard-example.sh with the binary under test.
 #[test]
 fn readme_batch_examples_run_through_local_loops() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");

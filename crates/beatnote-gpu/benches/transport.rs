@@ -21,7 +21,7 @@
 //! After each scaling sweep (triangles 1k → 1M, pixels, spp, bins) the exponent k of the
 //! least-squares power law `time ∝ x^k` ([`beatnote_gpu::scaling::PowerLaw`]) is printed
 //! with its R², for the trace stage and end to end, as a Markdown row; the whole table
-//! is printed again at the end, ready to paste into the README.
+//! is printed again at the end, ready to paste into docs/performance.md.
 //!
 //! Peak memory is the process's peak resident set (VmHWM, reset before each case via
 //! /proc/self/clear_refs): with lavapipe the "device" buffers live in host memory, so it
@@ -239,7 +239,7 @@ const SWEEPS: [Sweep; 4] = [
     },
 ];
 
-/// A count as the README writes it: 1.2k, 10k, 1.0M, 256.
+/// A count as docs/performance.md writes it: 1.2k, 10k, 1.0M, 256.
 fn count(x: f64) -> String {
     let (v, unit) = if x >= 1e6 {
         (x / 1e6, "M")
@@ -283,7 +283,7 @@ fn scaling_header() -> String {
     )
 }
 
-/// The fitted exponents of one sweep as a row of the README's Scaling table.
+/// The fitted exponents of one sweep as a row of the Scaling table in docs/performance.md.
 fn scaling_row(sweep: &Sweep, runs: &[Measured]) -> String {
     let x: Vec<f64> = runs.iter().map(sweep.x).collect();
     let join = |v: &mut dyn Iterator<Item = String>| v.collect::<Vec<_>>().join(" / ");
