@@ -100,9 +100,21 @@ fn code_spans(cell: &str) -> Vec<String> {
         .collect()
 }
 
+/// The cells of a Markdown table row (`\|` is a pipe inside a cell).
 fn cells(line: &str) -> Vec<String> {
     let inner = line.trim().trim_start_matches('|').trim_end_matches('|');
-    inner.split('|').map(|c| c.trim().to_owned()).collect()
+    let mut out = vec![String::new()];
+    let mut chars = inner.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&'|') => {
+                out.last_mut().unwrap().push(chars.next().unwrap())
+            }
+            '|' => out.push(String::new()),
+            c => out.last_mut().unwrap().push(c),
+        }
+    }
+    out.iter().map(|c| c.trim().to_owned()).collect()
 }
 
 fn parse_doc(text: &str) -> Doc {
@@ -548,6 +560,7 @@ fn inserting_keys_replaces_the_tables_own_and_appends_missing_tables() {
         with_keys(base, &photon, &["f_number = 2".into()])
             .ends_with("\n[sensor.photon]\nf_number = 2\n")
     );
+    assert_eq!(cells("| `k` | `1` | c/\\|f\\| |"), ["`k`", "`1`", "c/|f|"]);
     assert_eq!(
         names_after(
             "x: unknown field `q`, expected one of `a`, `b_m`; did you mean `b`?",
