@@ -476,7 +476,9 @@ fn only_relative_motion_counts_and_keyframes_interpolate_it() {
             },
         ]),
     });
-    let scale = reference.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+    let scale = reference
+        .iter()
+        .fold(0.0f64, |m, &x| m.max((x as f64).abs()));
     for (name, scene) in [("camera backing away", &backing), ("keyframes", &keyed)] {
         let f = frames_of(scene);
         let err = max_diff(&f, &reference);
