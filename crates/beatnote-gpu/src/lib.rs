@@ -6,6 +6,7 @@
 pub mod camera_lists;
 pub mod context;
 pub mod geometry;
+mod kernels;
 pub mod layout;
 pub mod noise;
 pub mod pipeline_cache;
@@ -13,6 +14,8 @@ pub mod render;
 pub mod sampling;
 pub mod scaling;
 pub mod shaders;
+pub mod stats;
+pub mod strategy;
 mod timing;
 pub mod trace;
 pub mod traverse;

@@ -5,10 +5,10 @@
 use beatnote_sensor::frames::SensorModel;
 use beatnote_sensor::noise::NoiseModel;
 
-use crate::layout::NoiseParams;
-use crate::render::{
+use crate::kernels::{
     bind, buffer_bytes, dispatch_timed, pipeline_with_constants, storage, uniform,
 };
+use crate::layout::NoiseParams;
 use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
 

@@ -9,16 +9,17 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_sensor::phase::PhaseKey;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::{PixelHeader, TransportSetup};
-use bytemuck::Pod;
-use wgpu::util::DeviceExt;
 
+use crate::kernels::*;
 use crate::layout::*;
 use crate::noise::NoiseStage;
+pub use crate::stats::{RenderStats, StageStats};
+pub use crate::strategy::Strategy;
 use crate::timing::PassTimer;
+pub use crate::trace::Traversal;
 use crate::trace::{TRACE_BYTES_PER_PIXEL, TraceStage, bin_ranges_of, full_bin_range};
 use crate::{GpuContext, GpuError, shaders};
 
-const WORKGROUP: u32 = 64;
 /// Histogram memory per tile is kept under this (and under the binding limit).
 const TILE_BUDGET_BYTES: u64 = 96 << 20;
 /// Paths per trace dispatch: keeps each submission short (watchdogs, progress).
@@ -122,91 +123,6 @@ fn phasor_lines(
     }
 }
 
-/// How the tracer finds a ray's closest hit and its shadow rays' blockers.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Traversal {
-    /// Path tracing in a scene where it pays ([`crate::geometry::BvhRecords::bake_pays`]:
-    /// small enclosures) tests every triangle, baked into the shader; otherwise the BVH.
-    /// Direct-light renders always use the BVH: their packets of camera rays are coherent.
-    #[default]
-    Auto,
-    /// The BVH, always (tests compare the two: the same bits).
-    Bvh,
-    /// Every triangle baked into the shader, whatever the estimate says (direct light
-    /// too; to measure the choice): an error past [`crate::geometry::BAKE_MAX_TRIANGLES`].
-    Baked,
-    /// Camera rays test their packet's candidate list ([`crate::camera_lists`]) whatever
-    /// the estimate says; `Auto` does so in direct-light pinhole renders on lavapipe when
-    /// the lists are short. An error where they do not apply.
-    CameraLists,
-}
-
-/// How the trace stage is shaped for the adapter it runs on. Both strategies give the
-/// same bits (tests compare them with each other and with the CPU twin on lavapipe).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Strategy {
-    /// `BEATNOTE_STRATEGY` when set (`cpu-adapter` or `gpu`), else by the adapter's type:
-    /// [`Strategy::CpuAdapter`] on a CPU adapter (lavapipe, WARP), [`Strategy::Gpu`] on
-    /// every other.
-    #[default]
-    Auto,
-    /// Shaped for llvmpipe, a GPU emulated on CPU cores with SIMD batches of 8 lanes:
-    /// packets of 8 rays that share every node fetch (subgroups), the BVH2 records in a
-    /// 64 KiB uniform buffer or a texture (storage loads go lane by lane there), small
-    /// path-traced enclosures baked into the shader ([`Traversal`]), lights and
-    /// materials in uniform tables, and loop budgets against llvmpipe's limit of 65535
-    /// loop iterations per dispatch.
-    CpuAdapter,
-    /// Shaped for GPUs: one ray per invocation through a compressed wide BVH
-    /// ([`crate::wide`]) in storage buffers, no subgroup operations (any subgroup size),
-    /// no baked triangles, storage-buffer tables; dispatches of at most
-    /// `PATHS_PER_DISPATCH` camera paths, so that a dispatch's length is bounded (against
-    /// desktop drivers' watchdogs; not yet timed on a discrete GPU). Forced onto
-    /// llvmpipe (tests), it keeps the loop budget the driver needs.
-    Gpu,
-}
-
-impl Strategy {
-    /// `auto`, `cpu-adapter` or `gpu`.
-    pub fn parse(name: &str) -> Result<Self, String> {
-        match name.trim().to_ascii_lowercase().as_str() {
-            "auto" | "" => Ok(Self::Auto),
-            "cpu-adapter" | "cpu" => Ok(Self::CpuAdapter),
-            "gpu" => Ok(Self::Gpu),
-            other => Err(format!(
-                "unknown trace strategy `{other}`; use auto, cpu-adapter or gpu"
-            )),
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Auto => "auto",
-            Self::CpuAdapter => "cpu-adapter",
-            Self::Gpu => "gpu",
-        }
-    }
-
-    /// The strategy a render on `ctx` runs ([`Strategy::Auto`] resolved).
-    pub fn resolve(self, ctx: &GpuContext) -> Result<Self, GpuError> {
-        if self != Self::Auto {
-            return Ok(self);
-        }
-        if let Ok(name) = std::env::var("BEATNOTE_STRATEGY") {
-            let s = Self::parse(&name)
-                .map_err(|e| GpuError::InvalidOptions(format!("BEATNOTE_STRATEGY: {e}")))?;
-            if s != Self::Auto {
-                return Ok(s);
-            }
-        }
-        Ok(if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu {
-            Self::CpuAdapter
-        } else {
-            Self::Gpu
-        })
-    }
-}
-
 /// The sink's function: a tile's [`Transient`] (`first_pixel` = the tile's first
 /// pixel) and its per-pixel steady values; an error message stops the render.
 pub type TransientSinkFn = dyn FnMut(&Transient, &[f32]) -> Result<(), String> + Send;
@@ -225,119 +141,6 @@ impl std::fmt::Debug for TransientSink {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("TransientSink")
     }
-}
-
-/// What one pipeline stage cost over the whole render. A stage that did not run has
-/// no entry.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StageStats {
-    pub name: &'static str,
-    /// Host wall time, submission to completion.
-    pub seconds: f64,
-    /// Compute passes dispatched (0 for the stages that only copy: upload, readback).
-    pub dispatches: u32,
-    /// Device time of the stage's compute passes, from GPU timestamp queries; None
-    /// where the adapter has no timestamps, or the stage runs no compute pass.
-    pub gpu_seconds: Option<f64>,
-    /// Bytes of the device buffers allocated for this stage (its inputs that another
-    /// stage produced are billed to that stage: the histograms to trace, the frames to
-    /// modulate).
-    pub device_bytes: u64,
-}
-
-#[derive(Debug, Clone, Default)]
-pub struct RenderStats {
-    pub stages: Vec<StageStats>,
-    pub tiles: u32,
-    pub tile_pixels: u32,
-    /// Camera paths traced (pixels × spp).
-    pub paths: u64,
-    /// Rays traced (counted on the device: camera, continuation and shadow rays).
-    pub rays: u64,
-    /// Same as `rays` (kept for callers of the direct-light tracer, which estimated it).
-    pub rays_upper_bound: u64,
-    /// Bytes of every device buffer the trace stage allocated (scene, tile histograms,
-    /// headers, accumulator states).
-    pub trace_device_bytes: u64,
-    /// Bytes of histogram storage on the device.
-    pub histogram_bytes: u64,
-    /// Triangles baked into the trace shader ([`Traversal::Auto`]); 0: the BVH.
-    pub baked_triangles: u32,
-    /// Camera rays tested candidate lists ([`Traversal::CameraLists`]): their mean
-    /// candidates per packet of 8 pixels; None: the BVH (or baked triangles).
-    pub camera_lists: Option<f64>,
-    /// Lines whose phasors the tracer summed itself (0: it wrote histograms).
-    pub phasor_lines: u32,
-    /// The strategy the trace stage ran ([`Strategy::Auto`] resolved).
-    pub strategy: Strategy,
-    /// Sample–light pairs that fell past the last bin.
-    pub overflow_samples: u64,
-    /// Traces a scene in motion took, each of the scene at one instant (0: static).
-    pub motion_traces: u32,
-    /// Pieces each exposure of a scene in motion was cut into.
-    pub motion_pieces: u32,
-    pub seconds: f64,
-}
-
-impl RenderStats {
-    /// Adds `seconds` of host time and `dispatches` compute passes to stage `name`.
-    pub fn add(&mut self, name: &'static str, seconds: f64, dispatches: u32) {
-        match self.stages.iter_mut().find(|s| s.name == name) {
-            Some(s) => {
-                s.seconds += seconds;
-                s.dispatches += dispatches;
-            }
-            None => self.stages.push(StageStats {
-                name,
-                seconds,
-                dispatches,
-                gpu_seconds: None,
-                device_bytes: 0,
-            }),
-        }
-    }
-
-    /// Adds another render's work to this one's (a scene in motion is several traces):
-    /// stage times and passes, rays, paths and overflow; device bytes are the larger.
-    pub fn absorb(&mut self, other: &RenderStats) {
-        for s in &other.stages {
-            self.add(s.name, s.seconds, s.dispatches);
-            let mine = self
-                .stages
-                .iter_mut()
-                .find(|m| m.name == s.name)
-                .expect("added above");
-            mine.device_bytes = mine.device_bytes.max(s.device_bytes);
-            mine.gpu_seconds = match (mine.gpu_seconds, s.gpu_seconds) {
-                (None, None) => None,
-                (a, b) => Some(a.unwrap_or(0.0) + b.unwrap_or(0.0)),
-            };
-        }
-        self.tiles += other.tiles;
-        self.tile_pixels = self.tile_pixels.max(other.tile_pixels);
-        self.paths += other.paths;
-        self.rays += other.rays;
-        self.rays_upper_bound += other.rays_upper_bound;
-        self.trace_device_bytes = self.trace_device_bytes.max(other.trace_device_bytes);
-        self.histogram_bytes = self.histogram_bytes.max(other.histogram_bytes);
-        self.baked_triangles = self.baked_triangles.max(other.baked_triangles);
-        self.camera_lists = self.camera_lists.or(other.camera_lists);
-        self.phasor_lines = self.phasor_lines.max(other.phasor_lines);
-        self.strategy = other.strategy;
-        self.overflow_samples += other.overflow_samples;
-    }
-
-    /// Records the device bytes of stage `name`, if it ran.
-    fn set_device_bytes(&mut self, name: &str, bytes: u64) {
-        if let Some(s) = self.stages.iter_mut().find(|s| s.name == name) {
-            s.device_bytes = bytes;
-        }
-    }
-}
-
-/// Bytes of `buffers`, as allocated.
-pub(crate) fn buffer_bytes(buffers: &[&wgpu::Buffer]) -> u64 {
-    buffers.iter().map(|b| b.size()).sum()
 }
 
 /// What a render returns.
@@ -359,179 +162,9 @@ pub struct RenderResult {
     pub stats: RenderStats,
 }
 
-pub(crate) fn storage<T: Pod>(
-    ctx: &GpuContext,
-    label: &str,
-    data: &[T],
-    min_items: usize,
-) -> wgpu::Buffer {
-    // Zero-sized bindings are invalid: pad empty inputs with zeroed items.
-    let mut bytes = bytemuck::cast_slice::<T, u8>(data).to_vec();
-    let min = min_items.max(1) * std::mem::size_of::<T>();
-    if bytes.len() < min {
-        bytes.resize(min, 0);
-    }
-    ctx.device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: &bytes,
-            usage: wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::COPY_SRC
-                | wgpu::BufferUsages::COPY_DST,
-        })
-}
-
-pub(crate) fn scratch(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
-    ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: bytes.max(16),
-        usage: wgpu::BufferUsages::STORAGE
-            | wgpu::BufferUsages::COPY_SRC
-            | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
-}
-
-pub(crate) fn uniform<T: Pod>(ctx: &GpuContext, label: &str, value: &T) -> wgpu::Buffer {
-    ctx.device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: bytemuck::bytes_of(value),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        })
-}
-
-/// Copies `bytes` of `buffer` (from `offset`) back to the host.
-pub(crate) fn read_back<T: Pod>(
-    ctx: &GpuContext,
-    buffer: &wgpu::Buffer,
-    offset: u64,
-    bytes: u64,
-) -> Result<Vec<T>, GpuError> {
-    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback"),
-        size: bytes.max(4),
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(buffer, offset, &staging, 0, bytes);
-    ctx.queue.submit([enc.finish()]);
-    let slice = staging.slice(..bytes);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    wait(ctx)?;
-    rx.recv()
-        .map_err(|_| GpuError::Readback("map callback never ran".into()))?
-        .map_err(|e| GpuError::Readback(e.to_string()))?;
-    let view = slice
-        .get_mapped_range()
-        .map_err(|e| GpuError::Readback(e.to_string()))?;
-    // cast_slice needs alignment the mapping does not promise: copy bytewise.
-    let data = bytemuck::pod_collect_to_vec::<u8, T>(&view);
-    drop(view);
-    staging.unmap();
-    Ok(data)
-}
-
-pub(crate) fn wait(ctx: &GpuContext) -> Result<(), GpuError> {
-    ctx.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| GpuError::Device(e.to_string()))?;
-    Ok(())
-}
-
 pub(crate) struct Pipelines {
     pub modulate: wgpu::ComputePipeline,
     pub decode: wgpu::ComputePipeline,
-}
-
-pub(crate) fn pipeline(
-    ctx: &GpuContext,
-    stage: &shaders::StageSource,
-) -> Result<wgpu::ComputePipeline, GpuError> {
-    pipeline_with_constants(ctx, stage, &[])
-}
-
-/// A pipeline with its `override` constants set (pipeline specialisation).
-pub(crate) fn pipeline_with_constants(
-    ctx: &GpuContext,
-    stage: &shaders::StageSource,
-    constants: &[(&str, f64)],
-) -> Result<wgpu::ComputePipeline, GpuError> {
-    pipeline_with_baked(ctx, stage, None, shaders::Build::Records, constants)
-}
-
-/// The same, with `baked` triangles (the generated `traverse_baked`,
-/// [`crate::geometry::baked_traversal_wgsl`]) in a stage that traverses; such a stage's
-/// `BAKED` constant says whether they were given. `build`: what else the stage's text
-/// carries (the GPU strategy's wide-BVH traversal, camera lists).
-pub(crate) fn pipeline_with_baked(
-    ctx: &GpuContext,
-    stage: &shaders::StageSource,
-    baked: Option<&str>,
-    build: shaders::Build,
-    constants: &[(&str, f64)],
-) -> Result<wgpu::ComputePipeline, GpuError> {
-    let mut constants = constants.to_vec();
-    if stage.traverses {
-        constants.push(("BAKED", baked.is_some() as u32 as f64));
-    }
-    if stage.uses_lanes {
-        let eight = ctx.lanes == (shaders::Lanes::Subgroup { eight: true });
-        constants.push(("LANES_EIGHT", eight as u32 as f64));
-    }
-    // Built before on this device (same stage, lanes, baked triangles and constants):
-    // the same pipeline. The baked text is hashed whole, the constants printed exactly.
-    let key = {
-        use std::hash::{Hash, Hasher};
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        baked.hash(&mut h);
-        let constants: Vec<String> = constants
-            .iter()
-            .map(|(n, v)| format!("{n}={:016x}", v.to_bits()))
-            .collect();
-        format!(
-            "{}|{:?}|{:016x}|{build:?}|{}",
-            stage.name,
-            ctx.lanes,
-            h.finish(),
-            constants.join(",")
-        )
-    };
-    if let Some(p) = ctx.built.lock().expect("pipeline memo").get(&key) {
-        return Ok(p);
-    }
-    // naga first: its errors point at the shader source; wgpu's only say "invalid".
-    stage
-        .validate_with(ctx.lanes, baked, build)
-        .map_err(GpuError::Shader)?;
-    let module = ctx
-        .device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(stage.name),
-            source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked, build).into()),
-        });
-    let pipeline = ctx
-        .device
-        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(stage.name),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: wgpu::PipelineCompilationOptions {
-                constants: &constants,
-                ..Default::default()
-            },
-            cache: ctx.pipeline_cache.as_ref().map(|store| {
-                store.mark_used();
-                &store.cache
-            }),
-        });
-    (ctx.built.lock().expect("pipeline memo")).insert(key, pipeline.clone());
-    Ok(pipeline)
 }
 
 /// Most lines the modulation stage accumulates in one pass over a histogram. Keep in
@@ -563,57 +196,6 @@ impl Pipelines {
             decode: pipeline(ctx, &shaders::DECODE)?,
         })
     }
-}
-
-pub(crate) fn bind(
-    ctx: &GpuContext,
-    pipeline: &wgpu::ComputePipeline,
-    buffers: &[&wgpu::Buffer],
-) -> wgpu::BindGroup {
-    let entries: Vec<wgpu::BindGroupEntry> = buffers
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
-        .collect();
-    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: None,
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &entries,
-    })
-}
-
-/// Submits one untimed compute pass.
-pub(crate) fn dispatch(
-    ctx: &GpuContext,
-    pipeline: &wgpu::ComputePipeline,
-    group: &wgpu::BindGroup,
-    invocations: u32,
-) {
-    dispatch_timed(ctx, pipeline, group, invocations, None);
-}
-
-/// Submits one compute pass, timed when `timestamp_writes` is given.
-pub(crate) fn dispatch_timed(
-    ctx: &GpuContext,
-    pipeline: &wgpu::ComputePipeline,
-    group: &wgpu::BindGroup,
-    invocations: u32,
-    timestamp_writes: Option<wgpu::ComputePassTimestampWrites<'_>>,
-) {
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: None,
-            timestamp_writes,
-        });
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, group, &[]);
-        pass.dispatch_workgroups(invocations.div_ceil(WORKGROUP), 1, 1);
-    }
-    ctx.queue.submit([enc.finish()]);
 }
 
 /// The modulation tables of every measurement together: the lines one after another,

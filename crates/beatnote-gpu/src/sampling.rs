@@ -4,8 +4,8 @@
 use beatnote_transport::SurfaceMaterial;
 use glam::Vec3;
 
+use crate::kernels::{bind, dispatch, pipeline, read_back, scratch, uniform, wait};
 use crate::layout::SampleParams;
-use crate::render::{bind, dispatch, pipeline, read_back, scratch, uniform, wait};
 use crate::{GpuContext, GpuError, shaders};
 
 /// `count` samples of `material` for local `wo` (z along the normal), invocation i using

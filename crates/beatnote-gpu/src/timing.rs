@@ -4,7 +4,8 @@
 //! once at the end of the render, never per dispatch, so the trace stage's many short
 //! dispatches pay nothing but the two timestamp writes.
 
-use crate::render::{RenderStats, read_back};
+use crate::kernels::read_back;
+use crate::stats::RenderStats;
 use crate::{GpuContext, GpuError};
 
 /// Begin/end pairs the query set holds (wgpu allows at most 4096 queries per set).

@@ -14,16 +14,33 @@ use crate::geometry::{
     BAKE_MAX_TRIANGLES, Binding, BvhRecords, GeometryRecords, RecordLayout, baked_traversal_wgsl,
     bind_numbered, bvh_records, record_constants,
 };
+use crate::kernels::{buffer_bytes, pipeline_with_baked, read_back, scratch, storage, uniform};
 use crate::layout::TraceParams;
-use crate::render::uniform;
-use crate::render::{
-    RenderStats, Strategy, Traversal, buffer_bytes, pipeline_with_baked, read_back, scratch,
-    storage,
-};
 use crate::shaders::{Build, Lanes};
+use crate::stats::RenderStats;
+use crate::strategy::Strategy;
 use crate::timing::PassTimer;
 use crate::wide::{WideGeometry, scene_node_count};
 use crate::{GpuContext, GpuError, shaders};
+
+/// How the tracer finds a ray's closest hit and its shadow rays' blockers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Traversal {
+    /// Path tracing in a scene where it pays ([`crate::geometry::BvhRecords::bake_pays`]:
+    /// small enclosures) tests every triangle, baked into the shader; otherwise the BVH.
+    /// Direct-light renders always use the BVH: their packets of camera rays are coherent.
+    #[default]
+    Auto,
+    /// The BVH, always (tests compare the two: the same bits).
+    Bvh,
+    /// Every triangle baked into the shader, whatever the estimate says (direct light
+    /// too; to measure the choice): an error past [`crate::geometry::BAKE_MAX_TRIANGLES`].
+    Baked,
+    /// Camera rays test their packet's candidate list ([`crate::camera_lists`]) whatever
+    /// the estimate says; `Auto` does so in direct-light pinhole renders on lavapipe when
+    /// the lists are short. An error where they do not apply.
+    CameraLists,
+}
 
 /// Keep in sync with `@workgroup_size` of `main` in shaders/shared/lanes*.wgsl.
 pub const TRACE_WORKGROUP: u32 = 64;

@@ -8,7 +8,7 @@ use crate::geometry::{
     Binding, BvhRecords, GeometryRecords, baked_traversal_wgsl, bind_mixed, bvh_records,
     bvh_records_with,
 };
-use crate::render::{dispatch, pipeline_with_baked, read_back, wait};
+use crate::kernels::{dispatch, pipeline_with_baked, read_back, wait};
 use crate::shaders::Lanes;
 use crate::wide::{WideGeometry, scene_node_count};
 use crate::{GpuContext, GpuError, shaders};

@@ -148,8 +148,8 @@ impl WideGeometry {
                 ctx.max_binding_bytes() >> 20
             )));
         }
-        let nodes = crate::render::storage(ctx, "wide_nodes", &wide.nodes, 1);
-        let triangles = crate::render::storage(ctx, "wide_triangles", &wide.triangles, 1);
+        let nodes = crate::kernels::storage(ctx, "wide_nodes", &wide.nodes, 1);
+        let triangles = crate::kernels::storage(ctx, "wide_triangles", &wide.triangles, 1);
         Ok(Some(Self {
             bytes: nodes.size() + triangles.size(),
             nodes,

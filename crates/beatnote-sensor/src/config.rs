@@ -8,8 +8,12 @@ use std::f64::consts::PI;
 
 use serde::Deserialize;
 
+pub use crate::decode::Unwrap;
 use crate::element::{Element, LINE_MERGE_HZ, Shape};
+pub use crate::error::SensorConfigError;
+use crate::error::err;
 use crate::frames::{FrameSpec, Measurement};
+pub use crate::perturb::{DriftConfig, VibrationConfig};
 
 /// Kind of ToF sensor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -42,24 +46,6 @@ pub enum Preset {
     /// Kinect-v2-like: square waves at 120, 80 and 16 MHz, three phase steps each
     /// (0/120/240°), unwrapped coarse-to-fine from 16 MHz (unambiguous to 9.37 m).
     KinectV2,
-}
-
-/// How several measurements are combined into one path length.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Unwrap {
-    /// The lowest frequency fixes the window; each higher one refines
-    /// (n_i = round(L̂/λ_i − φ_i/2π)).
-    #[default]
-    CoarseToFine,
-    /// Two frequencies: the difference phase at the synthetic wavelength c/|f₁ − f₂|
-    /// (paper eq. 11) gives the coarse path, the higher frequency refines it.
-    Synthetic,
-    /// One cascade capture with K ≥ 2 elements a side: several of its lines (signed sums
-    /// of the elements' frequencies, `comb_lines`) decoded from the same frames, each by
-    /// its own matched filter, and unwrapped from the longest wavelength to the shortest
-    /// (SPEC §12).
-    BeatComb,
 }
 
 /// Kind of a modulating element of a cascade.
@@ -318,50 +304,6 @@ pub fn comb_line(m: &Measurement, table: &crate::frames::FrameTable, signs: &[i8
     }
 }
 
-/// `[sensor.drift]`: applied independently to every element (emit and demod).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DriftConfig {
-    /// White phase jitter, rad rms per frame.
-    #[serde(default)]
-    pub phase_jitter_rad: f64,
-    /// Frequency random walk: the frequency's variance grows by this much per second, Hz²/s.
-    #[serde(default)]
-    pub frequency_random_walk_hz2_per_s: f64,
-    /// Slow sinusoidal frequency wander: amplitude, Hz ...
-    #[serde(default)]
-    pub frequency_wander_hz: f64,
-    /// ... and its period, s (default 600).
-    #[serde(default = "default_wander_period")]
-    pub frequency_wander_period_s: f64,
-}
-
-fn default_wander_period() -> f64 {
-    600.0
-}
-
-impl Default for DriftConfig {
-    fn default() -> Self {
-        Self {
-            phase_jitter_rad: 0.0,
-            frequency_random_walk_hz2_per_s: 0.0,
-            frequency_wander_hz: 0.0,
-            frequency_wander_period_s: default_wander_period(),
-        }
-    }
-}
-
-/// `[sensor.vibration]`: sinusoidal displacement of the target along the view, given
-/// as an amplitude, an rms velocity, or an ISO 2372 zone ("A" … "D", machine class I).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct VibrationConfig {
-    pub frequency_hz: f64,
-    pub amplitude_m: Option<f64>,
-    pub velocity_rms_m_s: Option<f64>,
-    pub iso2372_zone: Option<String>,
-}
-
 /// `[sensor.photon]`: how much of the pixel's radiance becomes electrons.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -435,22 +377,6 @@ fn default_amplitude_floor() -> f64 {
 }
 fn default_harmonics() -> u32 {
     1
-}
-
-/// A sensor setting that cannot be simulated, with the field that is wrong.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("sensor.{field}: {message}")]
-pub struct SensorConfigError {
-    /// Path below `sensor`, e.g. `frame_rate_hz` or `emit[1].frequency_hz`.
-    pub field: String,
-    pub message: String,
-}
-
-pub(crate) fn err(field: impl Into<String>, message: impl Into<String>) -> SensorConfigError {
-    SensorConfigError {
-        field: field.into(),
-        message: message.into(),
-    }
 }
 
 fn positive(field: impl Into<String>, v: f64, unit: &str) -> Result<f64, SensorConfigError> {

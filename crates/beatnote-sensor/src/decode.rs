@@ -2,11 +2,29 @@
 //! unwrapped path length → radial and planar depth (SPEC §3, §5, §6).
 
 use num_complex::Complex64;
+use serde::Deserialize;
 use std::f64::consts::TAU;
 
-use crate::config::Unwrap;
 use crate::frames::FrameTable;
 use crate::phase::{PATH_QUANTUM_M, cycles_f64};
+
+/// How several measurements are combined into one path length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Unwrap {
+    /// The lowest frequency fixes the window; each higher one refines
+    /// (n_i = round(L̂/λ_i − φ_i/2π)).
+    #[default]
+    CoarseToFine,
+    /// Two frequencies: the difference phase at the synthetic wavelength c/|f₁ − f₂|
+    /// (paper eq. 11) gives the coarse path, the higher frequency refines it.
+    Synthetic,
+    /// One cascade capture with K ≥ 2 elements a side: several of its lines (signed sums
+    /// of the elements' frequencies, `comb_lines`) decoded from the same frames, each by
+    /// its own matched filter, and unwrapped from the longest wavelength to the shortest
+    /// (SPEC §12).
+    BeatComb,
+}
 
 /// One pixel's path-length histogram: bins of (Σ weight, Σ weight·(L − L_b)), the
 /// last entry is the overflow bin (everything at or past L_B, moment relative to L_B).

@@ -6,8 +6,9 @@
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
-use crate::config::{SensorConfigError, err};
+use crate::decode::Unwrap;
 use crate::element::{Element, LINE_MERGE_HZ, Line, chain_lines};
+use crate::error::{SensorConfigError, err};
 use crate::phase::C_M_PER_S;
 
 /// One exposure.
@@ -496,7 +497,7 @@ pub fn erfc(x: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorModel {
     pub tables: Vec<FrameTable>,
-    pub unwrap: crate::config::Unwrap,
+    pub unwrap: Unwrap,
     /// One per table when the scene asks for noise; None: the noise stage is skipped.
     pub noise: Option<Vec<crate::noise::NoiseModel>>,
     /// What the decode unwraps, coarsest first: one step per table, or (beat comb)
@@ -518,7 +519,7 @@ impl SensorModel {
     /// A model decoding each table at its own target, in order.
     pub fn from_tables(
         tables: Vec<FrameTable>,
-        unwrap: crate::config::Unwrap,
+        unwrap: Unwrap,
         noise: Option<Vec<crate::noise::NoiseModel>>,
     ) -> Self {
         let steps = tables
@@ -657,7 +658,7 @@ impl SensorModel {
     }
     /// Synthetic wavelength c/|f₁ − f₀| when unwrapping synthetically.
     pub fn synthetic_wavelength_m(&self) -> Option<f64> {
-        (self.unwrap == crate::config::Unwrap::Synthetic && self.tables.len() == 2)
+        (self.unwrap == Unwrap::Synthetic && self.tables.len() == 2)
             .then(|| C_M_PER_S / (self.tables[1].target_hz() - self.tables[0].target_hz()).abs())
     }
 }

@@ -11,6 +11,7 @@ pub mod bessel;
 pub mod config;
 pub mod decode;
 pub mod element;
+pub mod error;
 pub mod frames;
 pub mod noise;
 pub mod perturb;

@@ -5,10 +5,55 @@
 
 use std::f64::consts::{PI, TAU};
 
-use crate::config::{DriftConfig, VibrationConfig};
+use serde::Deserialize;
+
 use crate::frames::{Measurement, Vibration};
 use crate::noise::gaussian;
 use crate::random::{pcg4d, to_unit};
+
+/// `[sensor.drift]`: applied independently to every element (emit and demod).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriftConfig {
+    /// White phase jitter, rad rms per frame.
+    #[serde(default)]
+    pub phase_jitter_rad: f64,
+    /// Frequency random walk: the frequency's variance grows by this much per second, Hz²/s.
+    #[serde(default)]
+    pub frequency_random_walk_hz2_per_s: f64,
+    /// Slow sinusoidal frequency wander: amplitude, Hz ...
+    #[serde(default)]
+    pub frequency_wander_hz: f64,
+    /// ... and its period, s (default 600).
+    #[serde(default = "default_wander_period")]
+    pub frequency_wander_period_s: f64,
+}
+
+fn default_wander_period() -> f64 {
+    600.0
+}
+
+impl Default for DriftConfig {
+    fn default() -> Self {
+        Self {
+            phase_jitter_rad: 0.0,
+            frequency_random_walk_hz2_per_s: 0.0,
+            frequency_wander_hz: 0.0,
+            frequency_wander_period_s: default_wander_period(),
+        }
+    }
+}
+
+/// `[sensor.vibration]`: sinusoidal displacement of the target along the view, given
+/// as an amplitude, an rms velocity, or an ISO 2372 zone ("A" … "D", machine class I).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VibrationConfig {
+    pub frequency_hz: f64,
+    pub amplitude_m: Option<f64>,
+    pub velocity_rms_m_s: Option<f64>,
+    pub iso2372_zone: Option<String>,
+}
 
 /// ISO 2372 zone boundaries (machine class I): velocity rms, m/s. A zone stands for
 /// its upper bound; D (beyond "maximum tolerable") for twice C's.
