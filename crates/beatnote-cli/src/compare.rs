@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use beatnote_output::{Tolerances, compare_exr_files, write_diff_png};
+use beatnote_output::{Comparison, Tolerances, compare_exr_files, write_diff_png};
 use clap::Args;
 
 /// Arguments of `beatnote compare`.
@@ -49,6 +49,45 @@ impl CompareArgs {
     }
 }
 
+/// A tolerance or colour range must be a finite number ≥ 0; `name` is how the user
+/// gave it (`--max-rmse` here, `max_rmse` in Python).
+pub fn check_limit(name: &str, value: Option<f64>) -> Result<()> {
+    if let Some(v) = value {
+        anyhow::ensure!(v.is_finite() && v >= 0.0, "{name} {v} must be ≥ 0");
+    }
+    Ok(())
+}
+
+/// What a comparison concludes against the tolerances.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// No tolerance was given: a report is not a verdict (a 1 % depth change would have
+    /// "passed").
+    NothingChecked,
+    Pass,
+    /// One message per tolerance exceeded.
+    Fail(Vec<String>),
+}
+
+pub fn verdict(c: &Comparison, tolerances: &Tolerances) -> Verdict {
+    let none_given = [
+        tolerances.max_rmse,
+        tolerances.max_abs,
+        tolerances.max_p99,
+        tolerances.max_mask_mismatch,
+    ]
+    .iter()
+    .all(Option::is_none);
+    let violations = c.violations(tolerances);
+    if none_given {
+        Verdict::NothingChecked
+    } else if violations.is_empty() {
+        Verdict::Pass
+    } else {
+        Verdict::Fail(violations)
+    }
+}
+
 /// Runs the comparison, prints the report; an error (non-zero exit) when a tolerance
 /// is exceeded or the files cannot be compared.
 pub fn run(args: &CompareArgs) -> Result<()> {
@@ -59,9 +98,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         ("--max-mask-mismatch", args.max_mask_mismatch),
         ("--diff-range", args.diff_range),
     ] {
-        if let Some(v) = v {
-            anyhow::ensure!(v.is_finite() && v >= 0.0, "{flag} {v} must be ≥ 0");
-        }
+        check_limit(flag, v)?;
     }
     let c = compare_exr_files(&args.a, &args.b, &args.channel).map_err(anyhow::Error::msg)?;
     println!("A: {}\nB: {}", args.a.display(), args.b.display());
@@ -70,27 +107,18 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         write_diff_png(path, &c, args.diff_range)?;
         println!("wrote {}", path.display());
     }
-    let tolerances = args.tolerances();
-    let violations = c.violations(&tolerances);
-    let none_given = [
-        tolerances.max_rmse,
-        tolerances.max_abs,
-        tolerances.max_p99,
-        tolerances.max_mask_mismatch,
-    ]
-    .iter()
-    .all(Option::is_none);
-    if none_given {
-        // A report is not a verdict: a 1 % depth change would have "passed".
-        println!(
-            "no tolerance given, so nothing was checked: add --max-rmse, --max-abs, --max-p99 \
-             or --max-mask-mismatch to pass or fail"
-        );
-        Ok(())
-    } else if violations.is_empty() {
-        println!("PASS");
-        Ok(())
-    } else {
-        anyhow::bail!("FAIL: {}", violations.join("; "))
+    match verdict(&c, &args.tolerances()) {
+        Verdict::NothingChecked => {
+            println!(
+                "no tolerance given, so nothing was checked: add --max-rmse, --max-abs, --max-p99 \
+                 or --max-mask-mismatch to pass or fail"
+            );
+            Ok(())
+        }
+        Verdict::Pass => {
+            println!("PASS");
+            Ok(())
+        }
+        Verdict::Fail(violations) => anyhow::bail!("FAIL: {}", violations.join("; ")),
     }
 }

@@ -262,11 +262,7 @@ fn run(cli: Cli) -> Result<()> {
                             );
                         }
                     }
-                    None => anyhow::bail!(
-                        "no demod offsets on whole bins of frame_rate_hz / frames resolve this comb \
-                         below half the frame rate: raise frames (finer bins) or frame_rate_hz, or \
-                         list fewer comb_lines"
-                    ),
+                    None => anyhow::bail!("{}", beatnote_cli::spectrum::NO_OFFSETS_FIX),
                 }
                 return Ok(());
             }
@@ -308,6 +304,7 @@ fn run(cli: Cli) -> Result<()> {
                 shard,
                 max_memory_mb,
                 tracer_output: tracer_output.into(),
+                transient_in_memory: false,
             };
             let report = render_scene(&ctx, &scene, &request, &mut |f| {
                 // Ctrl-C stops here, between GPU dispatches (faults.rs).

@@ -1,5 +1,6 @@
 //! Scene file → GPU render → decoded image → files. The CLI's `render` command and the
-//! end-to-end tests both go through [`render_scene`].
+//! end-to-end tests go through [`render_scene`]; the Python module renders its edited
+//! scenes through the same [`render_loaded`] and writes them with [`write_report`].
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -34,6 +35,9 @@ pub struct RenderRequest {
     pub max_memory_mb: Option<u64>,
     /// What the tracer hands the modulation (default: the cost model's choice).
     pub tracer_output: beatnote_gpu::TransportOutput,
+    /// With `save_transient`: keep the histograms in [`RenderReport::transient`] instead
+    /// of streaming them to files (the Python module).
+    pub transient_in_memory: bool,
 }
 
 /// What a render produced, for the summary line and for tests.
@@ -52,6 +56,8 @@ pub struct RenderReport {
     pub duplicates_removed: usize,
     pub write_seconds: f64,
     pub seconds: f64,
+    /// With `save_transient` and `transient_in_memory`: the histograms and origins.
+    pub transient: Option<crate::transient::TransientData>,
 }
 
 /// Validity mask: a decoded, unsaturated return on which every measurement agrees, whose amplitude
@@ -263,6 +269,29 @@ pub fn render_scene(
     if let Some(dir) = &request.out_dir {
         scene.output.directory = dir.clone();
     }
+    let mut report = render_loaded(ctx, scene, request, progress)?;
+    write_report(&mut report, request.shard, &ctx.describe())?;
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Renders a loaded scene (its overrides applied) as `render` does, in memory: the
+/// budget check, BVH, transport setup, sensor model and GPU render under the fault watch.
+/// With `request.save_transient`, the histograms are streamed to their files meanwhile,
+/// or kept in [`RenderReport::transient`] with `request.transient_in_memory`. Nothing
+/// else is written: [`write_report`] writes the rest. `request.spp`, `seed` and
+/// `out_dir` are not read here (apply them to `scene` first).
+pub fn render_loaded(
+    ctx: &GpuContext,
+    scene: Scene,
+    request: &RenderRequest,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RenderReport> {
+    let start = Instant::now();
+    let label = scene
+        .source
+        .as_ref()
+        .map_or_else(|| scene.output.name.clone(), |p| p.display().to_string());
     // Refuse what cannot fit before anything large is allocated (see budget.rs).
     let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
     crate::budget::check_render(
@@ -278,7 +307,7 @@ pub fn render_scene(
     )?;
     let t = Instant::now();
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
+        .map_err(|e| anyhow::anyhow!("{label}: {e}"))?;
     let bvh_seconds = t.elapsed().as_secs_f64();
     let duplicates_removed = bvh.duplicates_removed;
     let setup = TransportSetup::new(&scene);
@@ -287,8 +316,7 @@ pub fn render_scene(
     if let Some(shard) = request.shard {
         anyhow::ensure!(
             shard.count <= total,
-            "--shard {shard}: {} has only {total} pixels; use at most {total} shards",
-            scene_path.display()
+            "--shard {shard}: {label} has only {total} pixels; use at most {total} shards"
         );
         anyhow::ensure!(
             !request.save_frames,
@@ -299,15 +327,22 @@ pub fn render_scene(
             "--save-transient is not supported with --shard (render the transient unsharded)"
         );
     }
-    let transient_files = request
-        .save_transient
-        .then(|| crate::transient::TransientFiles::create(&scene))
-        .transpose()?;
+    let (transient_files, transient_arrays) = match request.save_transient {
+        false => (None, None),
+        true if request.transient_in_memory => {
+            (None, Some(crate::transient::TransientArrays::new(&scene)))
+        }
+        true => (
+            Some(crate::transient::TransientFiles::create(&scene)?),
+            None,
+        ),
+    };
     let options = RenderOptions {
         tile_pixels: request.tile_pixels,
         keep_frames: request.save_frames,
         pixel_range: request.shard.map(|s| s.range(total)),
-        transient_sink: transient_files.as_ref().map(|f| f.sink()),
+        transient_sink: (transient_files.as_ref().map(|f| f.sink()))
+            .or_else(|| transient_arrays.as_ref().map(|a| a.sink())),
         transport_output: request.tracer_output,
         ..Default::default()
     };
@@ -316,22 +351,51 @@ pub fn render_scene(
     faults.preflight(ctx)?;
     let result = faults
         .run(|| beatnote_gpu::render(ctx, &setup, &bvh, &sensor, &options, progress))
-        .with_context(|| format!("rendering {}", scene_path.display()))?;
+        .with_context(|| format!("rendering {label}"))?;
     if let Some(files) = transient_files {
         files.finish()?;
     }
+    let transient = transient_arrays.map(|a| a.finish()).transpose()?;
+    // A shard's validity is decided at the merge, against the whole image.
+    let valid = match request.shard {
+        Some(_) => Vec::new(),
+        None => validity(&result.pixels, scene.sensor.amplitude_floor),
+    };
+    Ok(RenderReport {
+        exr_path: scene.output.depth_exr(),
+        png_path: scene.output.preview_png(),
+        scene,
+        result,
+        valid,
+        part_path: None,
+        bvh_seconds,
+        duplicates_removed,
+        write_seconds: 0.0,
+        seconds: start.elapsed().as_secs_f64(),
+        transient,
+    })
+}
+
+/// Writes a finished render's files into its scene's output directory: with `shard`,
+/// the part file (`adapter` is recorded in it); else the depth EXR, the PNG preview and,
+/// when kept, the frames EXR. Sets the report's paths and write time. A transient kept in
+/// memory is not written here ([`crate::transient::write_transient_npy`]).
+pub fn write_report(report: &mut RenderReport, shard: Option<Shard>, adapter: &str) -> Result<()> {
     // A second Ctrl-C waits for the files to be written whole (faults.rs).
     let _writing = crate::faults::writing();
     let t = Instant::now();
-    let exr_path = scene.output.depth_exr();
-    let png_path = scene.output.preview_png();
-    if let Some(shard) = request.shard {
+    let scene = &report.scene;
+    let result = &report.result;
+    report.exr_path = scene.output.depth_exr();
+    report.png_path = scene.output.preview_png();
+    if let Some(shard) = shard {
+        let total = scene.camera.width_px * scene.camera.height_px;
         let part_path = scene
             .output
             .directory
             .join(shard.file_name(&scene.output.name));
         Part {
-            fingerprint: scene_fingerprint(&scene),
+            fingerprint: scene_fingerprint(scene),
             seed: scene.seed,
             spp: scene.camera.spp,
             width: result.width,
@@ -339,51 +403,29 @@ pub fn render_scene(
             shard,
             range: shard.range(total),
             beatnote_version: env!("CARGO_PKG_VERSION").to_string(),
-            adapter: ctx.describe(),
+            adapter: adapter.to_owned(),
             pixels: result.pixels.clone(),
         }
         .write(&part_path)?;
-        let write_seconds = t.elapsed().as_secs_f64();
-        return Ok(RenderReport {
+        report.part_path = Some(part_path);
+    } else {
+        report.valid = write_depth_outputs(
             scene,
-            result,
-            valid: Vec::new(),
-            exr_path,
-            png_path,
-            part_path: Some(part_path),
-            bvh_seconds,
-            duplicates_removed,
-            write_seconds,
-            seconds: start.elapsed().as_secs_f64(),
-        });
-    }
-    let valid = write_depth_outputs(
-        &scene,
-        result.width,
-        result.height,
-        &result.pixels,
-        &exr_path,
-        &png_path,
-    )?;
-    if let Some(frames) = &result.frames {
-        write_exr(
-            frames_exr_path(&scene),
-            &frames_image(&sensor, &result, frames),
+            result.width,
+            result.height,
+            &result.pixels,
+            &report.exr_path,
+            &report.png_path,
         )?;
+        if let Some(frames) = &result.frames {
+            write_exr(
+                frames_exr_path(scene),
+                &frames_image(&sensor_model(scene)?, result, frames),
+            )?;
+        }
     }
-    let write_seconds = t.elapsed().as_secs_f64();
-    Ok(RenderReport {
-        scene,
-        result,
-        valid,
-        exr_path,
-        png_path,
-        part_path: None,
-        bvh_seconds,
-        duplicates_removed,
-        write_seconds,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    report.write_seconds = t.elapsed().as_secs_f64();
+    Ok(())
 }
 
 impl RenderReport {

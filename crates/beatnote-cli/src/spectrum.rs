@@ -86,6 +86,11 @@ pub fn stated_return(
     }))
 }
 
+/// Why [`suggest_offsets`] found none, and what to change.
+pub const NO_OFFSETS_FIX: &str = "no demod offsets on whole bins of frame_rate_hz / frames resolve \
+    this comb below half the frame rate: raise frames (finer bins) or frame_rate_hz, or list fewer \
+    comb_lines";
+
 /// A margin below this many σ is warned about (SPEC §12: a 5σ step fails once in
 /// 1.7 million pixels).
 pub const MARGIN_WARN_SIGMA: f64 = 5.0;
