@@ -1,0 +1,494 @@
+//! `beatnote.render`, `beatnote.Context` and `beatnote.Render`: a scene rendered through
+//! the CLI's own pipeline (`beatnote_cli::pipeline::render_loaded`: budget check, BVH,
+//! fault watch, GPU render) with the GIL released, and its results as the arrays of
+//! the EXR the CLI writes (built by the CLI's `depth_image` and `frames_image`).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use beatnote_cli::faults::Interrupted;
+use beatnote_cli::pipeline::{
+    RenderReport, RenderRequest, depth_image, frames_image, render_loaded, sensor_model,
+    write_report,
+};
+use beatnote_gpu::GpuContext;
+use numpy::ndarray::{Array2, Array3, Array4};
+use numpy::{IntoPyArray, PyArray2, PyArray4, PyArrayMethods};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::errors::{RenderError, render_error};
+use crate::scene::Scene;
+
+/// A device, its queue and the pipelines compiled on it; one render at a time.
+pub struct Gpu {
+    pub ctx: GpuContext,
+    busy: Mutex<()>,
+}
+
+impl Gpu {
+    fn open(py: Python<'_>, selector: Option<String>) -> PyResult<Arc<Self>> {
+        // As the CLI's --adapter, whose default is $BEATNOTE_ADAPTER.
+        let selector = selector.or_else(|| std::env::var("BEATNOTE_ADAPTER").ok());
+        let ctx = py
+            .detach(|| GpuContext::new(selector.as_deref()))
+            .map_err(|e| RenderError::new_err(e.to_string()))?;
+        Ok(Arc::new(Self {
+            ctx,
+            busy: Mutex::new(()),
+        }))
+    }
+
+    fn lock(&self) -> MutexGuard<'_, ()> {
+        self.busy.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// The device `render` uses when given no context: opened once, on first use.
+static DEFAULT: Mutex<Option<Arc<Gpu>>> = Mutex::new(None);
+
+fn default_gpu(py: Python<'_>) -> PyResult<Arc<Gpu>> {
+    let mut slot = DEFAULT.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(gpu) = slot.as_ref() {
+        return Ok(Arc::clone(gpu));
+    }
+    let gpu = Gpu::open(py, None)?;
+    *slot = Some(Arc::clone(&gpu));
+    Ok(gpu)
+}
+
+/// A GPU device with its compiled pipelines, kept across renders (the first render on
+/// a device compiles its shaders; later ones reuse them). `adapter`: an index from
+/// `beatnote.adapters()` or part of an adapter's name (default: $BEATNOTE_ADAPTER, else
+/// the best present). Renders on one context run one at a time; `render` without a
+/// context uses one shared default context.
+#[pyclass(module = "beatnote", name = "Context", frozen)]
+pub struct Context {
+    gpu: Arc<Gpu>,
+}
+
+#[pymethods]
+impl Context {
+    #[new]
+    #[pyo3(signature = (adapter = None))]
+    fn new(py: Python<'_>, adapter: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let selector = adapter
+            .map(|a| a.str().map(|s| s.to_string()))
+            .transpose()?;
+        Ok(Self {
+            gpu: Gpu::open(py, selector)?,
+        })
+    }
+
+    /// The adapter: "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+    #[getter]
+    fn adapter(&self) -> String {
+        self.gpu.ctx.describe()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("<beatnote.Context {}>", self.gpu.ctx.describe())
+    }
+}
+
+/// How often a render looks for Ctrl-C (and calls `progress`) between GPU dispatches.
+const POLL: Duration = Duration::from_millis(50);
+
+/// Renders a scene (a `Scene` or a scene file's path) as `beatnote render` does.
+/// `spp` and `seed` override the scene's as `--spp` and `--seed` do (validated as the
+/// file's `camera.spp` and `seed`); `save_frames` and `save_transient` keep the frames
+/// and the path-length histograms. The GIL is released while the GPU works; Ctrl-C
+/// stops the render after the current GPU dispatch (KeyboardInterrupt). `progress` is
+/// called with the fraction done (first at once, then at most every 50 ms, and at the
+/// end); an exception it raises stops the render and propagates.
+#[pyfunction]
+#[pyo3(signature = (
+    scene, *, spp = None, seed = None, save_frames = false, save_transient = false,
+    context = None, tile_pixels = None, progress = None
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn render(
+    py: Python<'_>,
+    scene: &Bound<'_, PyAny>,
+    spp: Option<Bound<'_, PyAny>>,
+    seed: Option<Bound<'_, PyAny>>,
+    save_frames: bool,
+    save_transient: bool,
+    context: Option<PyRef<'_, Context>>,
+    tile_pixels: Option<u32>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Render> {
+    let scene =
+        Scene::from_arg(py, scene)?.with_values(py, &[("camera.spp", spp), ("seed", seed)])?;
+    let gpu = match &context {
+        Some(c) => Arc::clone(&c.gpu),
+        None => default_gpu(py)?,
+    };
+    let request = RenderRequest {
+        tile_pixels,
+        save_frames,
+        save_transient,
+        transient_in_memory: true,
+        ..Default::default()
+    };
+    let resolved = scene.resolved().clone();
+    // Why the render stopped early: the KeyboardInterrupt of Ctrl-C, or what `progress` raised.
+    let stopped: Mutex<Option<PyErr>> = Mutex::new(None);
+    let outcome = py.detach(|| {
+        let _one_at_a_time = gpu.lock();
+        let mut last_poll: Option<Instant> = None;
+        let mut poll = |fraction: f64| {
+            if last_poll.is_some_and(|t| t.elapsed() < POLL) && fraction < 1.0 {
+                return;
+            }
+            last_poll = Some(Instant::now());
+            let error = Python::attach(|py| {
+                py.check_signals().err().or_else(|| {
+                    progress
+                        .as_ref()
+                        .and_then(|f| f.call1(py, (fraction,)).err())
+                })
+            });
+            if let Some(e) = error {
+                *stopped.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                // As the CLI's Ctrl-C: unwind out of the render between two dispatches;
+                // every destructor runs, nothing is written.
+                std::panic::resume_unwind(Box::new(Interrupted));
+            }
+        };
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            render_loaded(&gpu.ctx, resolved, &request, &mut poll)
+        }))
+    });
+    let report = match outcome {
+        Ok(Ok(report)) => report,
+        Ok(Err(e)) => return Err(render_error(&e)),
+        Err(payload) if payload.is::<Interrupted>() => {
+            let why = stopped.lock().unwrap_or_else(|p| p.into_inner()).take();
+            return Err(why.unwrap_or_else(|| PyKeyboardInterrupt::new_err("render interrupted")));
+        }
+        Err(payload) => std::panic::resume_unwind(payload),
+    };
+    Render::new(py, report, gpu.ctx.describe(), scene)
+}
+
+/// The result of `beatnote.render`: the depth EXR's channels as read-only float32 arrays
+/// of shape (height, width), rows top to bottom as in the EXR (`valid` as bool), the
+/// frames and transient when asked for, the stage timings, and `write` for the files.
+#[pyclass(module = "beatnote", name = "Render")]
+pub struct Render {
+    report: RenderReport,
+    adapter: String,
+    scene: Scene,
+    planes: BTreeMap<&'static str, Py<PyAny>>,
+    attributes: BTreeMap<String, String>,
+    frames: Option<Py<PyAny>>,
+    frame_target_hz: Vec<f64>,
+    transient: Option<Py<PyArray4<f32>>>,
+    transient_origin: Option<Py<PyArray2<f64>>>,
+}
+
+/// Marks an array read-only: it is the render's record, and `write` writes from it.
+fn read_only<'py, T>(array: Bound<'py, T>) -> PyResult<Bound<'py, T>> {
+    let kwargs = PyDict::new(array.py());
+    kwargs.set_item("write", false)?;
+    array.as_any().call_method("setflags", (), Some(&kwargs))?;
+    Ok(array)
+}
+
+fn shape_error(e: numpy::ndarray::ShapeError) -> PyErr {
+    RenderError::new_err(format!("a render's array has the wrong size: {e}"))
+}
+
+/// The depth EXR's channel names, in the order of the Render's attributes.
+const CHANNELS: [&str; 5] = ["Z", "Z_truth", "path_m", "phase_rad", "amplitude"];
+
+impl Render {
+    fn new(
+        py: Python<'_>,
+        mut report: RenderReport,
+        adapter: String,
+        scene: Scene,
+    ) -> PyResult<Self> {
+        let (w, h) = (report.result.width as usize, report.result.height as usize);
+        let image = depth_image(&report.scene, &report.result, &report.valid);
+        let mut planes = BTreeMap::new();
+        for (name, samples) in image.channels {
+            if let Some(key) = CHANNELS.iter().find(|c| **c == name) {
+                let array = Array2::from_shape_vec((h, w), samples).map_err(shape_error)?;
+                planes.insert(*key, read_only(array.into_pyarray(py))?.into_any().unbind());
+            }
+        }
+        let valid = Array2::from_shape_vec((h, w), report.valid.clone()).map_err(shape_error)?;
+        planes.insert(
+            "valid",
+            read_only(valid.into_pyarray(py))?.into_any().unbind(),
+        );
+        let sensor = sensor_model(&report.scene).map_err(|e| render_error(&e))?;
+        let frame_target_hz = sensor.tables.iter().map(|t| t.target_hz()).collect();
+        let frames = match &report.result.frames {
+            Some(frames) => {
+                let image = frames_image(&sensor, &report.result, frames);
+                let counts: Vec<usize> = sensor.tables.iter().map(|t| t.frames).collect();
+                Some(frames_array(py, image.channels, &counts, h, w)?)
+            }
+            None => None,
+        };
+        let (transient, transient_origin) = match report.transient.take() {
+            Some(t) => {
+                let histogram = Array4::from_shape_vec((t.height, t.width, t.bins, 2), t.histogram)
+                    .map_err(shape_error)?;
+                let origin =
+                    Array2::from_shape_vec((t.height, t.width), t.origin_m).map_err(shape_error)?;
+                (
+                    Some(read_only(histogram.into_pyarray(py))?.unbind()),
+                    Some(read_only(origin.into_pyarray(py))?.unbind()),
+                )
+            }
+            None => (None, None),
+        };
+        Ok(Self {
+            report,
+            adapter,
+            scene,
+            planes,
+            attributes: image.attributes,
+            frames,
+            frame_target_hz,
+            transient,
+            transient_origin,
+        })
+    }
+
+    /// The depth EXR of this render, as `write` would write it.
+    pub fn depth_image(&self) -> beatnote_output::ExrImage {
+        depth_image(&self.report.scene, &self.report.result, &self.report.valid)
+    }
+
+    fn plane(&self, py: Python<'_>, name: &str) -> Py<PyAny> {
+        self.planes[name].clone_ref(py)
+    }
+}
+
+/// The frames EXR's channels (`m<i>.f<kk>`, measurement-major) as one array
+/// (measurements, frames, height, width), or a tuple of (frames, height, width) arrays
+/// where the measurements record different numbers of frames.
+fn frames_array(
+    py: Python<'_>,
+    channels: Vec<(String, Vec<f32>)>,
+    counts: &[usize],
+    h: usize,
+    w: usize,
+) -> PyResult<Py<PyAny>> {
+    let mut samples = channels.into_iter().map(|(_, s)| s);
+    if counts.windows(2).all(|c| c[0] == c[1]) {
+        let all: Vec<f32> = samples.flatten().collect();
+        let k = counts.first().copied().unwrap_or(0);
+        let array = Array4::from_shape_vec((counts.len(), k, h, w), all).map_err(shape_error)?;
+        return Ok(read_only(array.into_pyarray(py))?.into_any().unbind());
+    }
+    let mut arrays = Vec::new();
+    for &k in counts {
+        let data: Vec<f32> = samples.by_ref().take(k).flatten().collect();
+        let array = Array3::from_shape_vec((k, h, w), data).map_err(shape_error)?;
+        arrays.push(read_only(array.into_pyarray(py))?.into_any());
+    }
+    Ok(PyTuple::new(py, arrays)?.into_any().unbind())
+}
+
+#[pymethods]
+impl Render {
+    /// Planar depth along the camera axis, metres; 0 where not valid.
+    #[getter(Z)]
+    fn z(&self, py: Python<'_>) -> Py<PyAny> {
+        self.plane(py, "Z")
+    }
+
+    /// Planar depth of the pixel-centre ray's first hit, metres; 0 where it misses.
+    #[getter(Z_truth)]
+    fn z_truth(&self, py: Python<'_>) -> Py<PyAny> {
+        self.plane(py, "Z_truth")
+    }
+
+    /// Unwrapped optical path, metres; 0 where not valid.
+    #[getter]
+    fn path_m(&self, py: Python<'_>) -> Py<PyAny> {
+        self.plane(py, "path_m")
+    }
+
+    /// Decoded phase with the system phase removed, radians; 0 where not valid.
+    #[getter]
+    fn phase_rad(&self, py: Python<'_>) -> Py<PyAny> {
+        self.plane(py, "phase_rad")
+    }
+
+    /// Decoded amplitude, W·m⁻²·sr⁻¹.
+    #[getter]
+    fn amplitude(&self, py: Python<'_>) -> Py<PyAny> {
+        self.plane(py, "amplitude")
+    }
+
+    /// Pixels with a decoded, unsaturated return on which every measurement agrees,
+    /// above the amplitude floor (bool).
+    #[getter]
+    fn valid(&self, py: Python<'_>) -> Py<PyAny> {
+        self.plane(py, "valid")
+    }
+
+    /// With `save_frames`: every frame, W·m⁻²·sr⁻¹·s, (measurements, frames, height,
+    /// width) in unwrapping order (coarsest first); a tuple of (frames, height, width)
+    /// arrays when the measurements record different numbers of frames. Else None.
+    #[getter]
+    fn frames(&self, py: Python<'_>) -> Option<Py<PyAny>> {
+        self.frames.as_ref().map(|f| f.clone_ref(py))
+    }
+
+    /// The target frequency of each measurement, Hz, in the order of `frames`.
+    #[getter]
+    fn frame_target_hz(&self) -> Vec<f64> {
+        self.frame_target_hz.clone()
+    }
+
+    /// With `save_transient`: the path-length histograms, float32 (height, width,
+    /// bins + 1, 2) = (Σw, Σw·(L − L_b)) with L_b = origin + b·bin_width_opl_m (the last
+    /// bin is the overflow). Else None.
+    #[getter]
+    fn transient(&self, py: Python<'_>) -> Option<Py<PyArray4<f32>>> {
+        self.transient.as_ref().map(|t| t.clone_ref(py))
+    }
+
+    /// With `save_transient`: each pixel's histogram origin, metres of optical path,
+    /// float64 (height, width); NaN where nothing reached the pixel. Else None.
+    #[getter]
+    fn transient_origin(&self, py: Python<'_>) -> Option<Py<PyArray2<f64>>> {
+        self.transient_origin.as_ref().map(|t| t.clone_ref(py))
+    }
+
+    /// The scene as rendered (the `spp` and `seed` overrides applied).
+    #[getter]
+    fn scene(&self) -> Scene {
+        self.scene.clone()
+    }
+
+    #[getter]
+    fn width(&self) -> u32 {
+        self.report.result.width
+    }
+
+    #[getter]
+    fn height(&self) -> u32 {
+        self.report.result.height
+    }
+
+    /// The depth EXR's header attributes (`beatnote.version`, `beatnote.seed`, …).
+    #[getter]
+    fn attributes(&self) -> BTreeMap<String, String> {
+        self.attributes.clone()
+    }
+
+    /// What each stage cost, as the CLI's stage table: `stages` maps a stage to its
+    /// `dispatches`, `host_s`, `gpu_s` (None without GPU timestamps) and `device_mib`
+    /// (None for the host's stages); then the render's totals.
+    #[getter]
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = &self.report.result.stats;
+        let stages = PyDict::new(py);
+        let row = |dispatches: Option<u32>, host: f64, gpu: Option<f64>, mib: Option<f64>| {
+            let d = PyDict::new(py);
+            d.set_item("dispatches", dispatches)?;
+            d.set_item("host_s", host)?;
+            d.set_item("gpu_s", gpu)?;
+            d.set_item("device_mib", mib)?;
+            Ok::<_, PyErr>(d)
+        };
+        stages.set_item("bvh", row(None, self.report.bvh_seconds, None, None)?)?;
+        for st in &s.stages {
+            let mib = st.device_bytes as f64 / (1u64 << 20) as f64;
+            stages.set_item(
+                st.name,
+                row(Some(st.dispatches), st.seconds, st.gpu_seconds, Some(mib))?,
+            )?;
+        }
+        stages.set_item("write", row(None, self.report.write_seconds, None, None)?)?;
+        let d = PyDict::new(py);
+        d.set_item("stages", stages)?;
+        d.set_item("seconds", self.report.seconds)?;
+        d.set_item("paths", s.paths)?;
+        d.set_item("rays", s.rays)?;
+        d.set_item("tiles", s.tiles)?;
+        d.set_item("tile_pixels", s.tile_pixels)?;
+        d.set_item("strategy", s.strategy.name())?;
+        d.set_item("phasor_lines", s.phasor_lines)?;
+        d.set_item("baked_triangles", s.baked_triangles)?;
+        d.set_item("overflow_samples", s.overflow_samples)?;
+        d.set_item(
+            "valid_pixels",
+            self.report.valid.iter().filter(|&&v| v).count(),
+        )?;
+        d.set_item("adapter", &self.adapter)?;
+        Ok(d)
+    }
+
+    /// The CLI's stage table, as `beatnote render` prints it.
+    #[getter]
+    fn stage_table(&self) -> String {
+        self.report.stage_table()
+    }
+
+    /// What the CLI would warn about (empty meshes, no valid pixel, overflowing bins).
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.report.warnings()
+    }
+
+    /// Writes exactly the files `beatnote render --out DIRECTORY` writes for this render
+    /// (`<name>.exr`, `<name>.png`, and with the frames or transient kept
+    /// `<name>_frames.exr`, `<name>_transient.npy`, `<name>_transient_origin.npy`), each
+    /// atomically; returns their paths.
+    fn write(&mut self, py: Python<'_>, directory: PathBuf) -> PyResult<Vec<PathBuf>> {
+        let transient = match (&self.transient, &self.transient_origin) {
+            (Some(h), Some(o)) => Some((h.bind(py).readonly(), o.bind(py).readonly())),
+            _ => None,
+        };
+        let slices = match &transient {
+            Some((h, o)) => Some((
+                h.as_slice()
+                    .map_err(|e| RenderError::new_err(e.to_string()))?,
+                o.as_slice()
+                    .map_err(|e| RenderError::new_err(e.to_string()))?,
+            )),
+            None => None,
+        };
+        let report = &mut self.report;
+        let adapter = &self.adapter;
+        py.detach(|| -> anyhow::Result<Vec<PathBuf>> {
+            report.scene.output.directory = directory;
+            write_report(report, None, adapter)?;
+            let mut written = vec![report.exr_path.clone(), report.png_path.clone()];
+            if report.result.frames.is_some() {
+                written.push(beatnote_cli::pipeline::frames_exr_path(&report.scene));
+            }
+            if let Some((histogram, origin)) = slices {
+                beatnote_cli::transient::write_transient_npy(&report.scene, histogram, origin)?;
+                let (h, o) = beatnote_cli::transient::transient_paths(&report.scene);
+                written.extend([h, o]);
+            }
+            Ok(written)
+        })
+        .map_err(|e| PyOSError::new_err(format!("{e:#}")))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<beatnote.Render {}x{} px, {} spp, {}/{} valid>",
+            self.report.result.width,
+            self.report.result.height,
+            self.report.scene.camera.spp,
+            self.report.valid.iter().filter(|&&v| v).count(),
+            self.report.valid.len()
+        )
+    }
+}
