@@ -7,6 +7,7 @@ pub mod budget;
 pub mod compare;
 pub mod experiments;
 pub mod faults;
+pub mod images;
 pub mod init;
 pub mod motion;
 pub mod pipeline;

@@ -43,7 +43,7 @@ use anyhow::{Context, Result, bail};
 use beatnote_gpu::layout::DecodedPixel;
 use beatnote_scene::Scene;
 
-use crate::pipeline::write_depth_outputs;
+use crate::images::write_depth_outputs;
 
 /// First bytes of every part file.
 pub const PART_MAGIC: &[u8; 8] = b"BEATPART";
