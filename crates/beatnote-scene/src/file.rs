@@ -10,7 +10,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use beatnote_sensor::SensorConfig;
-use glam::{DMat3, DMat4, DQuat, DVec3};
+use glam::{DMat3, DMat4, DVec3};
 use serde::de::{self, IgnoredAny};
 use serde::{Deserialize, Deserializer};
 use toml::Spanned;
@@ -18,8 +18,14 @@ use toml::de::{DeTable, DeValue};
 
 use crate::error::{Location, SceneError};
 use crate::mesh::load_mesh;
-use crate::motion::{Keyframe, Motion, Path as MotionPath, Trajectory};
 use crate::types::*;
+
+mod hints;
+mod motion_keys;
+
+#[cfg(test)]
+use hints::edit_distance;
+use hints::{suggestion, type_hint, unit_of};
 
 /// Scene file schema versions this crate reads.
 pub const SUPPORTED_VERSIONS: &[i64] = &[1];
@@ -452,199 +458,6 @@ impl Context<'_> {
             output,
             motion,
         })
-    }
-
-    /// What moves: `velocity_m_s`, `angular_velocity_deg_s`, `pivot_m` and
-    /// `[[keyframe]]`s of the camera and every mesh. None when nothing does (a zero
-    /// velocity is no motion), so a static scene renders as it always has.
-    fn motion(
-        &self,
-        cam: &RawCamera,
-        raw_meshes: &[RawMesh],
-        raw_lights: &[RawLight],
-        raw_motion: Option<&Spanned<RawMotion>>,
-        camera: &Camera,
-        mesh_translations: &[DVec3],
-    ) -> Result<Option<Motion>, SceneError> {
-        let camera_path = self.trajectory(
-            "camera.",
-            cam.velocity_m_s.as_ref(),
-            cam.angular_velocity_deg_s.as_ref(),
-            None,
-            &cam.keyframe,
-            camera.position_m,
-        )?;
-        let meshes = raw_meshes
-            .iter()
-            .zip(mesh_translations)
-            .enumerate()
-            .map(|(i, (m, &translation))| {
-                self.trajectory(
-                    &format!("mesh[{i}]."),
-                    m.velocity_m_s.as_ref(),
-                    m.angular_velocity_deg_s.as_ref(),
-                    m.pivot_m.as_ref(),
-                    &m.keyframe,
-                    translation,
-                )
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let moves = camera_path.is_some() || meshes.iter().any(Option::is_some);
-        let substeps = match raw_motion.and_then(|m| m.get_ref().substeps.as_ref()) {
-            Some(n) if !(1..=MAX_MOTION_SUBSTEPS).contains(n.get_ref()) => {
-                return Err(self.invalid(
-                    n.span(),
-                    "motion.substeps",
-                    format!(
-                        "{} traces per exposure; use 1 to {MAX_MOTION_SUBSTEPS} (or omit it to \
-                         choose from the speeds)",
-                        n.get_ref()
-                    ),
-                ));
-            }
-            n => n.map(|n| *n.get_ref()),
-        };
-        if !moves {
-            if let Some(table) = raw_motion {
-                return Err(self.invalid(
-                    table.span(),
-                    "motion",
-                    "nothing in the scene moves (no velocity_m_s, angular_velocity_deg_s or \
-                     [[keyframe]] on the camera or a mesh); remove the [motion] table",
-                ));
-            }
-            return Ok(None);
-        }
-        Ok(Some(Motion {
-            meshes,
-            camera: camera_path,
-            lights_with_camera: raw_lights
-                .iter()
-                .map(|l| l.moves_with_camera.unwrap_or(l.position_m.is_none()))
-                .collect(),
-            substeps,
-        }))
-    }
-
-    /// One thing's motion from its keys; `prefix` names it in errors (`mesh[2].`).
-    fn trajectory(
-        &self,
-        prefix: &str,
-        velocity: Option<&Spanned<[f64; 3]>>,
-        angular: Option<&Spanned<[f64; 3]>>,
-        pivot: Option<&Spanned<[f64; 3]>>,
-        keyframes: &[RawKeyframe],
-        default_pivot_m: DVec3,
-    ) -> Result<Option<Trajectory>, SceneError> {
-        let field = |name: &str| format!("{prefix}{name}");
-        let pivot_m = match pivot {
-            Some(p) => {
-                if angular.is_none() && keyframes.is_empty() {
-                    return Err(self.invalid(
-                        p.span(),
-                        field("pivot_m"),
-                        "is what rotations turn about; give angular_velocity_deg_s or \
-                         [[keyframe]]s with rotation_deg, or remove it",
-                    ));
-                }
-                self.finite3(p, &field("pivot_m"))?
-            }
-            None => default_pivot_m,
-        };
-        if let Some(first) = keyframes.first() {
-            if let Some(v) = velocity.or(angular) {
-                return Err(self.invalid(
-                    v.span(),
-                    field(if velocity.is_some() {
-                        "velocity_m_s"
-                    } else {
-                        "angular_velocity_deg_s"
-                    }),
-                    format!(
-                        "{prefix}keyframe gives the motion already; use either keyframes or \
-                         constant velocities, not both"
-                    ),
-                ));
-            }
-            if keyframes.len() < 2 {
-                return Err(self.invalid(
-                    first.time_s.span(),
-                    field("keyframe"),
-                    "one keyframe is no motion; give at least two, in increasing time_s",
-                ));
-            }
-            let mut keys = Vec::with_capacity(keyframes.len());
-            for (k, key) in keyframes.iter().enumerate() {
-                let name = |n: &str| field(&format!("keyframe[{k}].{n}"));
-                let time_s = *key.time_s.get_ref();
-                if !time_s.is_finite() {
-                    return Err(self.invalid(
-                        key.time_s.span(),
-                        name("time_s"),
-                        "must be finite seconds",
-                    ));
-                }
-                if let Some(before) = keys.last().map(|k: &Keyframe| k.time_s)
-                    && time_s <= before
-                {
-                    return Err(self.invalid(
-                        key.time_s.span(),
-                        name("time_s"),
-                        format!("{time_s} s is not after the keyframe before it ({before} s); list keyframes in increasing time"),
-                    ));
-                }
-                let offset_m = match &key.offset_m {
-                    Some(o) => self.finite3(o, &name("offset_m"))?,
-                    None => DVec3::ZERO,
-                };
-                let rotation = match &key.rotation_deg {
-                    Some(r) => {
-                        let deg = self.finite3(r, &name("rotation_deg"))?;
-                        DQuat::from_mat3(
-                            &(axis_rotation(deg.z, 2)
-                                * axis_rotation(deg.y, 1)
-                                * axis_rotation(deg.x, 0)),
-                        )
-                    }
-                    None => DQuat::IDENTITY,
-                };
-                keys.push(Keyframe {
-                    time_s,
-                    offset_m,
-                    rotation,
-                });
-            }
-            let still = keys
-                .iter()
-                .all(|k| k.offset_m == keys[0].offset_m && k.rotation == keys[0].rotation);
-            if still && keys[0].offset_m == DVec3::ZERO && keys[0].rotation == DQuat::IDENTITY {
-                return Ok(None);
-            }
-            return Ok(Some(Trajectory {
-                pivot_m,
-                path: MotionPath::Keyframes(keys),
-            }));
-        }
-        let velocity_m_s = match velocity {
-            Some(v) => self.finite3(v, &field("velocity_m_s"))?,
-            None => DVec3::ZERO,
-        };
-        let angular_velocity_rad_s = match angular {
-            Some(w) => {
-                self.finite3(w, &field("angular_velocity_deg_s"))? * (std::f64::consts::PI / 180.0)
-            }
-            None => DVec3::ZERO,
-        };
-        if velocity_m_s == DVec3::ZERO && angular_velocity_rad_s == DVec3::ZERO {
-            return Ok(None);
-        }
-        Ok(Some(Trajectory {
-            pivot_m,
-            path: MotionPath::Constant {
-                velocity_m_s,
-                angular_velocity_rad_s,
-            },
-        }))
     }
 
     fn camera(&self, raw: &RawCamera) -> Result<Camera, SceneError> {
@@ -1210,96 +1023,6 @@ fn field_at(doc: &DeTable, span: &Range<usize>) -> String {
         walk(child.get_ref(), &path, 1, span, &mut best);
     }
     best.1
-}
-
-/// For serde's "unknown field `x`, expected one of `a`, `b`" (or "unknown variant"), the
-/// expected name closest to `x`, if it is close enough to be a likely typo.
-fn suggestion(message: &str) -> Option<String> {
-    if !(message.starts_with("unknown field `") || message.starts_with("unknown variant `")) {
-        return None;
-    }
-    // Back-quoted names are the odd pieces: the unknown one first, then the expected ones.
-    let mut names = message.split('`').skip(1).step_by(2);
-    let unknown = names.next()?;
-    // Close: a small edit, or one name a prefix of the other (`power` for `power_w`), or
-    // the same name in other units (`fov_rad` for `fov_deg`).
-    let stem = |name: &str| name.rsplit_once('_').map(|(stem, _)| stem.to_owned());
-    let close = |name: &str, distance: usize| {
-        distance <= 2
-            || distance * 3 <= name.len()
-            || (!unknown.is_empty() && (name.starts_with(unknown) || unknown.starts_with(name)))
-            || (stem(unknown).is_some() && stem(unknown) == stem(name))
-    };
-    names
-        .map(|name| (edit_distance(unknown, name), name))
-        .filter(|&(distance, name)| close(name, distance))
-        .min()
-        .map(|(_, name)| name.to_owned())
-}
-
-/// The unit a key's suffix names (`fov_deg`: degrees), for hints.
-fn unit_of(key: &str) -> Option<&'static str> {
-    // Rates first: `velocity_m_s` is metres per second, not seconds.
-    for (rate, unit) in [
-        ("_m_s", "metres per second"),
-        ("_deg_s", "degrees per second"),
-    ] {
-        if key.ends_with(rate) {
-            return Some(unit);
-        }
-    }
-    let (_, suffix) = key.rsplit_once('_')?;
-    Some(match suffix {
-        "m" => "metres",
-        "mm" => "millimetres",
-        "hz" => "hertz",
-        "mhz" => "megahertz",
-        "ghz" => "gigahertz",
-        "w" => "watts",
-        "mw" => "milliwatts",
-        "deg" => "degrees",
-        "rad" => "radians",
-        "s" => "seconds",
-        "ms" => "milliseconds",
-        "db" => "decibels",
-        _ => return None,
-    })
-}
-
-/// For serde's "invalid type/value ..., expected f64|u32|u64": what to write instead, in
-/// the unit the key names.
-fn type_hint(field: &str, message: &str) -> Option<String> {
-    if !(message.starts_with("invalid type") || message.starts_with("invalid value")) {
-        return None;
-    }
-    // `camera.resolution[0]` → `resolution`.
-    let key = field.rsplit('.').next()?.split('[').next()?;
-    let unit = unit_of(key).map_or(String::new(), |u| format!(" in {u}"));
-    if message.ends_with("expected f64") {
-        Some(format!(
-            "; `{key}` takes a plain number{unit} (the unit is in the key's name, not the value)"
-        ))
-    } else if message.ends_with("expected u32") || message.ends_with("expected u64") {
-        Some(format!("; `{key}` takes a whole number ≥ 0{unit}"))
-    } else {
-        None
-    }
-}
-
-/// Levenshtein distance over characters.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut diagonal = row[0];
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let substitution = diagonal + usize::from(ca != cb);
-            diagonal = row[j + 1];
-            row[j + 1] = substitution.min(row[j] + 1).min(diagonal + 1);
-        }
-    }
-    row[b.len()]
 }
 
 #[cfg(test)]
