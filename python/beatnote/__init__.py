@@ -13,7 +13,17 @@ the command line writes to its EXR. See docs/python.md in the repository.
     ((48, 64), dtype('float32'))
 """
 
-from ._beatnote import (
+import os as _os
+
+# What the CLI's main does first (beatnote_gpu::context::quiet_headless_vulkan), done
+# here through os.environ because an imported module cannot know that no other thread
+# reads the environment: without a display session, Mesa's device-select layer makes
+# libwayland print "XDG_RUNTIME_DIR is invalid"; the layer only reorders adapters, which
+# beatnote chooses itself.
+if not _os.environ.get("XDG_RUNTIME_DIR") and "NODEVICE_SELECT" not in _os.environ:
+    _os.environ["NODEVICE_SELECT"] = "1"
+
+from ._beatnote import (  # noqa: E402
     Comparison,
     Context,
     Render,

@@ -220,8 +220,6 @@ fn adapters(py: Python<'_>) -> Vec<String> {
 
 #[pymodule]
 fn _beatnote(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    // As the CLI's main does: no libwayland warnings on a headless machine.
-    beatnote_gpu::context::quiet_headless_vulkan();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("SceneError", m.py().get_type::<errors::SceneError>())?;
     m.add("RenderError", m.py().get_type::<errors::RenderError>())?;

@@ -51,13 +51,15 @@ impl Gpu {
 static DEFAULT: Mutex<Option<Arc<Gpu>>> = Mutex::new(None);
 
 fn default_gpu(py: Python<'_>) -> PyResult<Arc<Gpu>> {
-    let mut slot = DEFAULT.lock().unwrap_or_else(|p| p.into_inner());
-    if let Some(gpu) = slot.as_ref() {
+    let slot = || DEFAULT.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(gpu) = slot().as_ref() {
         return Ok(Arc::clone(gpu));
     }
+    // Opened without the lock held: opening releases the GIL, and a thread holding the
+    // GIL must never wait on a lock whose holder waits for the GIL. Two threads racing
+    // here open two devices; the first stored is kept.
     let gpu = Gpu::open(py, None)?;
-    *slot = Some(Arc::clone(&gpu));
-    Ok(gpu)
+    Ok(Arc::clone(slot().get_or_insert(gpu)))
 }
 
 /// A GPU device with its compiled pipelines, kept across renders (the first render on
@@ -391,7 +393,8 @@ impl Render {
 
     /// What each stage cost, as the CLI's stage table: `stages` maps a stage to its
     /// `dispatches`, `host_s`, `gpu_s` (None without GPU timestamps) and `device_mib`
-    /// (None for the host's stages); then the render's totals.
+    /// (None for the host's stages; `write` is the last `write()`, 0 before one); then
+    /// the render's totals.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = &self.report.result.stats;

@@ -71,6 +71,7 @@ def test_the_measurement_sees_renders_that_are_kept(big_scene, context):
     before = rss_mb()
     kept = [render(big_scene, context) for _ in range(10)]
     growth = rss_mb() - before
+    print(f"RSS growth with 10 renders kept: {growth:+.1f} MB")
     assert growth > TOLERANCE_MB, growth
     assert growth > 0.8 * 10 * TRANSIENT_MB, growth
     del kept
