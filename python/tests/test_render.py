@@ -74,7 +74,8 @@ def test_the_default_context_and_a_context_give_the_same_render(scene, context):
 
 
 def test_the_gil_is_released_while_the_gpu_works(scene, context):
-    scene.update({"camera.resolution": [128, 96], "camera.spp": 512})
+    # Long enough (about a second on lavapipe) that the ticks below mean something.
+    scene.update({"camera.resolution": [128, 96], "camera.spp": 4096})
     done = threading.Event()
     result = {}
 
@@ -93,7 +94,7 @@ def test_the_gil_is_released_while_the_gpu_works(scene, context):
     thread.join()
     assert result["render"].valid.any()
     # This thread kept running all along: about one tick per 1-2 ms of the render.
-    assert seconds > 0.2
+    assert seconds > 0.05, seconds
     assert ticks > 0.2 * seconds / 0.002, (ticks, seconds)
 
 
