@@ -8,8 +8,13 @@ import sys
 import time
 
 SCRIPT = r"""
-import sys, time
+import signal, sys, time
 import beatnote
+
+# Ctrl-C as at a terminal: a process started in the background by a shell without job
+# control (CI scripts, `cmd &`) inherits SIGINT ignored, and Python then installs no
+# handler of its own.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 scene = beatnote.Scene.load(sys.argv[1])
 quick = beatnote.render(scene)  # compiles the pipelines
