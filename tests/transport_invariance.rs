@@ -113,36 +113,65 @@ fn passes_split_by_the_loop_budget_change_nothing() {
 
 /// Path tracing in a small enclosure tests every triangle, baked into the shader
 /// (Traversal::Auto); the BVH gives the same bits, with one ray a lane as with packets.
+/// The baked shadow test leaves out the hull faces with every light on their side
+/// (hull_faces.rs): the point-lit Cornell box's walls and the blocks' feet; a light beside
+/// the box, outside the right wall and in front of the opening, lights the box partly
+/// through the opening, and that wall must stay in the test.
 /// Direct light (coherent camera rays) and a scene whose BVH culls well keep the BVH.
 #[test]
 fn baked_triangles_and_the_bvh_give_the_same_bits() {
     let base = common::gpu();
-    let scene = gi_scene();
-    for ctx in [
-        base.with_lanes(base.lanes),
-        base.with_lanes(beatnote_gpu::shaders::Lanes::Single),
+    let point_lit = {
+        let mut s = beatnote_transport::test_scenes::cornell_box(12, 10, 7, 4);
+        s.film.temporal_bins = 700;
+        s
+    };
+    let beside = {
+        let mut s = point_lit.clone();
+        s.lights[0] = beatnote_scene::Light::Point {
+            position_m: glam::DVec3::new(1.5, 0.3, -2.2),
+            power_w: 1.0,
+        };
+        s
+    };
+    for (what, scene, shadow_free) in [
+        ("the Cornell box with an area light", gi_scene(), None),
+        ("the point-lit Cornell box", point_lit, Some(14)),
+        ("the Cornell box lit from beside", beside, Some(12)),
     ] {
-        let baked = gpu_render(&ctx, &scene, RenderOptions::default());
-        assert_eq!(
-            baked.stats.baked_triangles as usize,
-            scene.geometry.triangles.len(),
-            "the Cornell box with an area light bakes"
-        );
-        let bvh = gpu_render(
-            &ctx,
-            &scene,
-            RenderOptions {
-                traversal: Traversal::Bvh,
-                ..Default::default()
-            },
-        );
-        assert_eq!(bvh.stats.baked_triangles, 0);
-        assert_eq!(baked.stats.rays, bvh.stats.rays);
-        assert!(
-            bits(&baked) == bits(&bvh),
-            "{:?}: baked triangles and the BVH gave different bits",
-            ctx.lanes
-        );
+        for ctx in [
+            base.with_lanes(base.lanes),
+            base.with_lanes(beatnote_gpu::shaders::Lanes::Single),
+        ] {
+            let baked = gpu_render(&ctx, &scene, RenderOptions::default());
+            assert_eq!(
+                baked.stats.baked_triangles as usize,
+                scene.geometry.triangles.len(),
+                "{what} bakes"
+            );
+            if let Some(n) = shadow_free {
+                assert_eq!(baked.stats.shadow_free_triangles, n, "{what}");
+            }
+            assert!(
+                bits(&baked).0.iter().any(|&b| b != 0),
+                "{what}: nothing lit, the comparison would test nothing"
+            );
+            let bvh = gpu_render(
+                &ctx,
+                &scene,
+                RenderOptions {
+                    traversal: Traversal::Bvh,
+                    ..Default::default()
+                },
+            );
+            assert_eq!(bvh.stats.baked_triangles, 0);
+            assert_eq!(baked.stats.rays, bvh.stats.rays);
+            assert!(
+                bits(&baked) == bits(&bvh),
+                "{what}, {:?}: baked triangles and the BVH gave different bits",
+                ctx.lanes
+            );
+        }
     }
     let direct = beatnote_transport::test_scenes::cornell_box(8, 8, 1, 1);
     let open = {

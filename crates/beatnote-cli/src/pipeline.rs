@@ -395,7 +395,8 @@ impl RenderReport {
                 "  strategy cpu-adapter: packets of rays traverse the BVH\n".to_string()
             }
             (_, n, _) => format!(
-                "  strategy cpu-adapter: rays test all {n} triangles, baked into the trace shader (a small scene: cheaper than the BVH)\n"
+                "  strategy cpu-adapter: rays test all {n} triangles, baked into the trace shader (a small scene: cheaper than the BVH); shadow rays skip {} that cannot block them\n",
+                self.result.stats.shadow_free_triangles
             ),
         };
         t += &match self.result.stats.phasor_lines {

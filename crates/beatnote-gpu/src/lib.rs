@@ -6,6 +6,7 @@
 pub mod camera_lists;
 pub mod context;
 pub mod geometry;
+pub mod hull_faces;
 mod kernels;
 pub mod layout;
 pub mod noise;

@@ -457,6 +457,7 @@ pub fn render(
     )?;
     stats.trace_device_bytes = trace.bytes;
     stats.baked_triangles = trace.baked_triangles;
+    stats.shadow_free_triangles = trace.shadow_free_triangles;
     stats.camera_lists = trace.camera_lists;
     let histogram = trace.histogram.clone();
     let headers = trace.headers.clone();

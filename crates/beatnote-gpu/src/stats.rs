@@ -39,6 +39,9 @@ pub struct RenderStats {
     pub histogram_bytes: u64,
     /// Triangles baked into the trace shader ([`Traversal::Auto`]); 0: the BVH.
     pub baked_triangles: u32,
+    /// Of the baked triangles, those the shadow test leaves out: faces of the scene's
+    /// hull with every light on its side ([`crate::hull_faces`]).
+    pub shadow_free_triangles: u32,
     /// Camera rays tested candidate lists ([`Traversal::CameraLists`]): their mean
     /// candidates per packet of 8 pixels; None: the BVH (or baked triangles).
     pub camera_lists: Option<f64>,
@@ -97,6 +100,7 @@ impl RenderStats {
         self.trace_device_bytes = self.trace_device_bytes.max(other.trace_device_bytes);
         self.histogram_bytes = self.histogram_bytes.max(other.histogram_bytes);
         self.baked_triangles = self.baked_triangles.max(other.baked_triangles);
+        self.shadow_free_triangles = (self.shadow_free_triangles).max(other.shadow_free_triangles);
         self.camera_lists = self.camera_lists.or(other.camera_lists);
         self.phasor_lines = self.phasor_lines.max(other.phasor_lines);
         self.strategy = other.strategy;

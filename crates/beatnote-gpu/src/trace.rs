@@ -133,6 +133,8 @@ pub(crate) struct TraceStage {
     pub bytes: u64,
     /// Triangles baked into the shader (0: the BVH).
     pub baked_triangles: u32,
+    /// Of those, the ones the shadow test leaves out (they cannot block one).
+    pub shadow_free_triangles: u32,
     /// Camera rays test candidate lists: their mean candidates per packet.
     pub camera_lists: Option<f64>,
     spp: u32,
@@ -298,7 +300,12 @@ impl TraceStage {
             traversal,
             strategy,
         )?;
-        let baked = bake.then(|| baked_traversal_wgsl(&records));
+        let shadow_free = if bake {
+            crate::hull_faces::shadow_free_triangles(bvh, setup)
+        } else {
+            Vec::new()
+        };
+        let baked = bake.then(|| baked_traversal_wgsl(&records, &shadow_free));
         let layout = RecordLayout::for_records(&records);
         let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
         let mut constants = trace_constants(
@@ -461,6 +468,7 @@ impl TraceStage {
             status,
             bytes,
             baked_triangles: if bake { count as u32 } else { 0 },
+            shadow_free_triangles: shadow_free.iter().filter(|&&f| f).count() as u32,
             camera_lists: lists.as_ref().map(CameraLists::mean_candidates),
             spp: setup.spp,
         })

@@ -52,7 +52,7 @@ pub fn closest_hits(
         (false, None) => bvh_records(bvh),
     };
     let layout = layout.unwrap_or(RecordLayout::for_records(&records));
-    let baked = (tracing == Tracing::Baked).then(|| baked_traversal_wgsl(&records));
+    let baked = (tracing == Tracing::Baked).then(|| baked_traversal_wgsl(&records, &[]));
     let geometry = GeometryRecords::with_layout(ctx, records, layout)?;
     let wide = WideGeometry::for_stage(ctx, bvh, wide_tracing)?;
     let [bvh_in_uniform, record_triangles] = geometry.constants();

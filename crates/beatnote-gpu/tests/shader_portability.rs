@@ -155,7 +155,7 @@ fn every_stage_and_constant_translates_to_spirv_msl_and_hlsl() {
     let bvh =
         beatnote_bvh::SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
             .unwrap();
-    let baked = baked_traversal_wgsl(&bvh_records(&bvh));
+    let baked = baked_traversal_wgsl(&bvh_records(&bvh), &[]);
     let mut translated = 0;
     for stage in [
         &shaders::TRACE,
