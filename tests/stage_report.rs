@@ -203,3 +203,51 @@ fn phasor_output_keeps_no_histogram_and_bills_its_phasors() {
     assert!(s.trace_device_bytes < hist.stats.trace_device_bytes);
     assert_eq!(hist.stats.phasor_lines, 0);
 }
+
+/// `frames_only` (a scene in motion traces each piece of an exposure this way): the
+/// frames of a whole render, noise-free, and no noise, decode or readback stage; asking
+/// for it without `keep_frames` is an error that says so.
+#[test]
+fn frames_only_stops_at_the_frames() {
+    let ctx = common::gpu();
+    let mut scene = common::plane_scene(2.0, 24, 8, 2, PixelSampling::Jittered);
+    noisy(&mut scene);
+    let sensor = scene.sensor.model().unwrap();
+    let bvh =
+        beatnote_bvh::SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+            .unwrap();
+    let setup = TransportSetup::new(&scene);
+    let run = |frames_only: bool, keep_frames: bool| {
+        let options = RenderOptions {
+            frames_only,
+            keep_frames,
+            ..Default::default()
+        };
+        render(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
+    };
+    let err = run(true, false).unwrap_err().to_string();
+    assert!(err.contains("keep_frames"), "{err}");
+    let frames = run(true, true).unwrap();
+    assert!(frames.pixels.is_empty());
+    let names: Vec<&str> = frames.stats.stages.iter().map(|s| s.name).collect();
+    for absent in ["noise", "decode", "readback"] {
+        assert!(!names.contains(&absent), "{absent} ran: {names:?}");
+    }
+    // The noise-free frames: those of the same render without its noise.
+    scene.sensor.noise = None;
+    let clean_sensor = scene.sensor.model().unwrap();
+    let whole = render(
+        &ctx,
+        &setup,
+        &bvh,
+        &clean_sensor,
+        &RenderOptions {
+            keep_frames: true,
+            ..Default::default()
+        },
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(whole.pixels.len(), 24 * 8);
+    assert!(frames.frames.unwrap() == whole.frames.unwrap());
+}

@@ -228,6 +228,8 @@ pub fn render(
     let step_options = RenderOptions {
         keep_frames: true,
         keep_headers: true,
+        // Each piece's frames are summed and decoded once, below.
+        frames_only: true,
         keep_transient: false,
         transient_sink: None,
         ..options.clone()

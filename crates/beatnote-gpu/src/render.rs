@@ -38,6 +38,10 @@ pub struct RenderOptions {
     /// Return every pixel's tracer header (truth depth, lit and overflow samples): a
     /// scene in motion decodes frames summed over several traces with them.
     pub keep_headers: bool,
+    /// Stop at the frames: no noise, no decode, and [`RenderResult::pixels`] is empty
+    /// (needs `keep_frames`). A scene in motion traces each piece of an exposure this
+    /// way, sums the frames and decodes them once ([`decode_frames`]).
+    pub frames_only: bool,
     /// Render only these pixels (row-major indices, `start..end`, end ≤ width·height);
     /// None renders all. Every pixel is independent (random streams keyed by absolute
     /// pixel), so a range decodes bit for bit as it does in a full render: this is how
@@ -400,6 +404,11 @@ pub fn render(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RenderResult, GpuError> {
     let start = Instant::now();
+    if options.frames_only && !options.keep_frames {
+        return Err(GpuError::InvalidOptions(
+            "RenderOptions::frames_only returns nothing but the frames: set keep_frames".into(),
+        ));
+    }
     let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
     let phasor_lines = phasor_lines(options, setup, sensor)?;
     let pipelines = Pipelines::new(ctx, sensor, phasor_lines > 0)?;
@@ -486,7 +495,11 @@ pub fn render(
         &trace.bin_ranges,
         &trace.phasors,
     );
-    let noise = NoiseStage::new(ctx, sensor, setup.seed, &frames)?;
+    let noise = if options.frames_only {
+        None
+    } else {
+        NoiseStage::new(ctx, sensor, setup.seed, &frames)?
+    };
     let dec = decode_tables(ctx, setup, sensor);
     let dec_uniform = uniform(ctx, "decode_params", &dec.params);
     let decode_group = bind(
@@ -583,7 +596,7 @@ pub fn render(
             wait(ctx)?;
             stats.add("noise", t.elapsed().as_secs_f64(), noise.dispatches());
         }
-        {
+        if !options.frames_only {
             let t = Instant::now();
             let mut p = dec.params;
             p.tile_start = tile_start;
@@ -634,18 +647,21 @@ pub fn render(
     if let Some(noise) = &noise {
         stats.set_device_bytes("noise", noise.bytes);
     }
-    stats.set_device_bytes("decode", decode_bytes);
-    let t = Instant::now();
-    let readback_bytes = range_len as u64 * std::mem::size_of::<DecodedPixel>() as u64;
-    let pixels: Vec<DecodedPixel> = read_back(
-        ctx,
-        &decoded,
-        range.start as u64 * std::mem::size_of::<DecodedPixel>() as u64,
-        readback_bytes,
-    )?;
-    stats.add("readback", t.elapsed().as_secs_f64(), 0);
-    // read_back's staging buffer.
-    stats.set_device_bytes("readback", readback_bytes.max(4));
+    let mut pixels: Vec<DecodedPixel> = Vec::new();
+    if !options.frames_only {
+        stats.set_device_bytes("decode", decode_bytes);
+        let t = Instant::now();
+        let readback_bytes = range_len as u64 * std::mem::size_of::<DecodedPixel>() as u64;
+        pixels = read_back(
+            ctx,
+            &decoded,
+            range.start as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+            readback_bytes,
+        )?;
+        stats.add("readback", t.elapsed().as_secs_f64(), 0);
+        // read_back's staging buffer.
+        stats.set_device_bytes("readback", readback_bytes.max(4));
+    }
     if let Some(e) = pollster::block_on(scope.pop()) {
         return Err(GpuError::Validation(e.to_string()));
     }
