@@ -6,11 +6,16 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_sensor::noise::NoiseModel;
 
 use crate::kernels::{
-    bind, buffer_bytes, dispatch_timed, pipeline_with_constants, storage, uniform,
+    bind, buffer_bytes, dispatch_timed, pipeline_with_constants, read_back, scratch, storage,
+    uniform, wait,
 };
 use crate::layout::NoiseParams;
 use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
+
+/// Frame value of a saturated frame. Keep in sync with SATURATED_FRAME in
+/// shaders/noise.wgsl and decode.wgsl.
+pub const SATURATED_FRAME: f32 = -3.0e38;
 
 pub(crate) struct NoiseStage {
     pipeline: wgpu::ComputePipeline,
@@ -102,4 +107,47 @@ impl NoiseStage {
         }
         Ok(())
     }
+}
+
+/// Runs the noise stage alone over `frames` ([pixel][frame], absolute pixels
+/// `first_pixel ..` in order), `tile_pixels` pixels at a time through one frames
+/// buffer as a render's tiles go; the frames after noise (unchanged without noise).
+/// What tests/noise_twin.rs compares with `beatnote_sensor::noise::noisy_frame`.
+pub fn noisy_frames(
+    ctx: &GpuContext,
+    sensor: &SensorModel,
+    seed: [u32; 2],
+    first_pixel: u32,
+    tile_pixels: u32,
+    frames: &[f32],
+) -> Result<Vec<f32>, GpuError> {
+    let per_pixel = sensor.frames_per_pixel();
+    if per_pixel == 0 || !frames.len().is_multiple_of(per_pixel) || tile_pixels == 0 {
+        return Err(GpuError::InvalidOptions(format!(
+            "{} frame values in tiles of {tile_pixels} pixels of {per_pixel} frames",
+            frames.len()
+        )));
+    }
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let tile_values = tile_pixels as usize * per_pixel;
+    let buffer = scratch(ctx, "frames", tile_values as u64 * 4);
+    let stage = NoiseStage::new(ctx, sensor, seed, &buffer)?;
+    let mut out = Vec::with_capacity(frames.len());
+    for (i, tile) in frames.chunks(tile_values).enumerate() {
+        let Some(stage) = &stage else {
+            out.extend_from_slice(tile);
+            continue;
+        };
+        let count = (tile.len() / per_pixel) as u32;
+        ctx.queue
+            .write_buffer(&buffer, 0, bytemuck::cast_slice(tile));
+        let tile_start = first_pixel + i as u32 * tile_pixels;
+        stage.run_tile(ctx, tile_start, count, &mut PassTimer::off())?;
+        wait(ctx)?;
+        out.extend(read_back::<f32>(ctx, &buffer, 0, tile.len() as u64 * 4)?);
+    }
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(GpuError::Validation(e.to_string()));
+    }
+    Ok(out)
 }
