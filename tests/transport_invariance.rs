@@ -113,10 +113,11 @@ fn passes_split_by_the_loop_budget_change_nothing() {
 
 /// Path tracing in a small enclosure tests every triangle, baked into the shader
 /// (Traversal::Auto); the BVH gives the same bits, with one ray a lane as with packets.
-/// The baked shadow test leaves out the hull faces with every light on their side
-/// (hull_faces.rs): the point-lit Cornell box's walls and the blocks' feet; a light beside
-/// the box, outside the right wall and in front of the opening, lights the box partly
-/// through the opening, and that wall must stay in the test.
+/// The baked shadow test leaves out the hull faces with every light on their side and the
+/// faces of closed convex solids turned away from every light (hull_faces.rs): in the
+/// point-lit Cornell box, the walls, the blocks' feet and their faces turned away; a light
+/// beside the box, outside the right wall and in front of the opening, lights the box
+/// partly through the opening, and that wall must stay in the test.
 /// Direct light (coherent camera rays) and a scene whose BVH culls well keep the BVH.
 #[test]
 fn baked_triangles_and_the_bvh_give_the_same_bits() {
@@ -136,8 +137,8 @@ fn baked_triangles_and_the_bvh_give_the_same_bits() {
     };
     for (what, scene, shadow_free) in [
         ("the Cornell box with an area light", gi_scene(), None),
-        ("the point-lit Cornell box", point_lit, Some(14)),
-        ("the Cornell box lit from beside", beside, Some(12)),
+        ("the point-lit Cornell box", point_lit, Some(24)),
+        ("the Cornell box lit from beside", beside, Some(20)),
     ] {
         for ctx in [
             base.with_lanes(base.lanes),
