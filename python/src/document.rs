@@ -321,9 +321,8 @@ fn parent<'a>(doc: &'a mut DocumentMut, steps: &[Step], create: bool) -> PyResul
                 match t.get_mut(k).ok_or_else(missing)? {
                     Item::Table(t) => Parent::Table(t),
                     Item::ArrayOfTables(a) => Parent::Tables(a),
-                    Item::Value(Value::InlineTable(t)) => Parent::Inline(t),
-                    Item::Value(Value::Array(a)) => Parent::Array(a),
-                    _ => return Err(not_container(&here())),
+                    Item::Value(v) => value_parent(v, here)?,
+                    Item::None => return Err(not_container(&here())),
                 }
             }
             (Parent::Inline(t), Step::Key(k)) => {
@@ -336,25 +335,28 @@ fn parent<'a>(doc: &'a mut DocumentMut, steps: &[Step], create: bool) -> PyResul
                         },
                     );
                 }
-                match t.get_mut(k).ok_or_else(missing)? {
-                    Value::InlineTable(t) => Parent::Inline(t),
-                    Value::Array(a) => Parent::Array(a),
-                    _ => return Err(not_container(&here())),
-                }
+                value_parent(t.get_mut(k).ok_or_else(missing)?, here)?
             }
             (Parent::Tables(a), Step::Index(j)) => {
                 Parent::Table(a.get_mut(*j).ok_or_else(|| out_of_range(&here()))?)
             }
-            (Parent::Array(a), Step::Index(j)) => match a.get_mut(*j) {
-                Some(Value::InlineTable(t)) => Parent::Inline(t),
-                Some(Value::Array(a)) => Parent::Array(a),
-                Some(_) => return Err(not_container(&here())),
-                None => return Err(out_of_range(&here())),
-            },
+            (Parent::Array(a), Step::Index(j)) => {
+                value_parent(a.get_mut(*j).ok_or_else(|| out_of_range(&here()))?, here)?
+            }
             _ => return Err(wrong_step(&here())),
         };
     }
     Ok(node)
+}
+
+/// A value as the container a further step goes into (`here`: the path to it, for the
+/// error): an inline table or an array; anything else holds no further step.
+fn value_parent<'a>(v: &'a mut Value, here: impl Fn() -> String) -> PyResult<Parent<'a>> {
+    match v {
+        Value::InlineTable(t) => Ok(Parent::Inline(t)),
+        Value::Array(a) => Ok(Parent::Array(a)),
+        _ => Err(not_container(&here())),
+    }
 }
 
 fn not_container(at: &str) -> PyErr {

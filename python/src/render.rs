@@ -14,8 +14,8 @@ use beatnote_cli::pipeline::{
     write_report,
 };
 use beatnote_gpu::GpuContext;
-use numpy::ndarray::{Array2, Array3, Array4};
-use numpy::{IntoPyArray, PyArray2, PyArray4, PyArrayMethods};
+use numpy::ndarray::{Array, ShapeBuilder};
+use numpy::{Element, IntoPyArray, PyArray, PyArray2, PyArray4, PyArrayMethods};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -180,33 +180,71 @@ pub fn render(
 /// The result of `beatnote.render`: the depth EXR's channels as read-only float32 arrays
 /// of shape (height, width), rows top to bottom as in the EXR (`valid` as bool), the
 /// frames and transient when asked for, the stage timings, and `write` for the files.
+// What it holds for Python is read from its fields (`#[pyo3(get)]`, their doc comments
+// the properties' docstrings); what is computed from the report has a `#[getter]`.
 #[pyclass(module = "beatnote", name = "Render")]
 pub struct Render {
     report: RenderReport,
     adapter: String,
-    scene: Scene,
-    planes: BTreeMap<&'static str, Py<PyAny>>,
-    attributes: BTreeMap<String, String>,
+    /// Planar depth along the camera axis, metres; 0 where not valid.
+    #[pyo3(get, name = "Z")]
+    z: Py<PyArray2<f32>>,
+    /// Planar depth of the pixel-centre ray's first hit, metres; 0 where it misses.
+    #[pyo3(get, name = "Z_truth")]
+    z_truth: Py<PyArray2<f32>>,
+    /// Unwrapped optical path, metres; 0 where not valid.
+    #[pyo3(get)]
+    path_m: Py<PyArray2<f32>>,
+    /// Decoded phase with the system phase removed, radians; 0 where not valid.
+    #[pyo3(get)]
+    phase_rad: Py<PyArray2<f32>>,
+    /// Decoded amplitude, W·m⁻²·sr⁻¹.
+    #[pyo3(get)]
+    amplitude: Py<PyArray2<f32>>,
+    /// Pixels with a decoded, unsaturated return on which every measurement agrees,
+    /// above the amplitude floor (bool).
+    #[pyo3(get)]
+    valid: Py<PyArray2<bool>>,
+    /// With `save_frames`: every frame, W·m⁻²·sr⁻¹·s, (measurements, frames, height,
+    /// width) in unwrapping order (coarsest first); a tuple of (frames, height, width)
+    /// arrays when the measurements record different numbers of frames. Else None.
+    #[pyo3(get)]
     frames: Option<Py<PyAny>>,
+    /// The target frequency of each measurement, Hz, in the order of `frames`.
+    #[pyo3(get)]
     frame_target_hz: Vec<f64>,
+    /// With `save_transient`: the path-length histograms, float32 (height, width,
+    /// bins + 1, 2) = (Σw, Σw·(L − L_b)) with L_b = origin + b·bin_width_opl_m (the last
+    /// bin is the overflow). Else None.
+    #[pyo3(get)]
     transient: Option<Py<PyArray4<f32>>>,
+    /// With `save_transient`: each pixel's histogram origin, metres of optical path,
+    /// float64 (height, width); NaN where nothing reached the pixel. Else None.
+    #[pyo3(get)]
     transient_origin: Option<Py<PyArray2<f64>>>,
+    /// The scene as rendered (the `spp` and `seed` overrides applied).
+    #[pyo3(get)]
+    scene: Scene,
+    /// The depth EXR's header attributes (`beatnote.version`, `beatnote.seed`, …).
+    #[pyo3(get)]
+    attributes: BTreeMap<String, String>,
 }
 
-/// Marks an array read-only: it is the render's record, and `write` writes from it.
-fn read_only<'py, T>(array: Bound<'py, T>) -> PyResult<Bound<'py, T>> {
-    let kwargs = PyDict::new(array.py());
+/// `data` as a numpy array of `shape`, marked read-only: it is the render's record, and
+/// `write` writes from it.
+fn read_only_array<'py, T: Element, Sh: ShapeBuilder>(
+    py: Python<'py>,
+    shape: Sh,
+    data: Vec<T>,
+) -> PyResult<Bound<'py, PyArray<T, Sh::Dim>>> {
+    let array = Array::from_shape_vec(shape, data)
+        .map_err(|e| RenderError::new_err(format!("a render's array has the wrong size: {e}")))?;
+    let array = array.into_pyarray(py);
+    let kwargs = PyDict::new(py);
     kwargs.set_item("write", false)?;
-    array.as_any().call_method("setflags", (), Some(&kwargs))?;
+    array.call_method("setflags", (), Some(&kwargs))?;
     Ok(array)
 }
-
-fn shape_error(e: numpy::ndarray::ShapeError) -> PyErr {
-    RenderError::new_err(format!("a render's array has the wrong size: {e}"))
-}
-
-/// The depth EXR's channel names, in the order of the Render's attributes.
-const CHANNELS: [&str; 5] = ["Z", "Z_truth", "path_m", "phase_rad", "amplitude"];
 
 impl Render {
     fn new(
@@ -217,18 +255,16 @@ impl Render {
     ) -> PyResult<Self> {
         let (w, h) = (report.result.width as usize, report.result.height as usize);
         let image = depth_image(&report.scene, &report.result, &report.valid);
-        let mut planes = BTreeMap::new();
-        for (name, samples) in image.channels {
-            if let Some(key) = CHANNELS.iter().find(|c| **c == name) {
-                let array = Array2::from_shape_vec((h, w), samples).map_err(shape_error)?;
-                planes.insert(*key, read_only(array.into_pyarray(py))?.into_any().unbind());
-            }
-        }
-        let valid = Array2::from_shape_vec((h, w), report.valid.clone()).map_err(shape_error)?;
-        planes.insert(
-            "valid",
-            read_only(valid.into_pyarray(py))?.into_any().unbind(),
-        );
+        let mut channels: BTreeMap<String, Vec<f32>> = image.channels.into_iter().collect();
+        let mut plane = |name: &str| -> PyResult<Py<PyArray2<f32>>> {
+            let samples = channels.remove(name).ok_or_else(|| {
+                RenderError::new_err(format!("the depth EXR has no channel {name}"))
+            })?;
+            Ok(read_only_array(py, (h, w), samples)?.unbind())
+        };
+        let (z, z_truth, path_m) = (plane("Z")?, plane("Z_truth")?, plane("path_m")?);
+        let (phase_rad, amplitude) = (plane("phase_rad")?, plane("amplitude")?);
+        let valid = read_only_array(py, (h, w), report.valid.clone())?.unbind();
         let sensor = sensor_model(&report.scene).map_err(|e| render_error(&e))?;
         let frame_target_hz = sensor.tables.iter().map(|t| t.target_hz()).collect();
         let frames = match &report.result.frames {
@@ -241,37 +277,33 @@ impl Render {
         };
         let (transient, transient_origin) = match report.transient.take() {
             Some(t) => {
-                let histogram = Array4::from_shape_vec((t.height, t.width, t.bins, 2), t.histogram)
-                    .map_err(shape_error)?;
-                let origin =
-                    Array2::from_shape_vec((t.height, t.width), t.origin_m).map_err(shape_error)?;
-                (
-                    Some(read_only(histogram.into_pyarray(py))?.unbind()),
-                    Some(read_only(origin.into_pyarray(py))?.unbind()),
-                )
+                let histogram = read_only_array(py, (t.height, t.width, t.bins, 2), t.histogram)?;
+                let origin = read_only_array(py, (t.height, t.width), t.origin_m)?;
+                (Some(histogram.unbind()), Some(origin.unbind()))
             }
             None => (None, None),
         };
         Ok(Self {
             report,
             adapter,
-            scene,
-            planes,
-            attributes: image.attributes,
+            z,
+            z_truth,
+            path_m,
+            phase_rad,
+            amplitude,
+            valid,
             frames,
             frame_target_hz,
             transient,
             transient_origin,
+            scene,
+            attributes: image.attributes,
         })
     }
 
     /// The depth EXR of this render, as `write` would write it.
     pub fn depth_image(&self) -> beatnote_output::ExrImage {
         depth_image(&self.report.scene, &self.report.result, &self.report.valid)
-    }
-
-    fn plane(&self, py: Python<'_>, name: &str) -> Py<PyAny> {
-        self.planes[name].clone_ref(py)
     }
 }
 
@@ -289,92 +321,19 @@ fn frames_array(
     if counts.windows(2).all(|c| c[0] == c[1]) {
         let all: Vec<f32> = samples.flatten().collect();
         let k = counts.first().copied().unwrap_or(0);
-        let array = Array4::from_shape_vec((counts.len(), k, h, w), all).map_err(shape_error)?;
-        return Ok(read_only(array.into_pyarray(py))?.into_any().unbind());
+        let array = read_only_array(py, (counts.len(), k, h, w), all)?;
+        return Ok(array.into_any().unbind());
     }
     let mut arrays = Vec::new();
     for &k in counts {
         let data: Vec<f32> = samples.by_ref().take(k).flatten().collect();
-        let array = Array3::from_shape_vec((k, h, w), data).map_err(shape_error)?;
-        arrays.push(read_only(array.into_pyarray(py))?.into_any());
+        arrays.push(read_only_array(py, (k, h, w), data)?.into_any());
     }
     Ok(PyTuple::new(py, arrays)?.into_any().unbind())
 }
 
 #[pymethods]
 impl Render {
-    /// Planar depth along the camera axis, metres; 0 where not valid.
-    #[getter(Z)]
-    fn z(&self, py: Python<'_>) -> Py<PyAny> {
-        self.plane(py, "Z")
-    }
-
-    /// Planar depth of the pixel-centre ray's first hit, metres; 0 where it misses.
-    #[getter(Z_truth)]
-    fn z_truth(&self, py: Python<'_>) -> Py<PyAny> {
-        self.plane(py, "Z_truth")
-    }
-
-    /// Unwrapped optical path, metres; 0 where not valid.
-    #[getter]
-    fn path_m(&self, py: Python<'_>) -> Py<PyAny> {
-        self.plane(py, "path_m")
-    }
-
-    /// Decoded phase with the system phase removed, radians; 0 where not valid.
-    #[getter]
-    fn phase_rad(&self, py: Python<'_>) -> Py<PyAny> {
-        self.plane(py, "phase_rad")
-    }
-
-    /// Decoded amplitude, W·m⁻²·sr⁻¹.
-    #[getter]
-    fn amplitude(&self, py: Python<'_>) -> Py<PyAny> {
-        self.plane(py, "amplitude")
-    }
-
-    /// Pixels with a decoded, unsaturated return on which every measurement agrees,
-    /// above the amplitude floor (bool).
-    #[getter]
-    fn valid(&self, py: Python<'_>) -> Py<PyAny> {
-        self.plane(py, "valid")
-    }
-
-    /// With `save_frames`: every frame, W·m⁻²·sr⁻¹·s, (measurements, frames, height,
-    /// width) in unwrapping order (coarsest first); a tuple of (frames, height, width)
-    /// arrays when the measurements record different numbers of frames. Else None.
-    #[getter]
-    fn frames(&self, py: Python<'_>) -> Option<Py<PyAny>> {
-        self.frames.as_ref().map(|f| f.clone_ref(py))
-    }
-
-    /// The target frequency of each measurement, Hz, in the order of `frames`.
-    #[getter]
-    fn frame_target_hz(&self) -> Vec<f64> {
-        self.frame_target_hz.clone()
-    }
-
-    /// With `save_transient`: the path-length histograms, float32 (height, width,
-    /// bins + 1, 2) = (Σw, Σw·(L − L_b)) with L_b = origin + b·bin_width_opl_m (the last
-    /// bin is the overflow). Else None.
-    #[getter]
-    fn transient(&self, py: Python<'_>) -> Option<Py<PyArray4<f32>>> {
-        self.transient.as_ref().map(|t| t.clone_ref(py))
-    }
-
-    /// With `save_transient`: each pixel's histogram origin, metres of optical path,
-    /// float64 (height, width); NaN where nothing reached the pixel. Else None.
-    #[getter]
-    fn transient_origin(&self, py: Python<'_>) -> Option<Py<PyArray2<f64>>> {
-        self.transient_origin.as_ref().map(|t| t.clone_ref(py))
-    }
-
-    /// The scene as rendered (the `spp` and `seed` overrides applied).
-    #[getter]
-    fn scene(&self) -> Scene {
-        self.scene.clone()
-    }
-
     #[getter]
     fn width(&self) -> u32 {
         self.report.result.width
@@ -383,12 +342,6 @@ impl Render {
     #[getter]
     fn height(&self) -> u32 {
         self.report.result.height
-    }
-
-    /// The depth EXR's header attributes (`beatnote.version`, `beatnote.seed`, …).
-    #[getter]
-    fn attributes(&self) -> BTreeMap<String, String> {
-        self.attributes.clone()
     }
 
     /// What each stage cost, as the CLI's stage table: `stages` maps a stage to its

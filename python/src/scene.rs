@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use pyo3::IntoPyObjectExt;
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyMapping, PyTuple};
@@ -93,14 +94,17 @@ impl Scene {
         })
     }
 
-    /// Sets one dotted path and re-validates.
-    pub fn set_path(
+    /// Sets one dotted path and re-validates. `value`: what Python gave (`scene[path] =
+    /// value`), or what a typed property's setter extracted it as (`fov_deg` takes a
+    /// float, so that 40 is written 40.0).
+    pub fn set_path<'py>(
         &mut self,
-        py: Python<'_>,
+        py: Python<'py>,
         path: &str,
-        value: &Bound<'_, PyAny>,
+        value: impl IntoPyObject<'py>,
     ) -> PyResult<()> {
-        *self = self.edited(py, |doc| document::set(doc, path, value))?;
+        let value = value.into_bound_py_any(py)?;
+        *self = self.edited(py, |doc| document::set(doc, path, &value))?;
         Ok(())
     }
 
@@ -335,10 +339,7 @@ impl Scene {
     /// `camera.resolution`: (width, height) in pixels.
     #[getter]
     fn get_resolution(&self) -> (u32, u32) {
-        (
-            self.resolved.camera.width_px,
-            self.resolved.camera.height_px,
-        )
+        (self.width(), self.height())
     }
 
     #[setter]
@@ -366,7 +367,7 @@ impl Scene {
 
     #[setter]
     fn set_fov_deg(&mut self, py: Python<'_>, value: f64) -> PyResult<()> {
-        self.set_path(py, "camera.fov_deg", &value.into_pyobject(py)?.into_any())
+        self.set_path(py, "camera.fov_deg", value)
     }
 
     /// `camera.position_m`: the camera's position, metres.
@@ -377,11 +378,7 @@ impl Scene {
 
     #[setter]
     fn set_position_m(&mut self, py: Python<'_>, value: [f64; 3]) -> PyResult<()> {
-        self.set_path(
-            py,
-            "camera.position_m",
-            &value.into_pyobject(py)?.into_any(),
-        )
+        self.set_path(py, "camera.position_m", value)
     }
 
     /// `camera.look_at_m`: the point the camera looks at, metres.
@@ -392,7 +389,7 @@ impl Scene {
 
     #[setter]
     fn set_look_at_m(&mut self, py: Python<'_>, value: [f64; 3]) -> PyResult<()> {
-        self.set_path(py, "camera.look_at_m", &value.into_pyobject(py)?.into_any())
+        self.set_path(py, "camera.look_at_m", value)
     }
 
     /// `camera.up`: the camera's up direction.
@@ -403,7 +400,7 @@ impl Scene {
 
     #[setter]
     fn set_up(&mut self, py: Python<'_>, value: [f64; 3]) -> PyResult<()> {
-        self.set_path(py, "camera.up", &value.into_pyobject(py)?.into_any())
+        self.set_path(py, "camera.up", value)
     }
 
     /// `camera.sampling`: "center" (one ray through each pixel centre) or "jittered".
