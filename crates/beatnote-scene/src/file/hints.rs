@@ -90,3 +90,58 @@ pub(super) fn edit_distance(a: &str, b: &str) -> usize {
     }
     row[b.len()]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edit_distance_counts_single_edits() {
+        assert_eq!(edit_distance("fov_deg", "fov_deg"), 0);
+        assert_eq!(edit_distance("fov_dg", "fov_deg"), 1);
+        assert_eq!(edit_distance("fvo_deg", "fov_deg"), 2);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
+
+    #[test]
+    fn suggestions_for_typos_and_missing_unit_suffixes() {
+        let msg = "unknown field `fov_dg`, expected one of `position_m`, `fov_deg`, `spp`";
+        assert_eq!(suggestion(msg).as_deref(), Some("fov_deg"));
+        let msg = "unknown field `power`, expected `type` or `power_w`";
+        assert_eq!(suggestion(msg).as_deref(), Some("power_w"));
+        let msg = "unknown variant `jitered`, expected `center` or `jittered`";
+        assert_eq!(suggestion(msg).as_deref(), Some("jittered"));
+        let msg = "unknown field `dir`, expected `directory` or `name`";
+        assert_eq!(suggestion(msg).as_deref(), Some("directory"));
+        let msg = "unknown field `colour`, expected `file` or `albedo`";
+        assert_eq!(suggestion(msg), None);
+        assert_eq!(suggestion("invalid type: string \"x\", expected f64"), None);
+        // The same name in other units.
+        let msg = "unknown field `fov_rad`, expected one of `position_m`, `fov_deg`, `spp`";
+        assert_eq!(suggestion(msg).as_deref(), Some("fov_deg"));
+        let msg = "unknown field `bin_width_opl_mm`, expected `bin_width_opl_m` or `origin`";
+        assert_eq!(suggestion(msg).as_deref(), Some("bin_width_opl_m"));
+    }
+
+    #[test]
+    fn type_hints_name_the_unit_of_the_key() {
+        let hint = type_hint(
+            "film.bin_width_opl_m",
+            "invalid type: string \"1 mm\", expected f64",
+        );
+        assert!(
+            hint.unwrap()
+                .contains("`bin_width_opl_m` takes a plain number in metres")
+        );
+        let hint = type_hint(
+            "camera.resolution[0]",
+            "invalid value: integer `-1`, expected u32",
+        );
+        assert_eq!(
+            hint.as_deref(),
+            Some("; `resolution` takes a whole number ≥ 0")
+        );
+        assert_eq!(type_hint("camera", "missing field `fov_deg`"), None);
+    }
+}

@@ -2,15 +2,29 @@
 //! the camera and every mesh, and `[motion]`, validated into [`Motion`].
 
 use glam::{DQuat, DVec3};
+use serde::Deserialize;
 use toml::Spanned;
 
-use super::{
-    Context, MAX_MOTION_SUBSTEPS, RawCamera, RawKeyframe, RawLight, RawMesh, RawMotion,
-    axis_rotation,
-};
+use super::meshes::axis_rotation;
+use super::{Context, MAX_MOTION_SUBSTEPS, RawCamera, RawLight, RawMesh};
 use crate::error::SceneError;
 use crate::motion::{Keyframe, Motion, Path as MotionPath, Trajectory};
 use crate::types::Camera;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawMotion {
+    substeps: Option<Spanned<u32>>,
+}
+
+/// `[[mesh.keyframe]]` / `[[camera.keyframe]]`: moved and turned from the file's pose.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawKeyframe {
+    time_s: Spanned<f64>,
+    offset_m: Option<Spanned<[f64; 3]>>,
+    rotation_deg: Option<Spanned<[f64; 3]>>,
+}
 
 impl Context<'_> {
     /// What moves: `velocity_m_s`, `angular_velocity_deg_s`, `pivot_m` and
