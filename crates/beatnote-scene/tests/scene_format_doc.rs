@@ -16,7 +16,7 @@
 //! - for every key whose range lists only quoted strings (`"sine"`, `"square"`), inserts an
 //!   unknown string and compares the parser's variants with the documented ones.
 //!
-//! A key added to `file.rs` or the sensor config without its row here fails the first
+//! A key added to `file.rs` or `file/` or the sensor config without its row here fails the first
 //! check; a row whose example is of the wrong type or out of range fails the second.
 
 use std::collections::BTreeSet;
