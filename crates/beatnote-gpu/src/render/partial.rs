@@ -1,0 +1,129 @@
+//! The partial pipelines: modulation and decode over given histograms, or noise and
+//! decode over given frames (tests against the CPU twins; a scene in motion decoding
+//! the frames it summed over several traces).
+
+use beatnote_sensor::frames::SensorModel;
+use beatnote_transport::reference::Transient;
+use beatnote_transport::{PixelHeader, TransportSetup};
+
+use super::ValidationScope;
+use super::stages::{Pipelines, check_modulate_loop, decode_tables, modulation_tables};
+use crate::kernels::*;
+use crate::layout::*;
+use crate::noise::NoiseStage;
+use crate::timing::PassTimer;
+use crate::trace::bin_ranges_of;
+use crate::{GpuContext, GpuError};
+
+/// Runs only the modulation and decode stages over given histograms (tests: exact
+/// phases at 100 GHz, mixed pixels, the GPU against the f64 reference).
+pub fn modulate_and_decode(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    transient: &Transient,
+    sensor: &SensorModel,
+) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
+    noise_then_decode(ctx, setup, sensor, transient.first_pixel, |pipelines| {
+        let count = transient.headers.len() as u32;
+        let frames_per_pixel = sensor.frames_per_pixel() as u32;
+        let histogram = storage(ctx, "histogram", &transient.histogram, 1);
+        let headers = storage(ctx, "headers", &transient.headers, 1);
+        let frames = scratch(ctx, "frames", count as u64 * frames_per_pixel as u64 * 4);
+        check_modulate_loop(ctx, sensor, transient.bins)?;
+        let modulation = modulation_tables(ctx, sensor, transient.bin_width_m);
+        let p = ModulateParams {
+            tile_pixels: count,
+            bins: transient.bins,
+            lines: modulation.line_count,
+            frames_per_pixel,
+        };
+        let ranges = storage(ctx, "bin_ranges", &bin_ranges_of(transient), 1);
+        let no_phasors = scratch(ctx, "phasors", crate::trace::PHASOR_BYTES);
+        let (_uniform, g) = modulation.bind(
+            ctx,
+            pipelines,
+            &p,
+            &histogram,
+            &headers,
+            &frames,
+            &ranges,
+            &no_phasors,
+        );
+        dispatch(ctx, &pipelines.modulate, &g, count);
+        Ok((headers, frames, count))
+    })
+}
+
+/// Runs only the noise and decode stages over given frames ([pixel][frame], pixels
+/// `first_pixel ..` in order) with the tracer's `headers` of those pixels: a scene in
+/// motion sums its frames over several traces, then decodes them once.
+pub fn decode_frames(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    sensor: &SensorModel,
+    headers: &[PixelHeader],
+    first_pixel: u32,
+    frames: &[f32],
+) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
+    noise_then_decode(ctx, setup, sensor, first_pixel, |_| {
+        let count = headers.len() as u32;
+        let per_pixel = sensor.frames_per_pixel();
+        if frames.len() != headers.len() * per_pixel {
+            return Err(GpuError::InvalidOptions(format!(
+                "{} frame values for {count} pixels of {per_pixel} frames",
+                frames.len()
+            )));
+        }
+        let headers = storage(ctx, "headers", headers, 1);
+        let frames = storage(ctx, "frames", frames, 1);
+        Ok((headers, frames, count))
+    })
+}
+
+/// What the partial pipelines share, in one validation scope: the stages' pipelines;
+/// `frames_of`, which puts `count` pixels' tracer headers and frames on the device
+/// (running whatever stage makes the frames) and returns (headers, frames, count); then
+/// the noise stage (if the sensor asks for it) and the decode over those frames, the
+/// first being absolute pixel `first_pixel`. Returns the decoded pixels and the frames
+/// as the decode read them.
+fn noise_then_decode(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    sensor: &SensorModel,
+    first_pixel: u32,
+    frames_of: impl FnOnce(&Pipelines) -> Result<(wgpu::Buffer, wgpu::Buffer, u32), GpuError>,
+) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
+    let scope = ValidationScope::push(ctx);
+    let pipelines = Pipelines::new(ctx, sensor, false)?;
+    let (headers, frames, count) = frames_of(&pipelines)?;
+    let frames_per_pixel = sensor.frames_per_pixel() as u32;
+    if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
+        noise.run_tile(ctx, first_pixel, count, &mut PassTimer::off())?;
+    }
+    let dec = decode_tables(ctx, setup, sensor);
+    let mut p = dec.params;
+    p.tile_start = first_pixel;
+    p.tile_pixels = count;
+    let u = uniform(ctx, "decode_params", &p);
+    // The decoded buffer is indexed by absolute pixel: size it to cover first_pixel.
+    let px = std::mem::size_of::<DecodedPixel>() as u64;
+    let decoded = scratch(ctx, "decoded", (first_pixel + count) as u64 * px);
+    let g = bind(
+        ctx,
+        &pipelines.decode,
+        &[
+            &u,
+            &dec.measurements,
+            &dec.weights,
+            &frames,
+            &headers,
+            &decoded,
+        ],
+    );
+    dispatch(ctx, &pipelines.decode, &g, count);
+    wait(ctx)?;
+    let out = read_back(ctx, &decoded, first_pixel as u64 * px, count as u64 * px)?;
+    let f = read_back(ctx, &frames, 0, count as u64 * frames_per_pixel as u64 * 4)?;
+    scope.pop()?;
+    Ok((out, f))
+}

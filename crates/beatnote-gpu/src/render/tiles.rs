@@ -1,0 +1,88 @@
+//! Tile sizing: how many pixels one tile traces, so that its histograms (or phasors),
+//! tracer state and frames stay within the memory budget and the device's limits.
+
+use crate::kernels::WORKGROUP;
+use crate::trace::TRACE_BYTES_PER_PIXEL;
+use crate::{GpuContext, GpuError};
+
+/// Histogram memory per tile is kept under this (and under the binding limit).
+const TILE_BUDGET_BYTES: u64 = 96 << 20;
+
+/// Pixels per tile: a multiple of the workgroup that fits the budget, in as few tiles as
+/// the largest such would take, of about equal size.
+pub fn choose_tile_pixels(
+    ctx: &GpuContext,
+    total_pixels: u32,
+    bins: u32,
+    frames_per_pixel: u32,
+) -> Result<u32, GpuError> {
+    let hist_per_pixel = (bins as u64 + 1) * 8;
+    tile_pixels_for(ctx, total_pixels, hist_per_pixel, frames_per_pixel).ok_or_else(|| {
+        GpuError::TooLarge(format!(
+            "{bins} temporal bins need {hist_per_pixel} bytes of histogram per pixel; not even {WORKGROUP} pixels fit \
+             the {} MiB storage binding. Reduce film.temporal_bins (or widen film.bin_width_opl_m)",
+            ctx.max_binding_bytes() >> 20
+        ))
+    })
+}
+
+/// [`choose_tile_pixels`] for `output_per_pixel` bytes of tracer output per pixel
+/// (histogram or phasors); `None` when not even a workgroup fits.
+pub(super) fn tile_pixels_for(
+    ctx: &GpuContext,
+    total_pixels: u32,
+    output_per_pixel: u64,
+    frames_per_pixel: u32,
+) -> Option<u32> {
+    let per_pixel = output_per_pixel + TRACE_BYTES_PER_PIXEL + frames_per_pixel as u64 * 4;
+    let by_binding = ctx.max_binding_bytes() / output_per_pixel;
+    let by_budget = TILE_BUDGET_BYTES / per_pixel;
+    let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64;
+    let fit = by_binding.min(by_budget).min(by_dispatch);
+    (fit >= WORKGROUP as u64).then(|| even_tile_pixels(total_pixels, fit as u32))
+}
+
+/// Pixels per tile for `total_pixels` when at most `fit` fit: as many tiles as tiles of
+/// `fit` would take, of about equal size, in whole workgroups. A short last tile would
+/// leave most of the device's cores idle while it traces (lavapipe runs one workgroup
+/// per core thread at a time).
+fn even_tile_pixels(total_pixels: u32, fit: u32) -> u32 {
+    let fit = fit / WORKGROUP * WORKGROUP;
+    let tiles = total_pixels.div_ceil(fit).max(1);
+    total_pixels.div_ceil(tiles).div_ceil(WORKGROUP) * WORKGROUP
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiles_are_of_about_equal_size_and_never_more_than_fit() {
+        for total in [1u32, 63, 64, 65, 1000, 16384, 65536, 100_003] {
+            for fit in [64u32, 100, 1472, 1536, 6080, 1 << 20] {
+                let tile = even_tile_pixels(total, fit);
+                assert_eq!(tile % WORKGROUP, 0);
+                assert!(
+                    tile <= fit.max(WORKGROUP),
+                    "{total} px, fit {fit}: tile {tile}"
+                );
+                // No more tiles than the largest fitting tile would take.
+                let largest = fit / WORKGROUP * WORKGROUP;
+                assert_eq!(
+                    total.div_ceil(tile),
+                    total.div_ceil(largest),
+                    "{total} px, fit {fit}"
+                );
+                // The last tile is at least the others' size less a workgroup a tile.
+                let tiles = total.div_ceil(tile);
+                let last = total - (tiles - 1) * tile;
+                assert!(
+                    last + tiles * WORKGROUP > tile,
+                    "{total} px, fit {fit}: last {last} of {tile}"
+                );
+            }
+        }
+        // Scene (b) (8192 bins): 12 tiles of 1472 px left 192 px to the last; now 1408.
+        assert_eq!(even_tile_pixels(16384, 1472), 1408);
+    }
+}
