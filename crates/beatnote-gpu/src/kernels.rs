@@ -237,3 +237,21 @@ pub(crate) fn dispatch_timed(
     }
     ctx.queue.submit([enc.finish()]);
 }
+
+/// A validation error scope: a wgpu validation error raised while it is pushed (a bug
+/// in beatnote) comes back from [`pop`](Self::pop) as [`GpuError::Validation`].
+/// Dropped unpopped (an early `?`), it is popped and its error dropped.
+pub(crate) struct ValidationScope(wgpu::ErrorScopeGuard);
+
+impl ValidationScope {
+    pub(crate) fn push(ctx: &GpuContext) -> Self {
+        Self(ctx.device.push_error_scope(wgpu::ErrorFilter::Validation))
+    }
+
+    pub(crate) fn pop(self) -> Result<(), GpuError> {
+        match pollster::block_on(self.0.pop()) {
+            Some(e) => Err(GpuError::Validation(e.to_string())),
+            None => Ok(()),
+        }
+    }
+}

@@ -6,8 +6,8 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_sensor::noise::NoiseModel;
 
 use crate::kernels::{
-    bind, buffer_bytes, dispatch_timed, pipeline_with_constants, read_back, scratch, storage,
-    uniform, wait,
+    ValidationScope, bind, buffer_bytes, dispatch_timed, pipeline_with_constants, read_back,
+    scratch, storage, uniform, wait,
 };
 use crate::layout::NoiseParams;
 use crate::timing::PassTimer;
@@ -128,7 +128,7 @@ pub fn noisy_frames(
             frames.len()
         )));
     }
-    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let scope = ValidationScope::push(ctx);
     let tile_values = tile_pixels as usize * per_pixel;
     let buffer = scratch(ctx, "frames", tile_values as u64 * 4);
     let stage = NoiseStage::new(ctx, sensor, seed, &buffer)?;
@@ -146,8 +146,6 @@ pub fn noisy_frames(
         wait(ctx)?;
         out.extend(read_back::<f32>(ctx, &buffer, 0, tile.len() as u64 * 4)?);
     }
-    if let Some(e) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Validation(e.to_string()));
-    }
+    scope.pop()?;
     Ok(out)
 }

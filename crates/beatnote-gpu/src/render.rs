@@ -112,24 +112,6 @@ pub struct RenderResult {
     pub stats: RenderStats,
 }
 
-/// A validation error scope: a wgpu validation error raised while it is pushed (a bug
-/// in beatnote) comes back from [`pop`](Self::pop) as [`GpuError::Validation`].
-/// Dropped unpopped (an early `?`), it is popped and its error dropped.
-struct ValidationScope(wgpu::ErrorScopeGuard);
-
-impl ValidationScope {
-    fn push(ctx: &GpuContext) -> Self {
-        Self(ctx.device.push_error_scope(wgpu::ErrorFilter::Validation))
-    }
-
-    fn pop(self) -> Result<(), GpuError> {
-        match pollster::block_on(self.0.pop()) {
-            Some(e) => Err(GpuError::Validation(e.to_string())),
-            None => Ok(()),
-        }
-    }
-}
-
 /// Renders `setup` over `bvh` and decodes every measurement of `sensor`, unwrapped
 /// into one path per pixel.
 pub fn render(

@@ -4,7 +4,9 @@
 use beatnote_transport::SurfaceMaterial;
 use glam::Vec3;
 
-use crate::kernels::{bind, dispatch, pipeline, read_back, scratch, uniform, wait};
+use crate::kernels::{
+    ValidationScope, bind, dispatch, pipeline, read_back, scratch, uniform, wait,
+};
 use crate::layout::SampleParams;
 use crate::{GpuContext, GpuError, shaders};
 
@@ -17,7 +19,7 @@ pub fn sample_directions(
     seed: [u32; 2],
     count: u32,
 ) -> Result<Vec<Option<(Vec3, f32)>>, GpuError> {
-    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let scope = ValidationScope::push(ctx);
     let p = pipeline(ctx, &shaders::SAMPLING_TEST)?;
     let params = SampleParams {
         wo: wo.into(),
@@ -32,9 +34,7 @@ pub fn sample_directions(
     dispatch(ctx, &p, &group, count);
     wait(ctx)?;
     let raw: Vec<[f32; 4]> = read_back(ctx, &out, 0, count as u64 * 16)?;
-    if let Some(e) = pollster::block_on(scope.pop()) {
-        return Err(GpuError::Validation(e.to_string()));
-    }
+    scope.pop()?;
     Ok(raw
         .iter()
         .map(|r| (r[3] >= 0.0).then(|| (Vec3::new(r[0], r[1], r[2]), r[3])))

@@ -6,7 +6,6 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::{PixelHeader, TransportSetup};
 
-use super::ValidationScope;
 use super::stages::{Pipelines, check_modulate_loop, decode_tables, modulation_tables};
 use crate::kernels::*;
 use crate::layout::*;
