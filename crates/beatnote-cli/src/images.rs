@@ -77,22 +77,23 @@ pub fn depth_image_of(
 }
 
 /// The files of a finished image, shared by `render` and `merge` so that both write the
-/// same bytes: the validity mask (its amplitude floor is relative to the whole image's
-/// largest amplitude), the depth EXR and the PNG preview. Returns the mask.
+/// same bytes: the depth EXR and the PNG preview, masked by `valid` ([`validity`] of the
+/// whole image: its amplitude floor is relative to the image's largest amplitude).
 pub fn write_depth_outputs(
     scene: &Scene,
     width: u32,
     height: u32,
     pixels: &[DecodedPixel],
+    valid: &[bool],
     exr_path: &Path,
     png_path: &Path,
-) -> Result<Vec<bool>> {
+) -> Result<()> {
     anyhow::ensure!(
-        pixels.len() == width as usize * height as usize,
-        "{} pixels for a {width}x{height} image",
-        pixels.len()
+        pixels.len() == width as usize * height as usize && valid.len() == pixels.len(),
+        "{} pixels and {} validity flags for a {width}x{height} image",
+        pixels.len(),
+        valid.len()
     );
-    let valid = validity(pixels, scene.sensor.amplitude_floor);
     // The preview is drawn and encoded on its own thread while the EXR compresses (on
     // exr's pool): at 2048² each took about as long as the other.
     let preview = || {
@@ -117,7 +118,7 @@ pub fn write_depth_outputs(
     });
     exr?;
     png.unwrap_or_else(|panic| std::panic::resume_unwind(panic))?;
-    Ok(valid)
+    Ok(())
 }
 
 /// `<directory>/<name>_frames.exr`.

@@ -290,11 +290,16 @@ pub fn write_report(report: &mut RenderReport, shard: Option<Shard>, adapter: &s
         .write(&part_path)?;
         report.part_path = Some(part_path);
     } else {
-        report.valid = write_depth_outputs(
+        // render_loaded decided it (a report rendered as a shard has none yet).
+        if report.valid.is_empty() {
+            report.valid = validity(&result.pixels, scene.sensor.amplitude_floor);
+        }
+        write_depth_outputs(
             scene,
             result.width,
             result.height,
             &result.pixels,
+            &report.valid,
             &report.exr_path,
             &report.png_path,
         )?;

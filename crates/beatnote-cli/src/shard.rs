@@ -43,7 +43,7 @@ use anyhow::{Context, Result, bail};
 use beatnote_gpu::layout::DecodedPixel;
 use beatnote_scene::Scene;
 
-use crate::images::write_depth_outputs;
+use crate::images::{validity, write_depth_outputs};
 
 /// First bytes of every part file.
 pub const PART_MAGIC: &[u8; 8] = b"BEATPART";
@@ -581,11 +581,13 @@ pub fn merge_parts(
     if let Some(dir) = exr_path.parent() {
         scene.output.directory = dir.to_path_buf();
     }
-    let valid = write_depth_outputs(
+    let valid = validity(&pixels, scene.sensor.amplitude_floor);
+    write_depth_outputs(
         &scene,
         first.width,
         first.height,
         &pixels,
+        &valid,
         &exr_path,
         &png_path,
     )?;
