@@ -280,7 +280,8 @@ pub fn render(
     let truth = trace(
         &mid,
         &mid_setup,
-        &step_model(sensor, &recorded, &steps[0]),
+        // Only its headers are read: the frames this trace makes are not.
+        sensor,
         &mut bvh_seconds,
         &mut |f| progress((steps.len() as f64 + f) / (steps.len() as f64 + 1.0)),
     )?;
@@ -301,7 +302,8 @@ pub fn render(
     let t = Instant::now();
     let (pixels, frames) = beatnote_gpu::decode_frames(
         ctx,
-        &TransportSetup::new(&mid),
+        // Its camera, lights and seed: what the decode reads.
+        &mid_setup,
         sensor,
         &headers,
         first_pixel,
