@@ -12,7 +12,8 @@
 //! Accuracy: for a path that changes linearly within a piece the phase of every piece is
 //! exact (the piece's midpoint), and its amplitude is off by a factor common to all
 //! pieces, sinc((Δ − δ)h/2) / sinc(Δh/2) with δ the Doppler shift and h the piece's
-//! length, so the decoded phase is unbiased. The automatic piece count keeps every
+//! length, so the pieces add no phase bias of their own (motion's own biases, the
+//! dimming across taps and the beat's slip, remain: docs/motion.md). The automatic piece count keeps every
 //! path's phase change within a piece under [`MAX_PHASE_STEP_RAD`] at the sensor's
 //! highest line and every surface's movement under half a pixel, which bounds the
 //! rest (curved paths, blur quantised to the pieces).
