@@ -204,3 +204,98 @@ fn baked_triangles_and_the_bvh_give_the_same_bits() {
         "{err}"
     );
 }
+
+/// Every stage reaches the driver with its constants applied and the branches they rule
+/// out removed (beatnote_gpu::specialize). Handed the whole module and the constants
+/// instead, the driver must give the same bits: histograms, headers, frames and decoded
+/// pixels; with histograms and with phasor lines, baked triangles and the BVH, packets
+/// and one ray a lane, spot and area lights, noise on.
+#[test]
+fn specialised_stages_give_the_same_bits() {
+    use beatnote_gpu::{Strategy, TransportOutput, render};
+    use beatnote_sensor::config::NoiseConfig;
+    let base = common::gpu();
+    let whole = base.unspecialised();
+    let noisy = {
+        let mut s = beatnote_transport::test_scenes::blocks_plane(16, 16, 4, 2);
+        s.sensor.photon = Some(common::photon(1e6));
+        s.sensor.noise = Some(NoiseConfig {
+            shot: true,
+            read_noise_e: 2.0,
+            ..Default::default()
+        });
+        s
+    };
+    let cornell = beatnote_transport::test_scenes::cornell_box(8, 8, 4, 4);
+    let cases = [
+        (
+            "every path, baked",
+            gi_scene(),
+            Strategy::CpuAdapter,
+            Traversal::Auto,
+        ),
+        (
+            "the point-lit Cornell box, baked",
+            cornell,
+            Strategy::CpuAdapter,
+            Traversal::Auto,
+        ),
+        (
+            "a spot light, one ray a lane",
+            every_path_box_with_spot(8, 8, 4, 3),
+            Strategy::Gpu,
+            Traversal::Auto,
+        ),
+        (
+            "blocks on a plane, noisy, camera lists",
+            noisy,
+            Strategy::CpuAdapter,
+            Traversal::Auto,
+        ),
+    ];
+    let run = |ctx: &beatnote_gpu::GpuContext, scene: &Scene, options: &RenderOptions| {
+        let (setup, bvh) = prepare(scene);
+        let sensor = scene.sensor.model().unwrap();
+        let out = render(ctx, &setup, &bvh, &sensor, options, &mut |_| {}).unwrap();
+        let transient = out.transient.as_ref().map(|t| {
+            let mut b: Vec<u8> = bytemuck::cast_slice(&t.histogram).to_vec();
+            b.extend_from_slice(bytemuck::cast_slice(&t.headers));
+            b
+        });
+        (
+            transient,
+            bytemuck::cast_slice::<_, u8>(out.frames.as_ref().unwrap()).to_vec(),
+            bytemuck::cast_slice::<_, u8>(out.headers.as_ref().unwrap()).to_vec(),
+            bytemuck::cast_slice::<_, u8>(&out.pixels).to_vec(),
+            (out.stats.phasor_lines > 0, out.stats.strategy),
+        )
+    };
+    for (what, scene, strategy, traversal) in &cases {
+        let (strategy, traversal) = (*strategy, *traversal);
+        let output = if what.contains("noisy") {
+            TransportOutput::Phasors
+        } else {
+            TransportOutput::Histograms
+        };
+        let options = RenderOptions {
+            keep_transient: output == TransportOutput::Histograms,
+            keep_frames: true,
+            keep_headers: true,
+            strategy,
+            traversal,
+            transport_output: output,
+            ..Default::default()
+        };
+        let specialised = run(&base, scene, &options);
+        assert_eq!(
+            specialised.4,
+            (output == TransportOutput::Phasors, strategy),
+            "{what}: {output:?} or {strategy:?} did not run"
+        );
+        let unspecialised = run(&whole, scene, &options);
+        assert!(
+            specialised == unspecialised,
+            "{what} ({strategy:?}, {traversal:?}, {output:?}): specialised stages changed the output"
+        );
+    }
+}

@@ -23,6 +23,10 @@ pub struct GpuContext {
     /// Compiled pipelines kept across processes ([`crate::pipeline_cache`]); `None`
     /// where the adapter has no application-managed cache or caching is off.
     pub pipeline_cache: Option<Arc<PipelineStore>>,
+    /// Stages reach the driver with their constants applied and the branches those rule
+    /// out removed ([`crate::specialize`]); `false` hands wgpu the whole module and the
+    /// constants (tests check that both give the same bits).
+    pub specialize: bool,
     /// Pipelines this device already built, by stage, source and constants: a second
     /// render of the same variants in the process builds nothing (lavapipe spent
     /// 0.2–0.37 s creating the trace pipeline, measured, at every render).
@@ -178,6 +182,7 @@ impl GpuContext {
             timestamps,
             lanes,
             pipeline_cache,
+            specialize: true,
             built: Default::default(),
         })
     }
@@ -198,8 +203,18 @@ impl GpuContext {
             timestamps: self.timestamps,
             lanes,
             pipeline_cache: self.pipeline_cache.clone(),
+            specialize: self.specialize,
             // Another lane build: other pipelines (the key holds the lanes anyway).
             built: self.built.clone(),
+        }
+    }
+
+    /// The same device handing the driver whole stages and their constants, unspecialised
+    /// ([`GpuContext::specialize`]).
+    pub fn unspecialised(&self) -> Self {
+        Self {
+            specialize: false,
+            ..self.with_lanes(self.lanes)
         }
     }
 

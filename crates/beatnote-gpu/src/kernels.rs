@@ -6,6 +6,7 @@
 use bytemuck::Pod;
 use wgpu::util::DeviceExt;
 
+use crate::specialize::specialize;
 use crate::{GpuContext, GpuError, shaders};
 
 /// Invocations per workgroup of the stages dispatched with [`dispatch`] (modulate, noise,
@@ -147,9 +148,10 @@ pub(crate) fn pipeline_with_baked(
             .map(|(n, v)| format!("{n}={:016x}", v.to_bits()))
             .collect();
         format!(
-            "{}|{:?}|{:016x}|{build:?}|{}",
+            "{}|{:?}|{}|{:016x}|{build:?}|{}",
             stage.name,
             ctx.lanes,
+            ctx.specialize,
             h.finish(),
             constants.join(",")
         )
@@ -158,20 +160,34 @@ pub(crate) fn pipeline_with_baked(
         return Ok(p);
     }
     // naga first: its errors point at the shader source; wgpu's only say "invalid".
-    stage
-        .validate_with(ctx.lanes, baked, build)
+    let (module, info) = stage
+        .validated_with(ctx.lanes, baked, build)
         .map_err(GpuError::Shader)?;
+    // Bound as the whole stage declares them, whatever the constants leave unread.
+    let layout = explicit_layout(ctx, stage.name, &module, &info);
+    let (module, constants) = if ctx.specialize {
+        let module = specialize(
+            &module,
+            &info,
+            &constants,
+            &mut shaders::validator_for(ctx.lanes),
+        )
+        .map_err(|e| GpuError::Shader(format!("{}: {e}", stage.name)))?;
+        (module, Vec::new())
+    } else {
+        (module, constants)
+    };
     let module = ctx
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(stage.name),
-            source: wgpu::ShaderSource::Wgsl(stage.source_with(ctx.lanes, baked, build).into()),
+            source: wgpu::ShaderSource::Naga(std::borrow::Cow::Owned(module)),
         });
     let pipeline = ctx
         .device
         .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(stage.name),
-            layout: None,
+            layout: Some(&layout),
             module: &module,
             entry_point: Some("main"),
             compilation_options: wgpu::PipelineCompilationOptions {
@@ -185,6 +201,88 @@ pub(crate) fn pipeline_with_baked(
         });
     (ctx.built.lock().expect("pipeline memo")).insert(key, pipeline.clone());
     Ok(pipeline)
+}
+
+/// The bind group layout the unspecialised entry point would get from wgpu: every buffer
+/// it uses, whether or not a branch the constants removed was its only reader, so the
+/// host binds the same buffers to every variant.
+fn explicit_layout(
+    ctx: &GpuContext,
+    label: &str,
+    module: &naga::Module,
+    info: &naga::valid::ModuleInfo,
+) -> wgpu::PipelineLayout {
+    let (index, _) = module
+        .entry_points
+        .iter()
+        .enumerate()
+        .find(|(_, e)| e.name == "main")
+        .expect("every stage has a compute entry point `main`");
+    let uses = info.get_entry_point(index);
+    let mut entries: Vec<wgpu::BindGroupLayoutEntry> = module
+        .global_variables
+        .iter()
+        .filter(|(h, _)| !uses[*h].is_empty())
+        .filter_map(|(_, g)| {
+            let binding = g.binding.as_ref()?;
+            assert_eq!(
+                binding.group, 0,
+                "{label}: beatnote's stages bind group 0 only"
+            );
+            let buffer = |ty| wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            };
+            let ty = match (g.space, &module.types[g.ty].inner) {
+                (naga::AddressSpace::Uniform, _) => buffer(wgpu::BufferBindingType::Uniform),
+                (naga::AddressSpace::Storage { access }, _) => {
+                    buffer(wgpu::BufferBindingType::Storage {
+                        read_only: !access.contains(naga::StorageAccess::STORE),
+                    })
+                }
+                (
+                    naga::AddressSpace::Handle,
+                    &naga::TypeInner::Image {
+                        dim: naga::ImageDimension::D2,
+                        arrayed: false,
+                        class: naga::ImageClass::Sampled { kind, multi: false },
+                    },
+                ) => wgpu::BindingType::Texture {
+                    sample_type: match kind {
+                        naga::ScalarKind::Uint => wgpu::TextureSampleType::Uint,
+                        naga::ScalarKind::Sint => wgpu::TextureSampleType::Sint,
+                        _ => wgpu::TextureSampleType::Float { filterable: false },
+                    },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                (space, inner) => panic!(
+                    "{label}: binding {} ({space:?}, {inner:?}) has no layout rule here",
+                    binding.binding
+                ),
+            };
+            Some(wgpu::BindGroupLayoutEntry {
+                binding: binding.binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty,
+                count: None,
+            })
+        })
+        .collect();
+    entries.sort_by_key(|e| e.binding);
+    let group = ctx
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries: &entries,
+        });
+    ctx.device
+        .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: &[Some(&group)],
+            immediate_size: 0,
+        })
 }
 
 pub(crate) fn bind(

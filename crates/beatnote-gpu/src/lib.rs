@@ -15,6 +15,7 @@ pub mod render;
 pub mod sampling;
 pub mod scaling;
 pub mod shaders;
+pub mod specialize;
 pub mod stats;
 pub mod strategy;
 mod timing;

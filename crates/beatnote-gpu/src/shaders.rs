@@ -203,6 +203,17 @@ impl StageSource {
         baked: Option<&str>,
         build: Build,
     ) -> Result<naga::Module, String> {
+        self.validated_with(lanes, baked, build)
+            .map(|(module, _)| module)
+    }
+
+    /// The same, with the module's validation info.
+    pub fn validated_with(
+        &self,
+        lanes: Lanes,
+        baked: Option<&str>,
+        build: Build,
+    ) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
         let source = self.source_with(lanes, baked, build);
         let module = naga::front::wgsl::parse_str(&source).map_err(|e| {
             format!(
@@ -211,29 +222,15 @@ impl StageSource {
                 e.emit_to_string_with_path(&source, self.name)
             )
         })?;
-        let mut validator = match lanes {
-            Lanes::Single => naga::valid::Validator::new(
-                naga::valid::ValidationFlags::all(),
-                naga::valid::Capabilities::empty(),
-            ),
-            Lanes::Subgroup { .. } => {
-                let mut v = naga::valid::Validator::new(
-                    naga::valid::ValidationFlags::all(),
-                    naga::valid::Capabilities::SUBGROUP,
-                );
-                v.subgroup_stages(naga::valid::ShaderStages::COMPUTE)
-                    .subgroup_operations(naga::valid::SubgroupOperationSet::all());
-                v
-            }
-        };
-        validator.validate(&module).map_err(|e| {
+        let mut validator = validator_for(lanes);
+        let info = validator.validate(&module).map_err(|e| {
             format!(
                 "{}: {}",
                 self.name,
                 e.emit_to_string_with_path(&source, self.name)
             )
         })?;
-        Ok(module)
+        Ok((module, info))
     }
 
     /// Validates every variant; returns the one-lane module.
@@ -253,5 +250,24 @@ impl StageSource {
             )?;
         }
         self.validate_for(Lanes::Single)
+    }
+}
+
+/// naga's validator for a stage built for `lanes` (subgroup operations where they run).
+pub fn validator_for(lanes: Lanes) -> naga::valid::Validator {
+    match lanes {
+        Lanes::Single => naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        ),
+        Lanes::Subgroup { .. } => {
+            let mut v = naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::SUBGROUP,
+            );
+            v.subgroup_stages(naga::valid::ShaderStages::COMPUTE)
+                .subgroup_operations(naga::valid::SubgroupOperationSet::all());
+            v
+        }
     }
 }
