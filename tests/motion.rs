@@ -495,3 +495,73 @@ fn only_relative_motion_counts_and_keyframes_interpolate_it() {
         "the motion changed the frames by only {moved}"
     );
 }
+
+/// Motion that moves nothing: every piece traces the static scene, so the render reports
+/// what the static one does. Each pixel's overflowing contributions (here all of them:
+/// the histogram ends 2 cm short of the plane's path) are counted once over its samples,
+/// not once per frame and piece; with fewer samples than pieces, too (every piece then
+/// traces all of them).
+#[test]
+fn motion_that_moves_nothing_counts_what_a_static_render_does() {
+    let ctx = gpu();
+    for spp in [8, 2] {
+        let mut moving = receding_plane(0.0, kinect_like(), Some(4));
+        moving.camera.spp = spp;
+        moving.camera.sampling = PixelSampling::Jittered;
+        moving.film.origin = beatnote_scene::FilmOrigin::Fixed {
+            start_opl_m: 2.0 * Z0_M - 0.02 - moving.film.bin_width_opl_m * 16.0,
+        };
+        moving.film.temporal_bins = 16;
+        let mut still = moving.clone();
+        still.motion = None;
+        let options = RenderOptions {
+            transport_output: TransportOutput::Histograms,
+            ..Default::default()
+        };
+        let a = render_in_memory(&ctx, &moving, &options).unwrap().result;
+        let b = render_in_memory(&ctx, &still, &options).unwrap().result;
+        assert!(a.stats.motion_traces > 4, "the motion path ran");
+        let counts = |r: &beatnote_gpu::RenderResult| -> Vec<u32> {
+            r.pixels.iter().map(|p| p.overflow_samples).collect()
+        };
+        assert!(counts(&b).iter().all(|&n| n == spp), "{:?}", counts(&b));
+        assert_eq!(counts(&a), counts(&b), "spp {spp}");
+        assert_eq!(a.stats.overflow_samples, b.stats.overflow_samples);
+    }
+}
+
+/// A path-traced enclosure that would bake its triangles into the trace shader takes the
+/// BVH once a mesh moves: baked triangles are shader constants, and every piece would
+/// compile a shader of its own. Without motion it bakes.
+#[test]
+fn a_moving_mesh_keeps_path_traced_pieces_on_the_bvh() {
+    let ctx = gpu();
+    let mut still = beatnote_transport::test_scenes::cornell_box(8, 8, 4, 3);
+    still.sensor = kinect_like();
+    let mut moving = still.clone();
+    let blocks = Trajectory {
+        pivot_m: DVec3::ZERO,
+        path: MotionPath::Constant {
+            velocity_m_s: DVec3::new(1.0, 0.0, 0.0),
+            angular_velocity_rad_s: DVec3::ZERO,
+        },
+    };
+    moving.motion = Some(Motion {
+        meshes: vec![None, None, None, Some(blocks)],
+        camera: None,
+        lights_with_camera: vec![true],
+        substeps: Some(2),
+    });
+    let options = RenderOptions::default();
+    let baked = |s: &Scene| {
+        let r = render_in_memory(&ctx, s, &options).unwrap().result;
+        (r.stats.baked_triangles, r.stats.motion_traces)
+    };
+    assert_eq!(baked(&still), (34, 0));
+    let (triangles, traces) = baked(&moving);
+    assert!(traces > 2, "the motion path ran");
+    assert_eq!(
+        triangles, 0,
+        "pieces of a moving mesh baked their triangles"
+    );
+}

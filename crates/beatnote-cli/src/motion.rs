@@ -25,7 +25,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, RenderStats};
+use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, RenderStats, Traversal};
 use beatnote_scene::Scene;
 use beatnote_sensor::frames::{Measurement, SensorModel};
 use beatnote_sensor::phase::C_M_PER_S;
@@ -226,7 +226,26 @@ pub fn render(
     let mut sum: Vec<f64> = Vec::new();
     let mut lit = Vec::new();
     let mut overflow = Vec::new();
+    // Baked triangles are constants of the trace shader: with a mesh moving, every piece
+    // would compile a shader of its own, which no cache has seen. Path-traced pieces take
+    // the BVH then (direct light never bakes, and keeps its camera lists).
+    let meshes_move = (scene.motion.iter()).any(|m| m.meshes.iter().any(Option::is_some));
+    let path_traced = {
+        let at_rest = TransportSetup::new(scene);
+        at_rest.max_bounces > 1 || at_rest.has_emitters()
+    };
+    let traversal = match options.traversal {
+        Traversal::Auto if meshes_move && path_traced => Traversal::Bvh,
+        chosen => chosen,
+    };
+    // A static render counts each pixel's lit and overflowing contributions over its
+    // samples once; the pieces trace every sample `repeats` times (once per frame, or
+    // once per piece with fewer samples than pieces), so their sums are divided back
+    // (rounded up: a pixel lit once stays lit).
+    let traced_samples: u64 = steps.iter().map(|s| s.samples as u64).sum();
+    let repeats = (traced_samples / scene.camera.spp.max(1) as u64).max(1) as u32;
     let step_options = RenderOptions {
+        traversal,
         keep_frames: true,
         keep_headers: true,
         // Each piece's frames are summed and decoded once, below.
@@ -292,9 +311,9 @@ pub fn render(
         .expect("kept")
         .iter()
         .zip(lit.iter().zip(&overflow))
-        .map(|(h, (&lit_samples, &overflow_samples))| PixelHeader {
-            lit_samples,
-            overflow_samples,
+        .map(|(h, (&lit, &overflow))| PixelHeader {
+            lit_samples: lit.div_ceil(repeats),
+            overflow_samples: overflow.div_ceil(repeats),
             ..*h
         })
         .collect();
