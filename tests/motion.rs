@@ -565,3 +565,32 @@ fn a_moving_mesh_keeps_path_traced_pieces_on_the_bvh() {
         "pieces of a moving mesh baked their triangles"
     );
 }
+
+/// Two captures (30 and 120 MHz), their frames traced piece by piece: each piece's one
+/// frame lands in its own capture's slot, and with nothing moving the pieces of an
+/// exposure add up to the still scene's frames.
+#[test]
+fn pieces_of_two_captures_add_up_to_the_still_frames() {
+    let ctx = gpu();
+    let mut sensor = kinect_like();
+    sensor.frequencies_hz = vec![30e6, 120e6];
+    let moving = receding_plane(0.0, sensor, Some(3));
+    let mut still = moving.clone();
+    still.motion = None;
+    let options = RenderOptions {
+        keep_frames: true,
+        ..Default::default()
+    };
+    let a = render_in_memory(&ctx, &moving, &options).unwrap().result;
+    let b = render_in_memory(&ctx, &still, &options).unwrap().result;
+    assert!(a.stats.motion_traces > 1, "the motion path ran");
+    assert_eq!(a.frames_per_pixel, 8);
+    let (fa, fb) = (a.frames.unwrap(), b.frames.unwrap());
+    let scale = max_abs(&fb.iter().map(|&f| f as f64).collect::<Vec<_>>());
+    assert!(scale > 0.0);
+    let diff = max_diff(&fa, &fb);
+    assert!(
+        diff < 1e-5 * scale,
+        "frames differ by {diff} (scale {scale})"
+    );
+}

@@ -18,8 +18,10 @@
 //! highest line and every surface's movement under half a pixel, which bounds the
 //! rest (curved paths, blur quantised to the pieces).
 //!
-//! Cost: pieces × frames traces, each of `spp / pieces` samples (at least 1): about
-//! `frames` times a static render's transport, plus a BVH build per piece.
+//! Cost: pieces × frames traces, each of `spp / pieces` samples (at least 1) modulating
+//! the one frame it records: about `frames` times a static render's transport, plus a
+//! BVH build per piece. Path-traced pieces of a moving mesh take the BVH: baked
+//! triangles would compile a trace shader per piece.
 
 use std::time::Instant;
 
@@ -154,27 +156,21 @@ pub fn plan(measurements: &[Measurement], substeps: u32, spp: u32) -> Vec<Motion
     steps
 }
 
-/// The sensor as one piece records it: that piece of its frame's row, every other
-/// frame of every capture silent, no noise (noise is drawn once, on the summed frames).
+/// The sensor as one piece records it: one frame, the piece of its frame's row, no noise
+/// (noise is drawn once, on the summed frames). The render stops at the frames
+/// ([`RenderOptions::frames_only`]), so this model is never decoded; the piece's frame
+/// goes to [`SensorModel::frame_offset`]`(capture) + frame` of the full record.
 pub fn step_model(full: &SensorModel, recorded: &[Measurement], step: &MotionStep) -> SensorModel {
-    let tables = full
-        .tables
-        .iter()
-        .enumerate()
-        .map(|(i, t)| {
-            if i == step.capture {
-                let piece = recorded[i].exposed_window(step.frame, step.start_s, step.exposure_s);
-                t.with_actual_frames(&piece.frame_table())
-            } else {
-                t.silenced()
-            }
-        })
-        .collect();
+    let piece = recorded[step.capture].exposed_window(step.frame, step.start_s, step.exposure_s);
+    let mut table = full.tables[step.capture].with_actual_frames(&piece.frame_table());
+    let lines = table.lines();
+    table.coeff = table.coeff[step.frame * lines..(step.frame + 1) * lines].to_vec();
+    table.frames = 1;
     SensorModel {
-        tables,
+        tables: vec![table],
         unwrap: full.unwrap,
         noise: None,
-        steps: full.steps.clone(),
+        steps: Vec::new(),
     }
 }
 
@@ -278,13 +274,14 @@ pub fn render(
         let frames = r.frames.as_ref().expect("kept");
         let headers = r.headers.as_ref().expect("kept");
         if sum.is_empty() {
-            sum = vec![0.0; frames.len()];
+            sum = vec![0.0; headers.len() * per_pixel];
             lit = vec![0u32; headers.len()];
             overflow = vec![0u32; headers.len()];
         }
-        // Only this piece's frame is non-zero; adding every frame keeps this simple.
-        for (s, &f) in sum.iter_mut().zip(frames) {
-            *s += f as f64;
+        // One frame a pixel: this piece's.
+        let at = sensor.frame_offset(step.capture) + step.frame;
+        for (record, &f) in sum.chunks_exact_mut(per_pixel).zip(frames) {
+            record[at] += f as f64;
         }
         for (j, h) in headers.iter().enumerate() {
             lit[j] = lit[j].saturating_add(h.lit_samples);
@@ -300,8 +297,8 @@ pub fn render(
     let truth = trace(
         &mid,
         &mid_setup,
-        // Only its headers are read: the frames this trace makes are not.
-        sensor,
+        // Only its headers are read: the one frame this trace makes is not.
+        &step_model(sensor, &recorded, &steps[0]),
         &mut bvh_seconds,
         &mut |f| progress((steps.len() as f64 + f) / (steps.len() as f64 + 1.0)),
     )?;

@@ -25,7 +25,7 @@ pub use crate::strategy::Strategy;
 use crate::timing::PassTimer;
 pub use crate::trace::Traversal;
 use crate::trace::{TraceStage, full_bin_range};
-use crate::{GpuContext, GpuError};
+use crate::{GpuContext, GpuError, shaders};
 pub use partial::{decode_frames, modulate_and_decode};
 use stages::{Pipelines, check_modulate_loop, decode_tables, modulation_tables};
 pub use tiles::choose_tile_pixels;
@@ -49,8 +49,9 @@ pub struct RenderOptions {
     /// Return every pixel's tracer header (truth depth, lit and overflow samples): a
     /// scene in motion decodes frames summed over several traces with them.
     pub keep_headers: bool,
-    /// Stop at the frames: no noise, no decode, and [`RenderResult::pixels`] is empty
-    /// (needs `keep_frames`). A scene in motion traces each piece of an exposure this
+    /// Stop at the frames: no noise, no decode (none is set up, so the sensor model need
+    /// not be decodable: a piece of a scene in motion records one frame), and
+    /// [`RenderResult::pixels`] is empty (needs `keep_frames`). A scene in motion traces each piece of an exposure this
     /// way, sums the frames and decodes them once ([`decode_frames`]).
     pub frames_only: bool,
     /// Render only these pixels (row-major indices, `start..end`, end ≤ width·height);
@@ -194,12 +195,6 @@ pub fn render(
         "frames",
         tile as u64 * frames_per_pixel.max(1) as u64 * 4,
     );
-    // Indexed by absolute pixel (the decode shader needs it for the pixel's ray).
-    let decoded = scratch(
-        ctx,
-        "decoded",
-        range.end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
-    );
     if phasor_lines == 0 {
         check_modulate_loop(ctx, sensor, setup.bins)?;
     }
@@ -219,23 +214,17 @@ pub fn render(
     } else {
         NoiseStage::new(ctx, sensor, setup.seed, &frames)?
     };
-    let dec = decode_tables(ctx, setup, sensor);
-    let dec_uniform = uniform(ctx, "decode_params", &dec.params);
-    let decode_group = bind(
-        ctx,
-        &pipelines.decode,
-        &[
-            &dec_uniform,
-            &dec.measurements,
-            &dec.weights,
-            &frames,
-            &headers,
-            &decoded,
-        ],
-    );
+    // No decode for a render that stops at the frames: its sensor may hold only the
+    // frames one trace records (a piece of a scene in motion).
+    let decode = if options.frames_only {
+        None
+    } else {
+        Some(DecodeStage::new(
+            ctx, setup, sensor, &frames, &headers, range.end,
+        )?)
+    };
     let modulate_bytes =
         buffer_bytes(&[&frames, &modulation.lines, &modulation.coeff, &mod_uniform]);
-    let decode_bytes = buffer_bytes(&[&decoded, &dec.measurements, &dec.weights, &dec_uniform]);
     let mut timer = PassTimer::new(ctx);
     stats.add("upload", upload.elapsed().as_secs_f64(), 0);
 
@@ -315,15 +304,15 @@ pub fn render(
             wait(ctx)?;
             stats.add("noise", t.elapsed().as_secs_f64(), noise.dispatches());
         }
-        if !options.frames_only {
+        if let Some(decode) = &decode {
             let t = Instant::now();
-            let mut p = dec.params;
+            let mut p = decode.params;
             p.tile_start = tile_start;
             p.tile_pixels = count;
             ctx.queue
-                .write_buffer(&dec_uniform, 0, bytemuck::bytes_of(&p));
+                .write_buffer(&decode.uniform, 0, bytemuck::bytes_of(&p));
             let writes = timer.writes(ctx, "decode")?;
-            dispatch_timed(ctx, &pipelines.decode, &decode_group, count, writes);
+            dispatch_timed(ctx, &decode.pipeline, &decode.group, count, writes);
             wait(ctx)?;
             stats.add("decode", t.elapsed().as_secs_f64(), 1);
         }
@@ -367,13 +356,13 @@ pub fn render(
         stats.set_device_bytes("noise", noise.bytes);
     }
     let mut pixels: Vec<DecodedPixel> = Vec::new();
-    if !options.frames_only {
-        stats.set_device_bytes("decode", decode_bytes);
+    if let Some(decode) = &decode {
+        stats.set_device_bytes("decode", decode.bytes);
         let t = Instant::now();
         let readback_bytes = range_len as u64 * std::mem::size_of::<DecodedPixel>() as u64;
         pixels = read_back(
             ctx,
-            &decoded,
+            &decode.decoded,
             range.start as u64 * std::mem::size_of::<DecodedPixel>() as u64,
             readback_bytes,
         )?;
@@ -397,4 +386,56 @@ pub fn render(
         frames_per_pixel: frames_per_pixel as usize,
         stats,
     })
+}
+
+/// The decode stage of a render: its pipeline, tables and output over every pixel up to
+/// `pixels_end` (indexed by absolute pixel: the shader needs it for the pixel's ray).
+struct DecodeStage {
+    pipeline: wgpu::ComputePipeline,
+    params: crate::layout::DecodeParams,
+    uniform: wgpu::Buffer,
+    group: wgpu::BindGroup,
+    decoded: wgpu::Buffer,
+    bytes: u64,
+}
+
+impl DecodeStage {
+    fn new(
+        ctx: &GpuContext,
+        setup: &TransportSetup,
+        sensor: &SensorModel,
+        frames: &wgpu::Buffer,
+        headers: &wgpu::Buffer,
+        pixels_end: u32,
+    ) -> Result<Self, GpuError> {
+        let pipeline = pipeline(ctx, &shaders::DECODE)?;
+        let decoded = scratch(
+            ctx,
+            "decoded",
+            pixels_end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+        );
+        let dec = decode_tables(ctx, setup, sensor);
+        let uniform = uniform(ctx, "decode_params", &dec.params);
+        let group = bind(
+            ctx,
+            &pipeline,
+            &[
+                &uniform,
+                &dec.measurements,
+                &dec.weights,
+                frames,
+                headers,
+                &decoded,
+            ],
+        );
+        let bytes = buffer_bytes(&[&decoded, &dec.measurements, &dec.weights, &uniform]);
+        Ok(Self {
+            pipeline,
+            params: dec.params,
+            uniform,
+            group,
+            decoded,
+            bytes,
+        })
+    }
 }

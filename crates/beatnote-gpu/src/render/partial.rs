@@ -12,7 +12,7 @@ use crate::layout::*;
 use crate::noise::NoiseStage;
 use crate::timing::PassTimer;
 use crate::trace::bin_ranges_of;
-use crate::{GpuContext, GpuError};
+use crate::{GpuContext, GpuError, shaders};
 
 /// Runs only the modulation and decode stages over given histograms (tests: exact
 /// phases at 100 GHz, mixed pixels, the GPU against the f64 reference).
@@ -94,6 +94,7 @@ fn noise_then_decode(
 ) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
     let scope = ValidationScope::push(ctx);
     let pipelines = Pipelines::new(ctx, sensor, false)?;
+    let decode = pipeline(ctx, &shaders::DECODE)?;
     let (headers, frames, count) = frames_of(&pipelines)?;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
     if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
@@ -109,7 +110,7 @@ fn noise_then_decode(
     let decoded = scratch(ctx, "decoded", (first_pixel + count) as u64 * px);
     let g = bind(
         ctx,
-        &pipelines.decode,
+        &decode,
         &[
             &u,
             &dec.measurements,
@@ -119,7 +120,7 @@ fn noise_then_decode(
             &decoded,
         ],
     );
-    dispatch(ctx, &pipelines.decode, &g, count);
+    dispatch(ctx, &decode, &g, count);
     wait(ctx)?;
     let out = read_back(ctx, &decoded, first_pixel as u64 * px, count as u64 * px)?;
     let f = read_back(ctx, &frames, 0, count as u64 * frames_per_pixel as u64 * 4)?;

@@ -12,7 +12,6 @@ use crate::{GpuContext, GpuError, shaders};
 
 pub(crate) struct Pipelines {
     pub modulate: wgpu::ComputePipeline,
-    pub decode: wgpu::ComputePipeline,
 }
 
 /// Most lines the modulation stage accumulates in one pass over a histogram. Keep in
@@ -41,7 +40,6 @@ impl Pipelines {
                     ("FROM_PHASORS", from_phasors as u32 as f64),
                 ],
             )?,
-            decode: pipeline(ctx, &shaders::DECODE)?,
         })
     }
 }
