@@ -176,10 +176,14 @@ impl Context<'_> {
 
 /// `T · Rz · Ry · Rx · S`: scale, then rotate about X, Y, Z (degrees), then translate.
 pub(crate) fn entry_transform(scale: DVec3, rotation_deg: DVec3, translation: DVec3) -> DMat4 {
-    let rotation = axis_rotation(rotation_deg.z, 2)
-        * axis_rotation(rotation_deg.y, 1)
-        * axis_rotation(rotation_deg.x, 0);
+    let rotation = xyz_rotation(rotation_deg);
     DMat4::from_translation(translation) * DMat4::from_mat3(rotation) * DMat4::from_scale(scale)
+}
+
+/// `Rz · Ry · Rx`: the rotation every `rotation_deg` key means (about X, then Y, then Z,
+/// degrees).
+pub(super) fn xyz_rotation(degrees: DVec3) -> DMat3 {
+    axis_rotation(degrees.z, 2) * axis_rotation(degrees.y, 1) * axis_rotation(degrees.x, 0)
 }
 
 /// Right-handed rotation about axis 0/1/2 (x/y/z). Multiples of 90° are exact, so an

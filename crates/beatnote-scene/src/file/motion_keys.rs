@@ -5,7 +5,7 @@ use glam::{DQuat, DVec3};
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::meshes::axis_rotation;
+use super::meshes::xyz_rotation;
 use super::{Context, MAX_MOTION_SUBSTEPS, RawCamera, RawLight, RawMesh};
 use crate::error::SceneError;
 use crate::motion::{Keyframe, Motion, Path as MotionPath, Trajectory};
@@ -173,11 +173,7 @@ impl Context<'_> {
                 let rotation = match &key.rotation_deg {
                     Some(r) => {
                         let deg = self.finite3(r, &name("rotation_deg"))?;
-                        DQuat::from_mat3(
-                            &(axis_rotation(deg.z, 2)
-                                * axis_rotation(deg.y, 1)
-                                * axis_rotation(deg.x, 0)),
-                        )
+                        DQuat::from_mat3(&xyz_rotation(deg))
                     }
                     None => DQuat::IDENTITY,
                 };
