@@ -594,3 +594,54 @@ fn pieces_of_two_captures_add_up_to_the_still_frames() {
         "frames differ by {diff} (scale {scale})"
     );
 }
+
+/// The automatic piece count (no `substeps` given) is the fewest pieces that keep a
+/// receding plane's phase step, 2π·f·2v·T/(n·c) at 30 MHz, under MAX_PHASE_STEP_RAD,
+/// and a sliding plane's image step under MAX_PIXEL_STEP pixels where the plane is
+/// nearest (its middle, not a corner of its two triangles); it stops at
+/// MAX_AUTO_SUBSTEPS; a given `substeps` is kept.
+#[test]
+fn the_automatic_piece_count_bounds_the_phase_and_pixel_steps() {
+    use beatnote_cli::motion::{MAX_AUTO_SUBSTEPS, MAX_PHASE_STEP_RAD, MAX_PIXEL_STEP};
+    let exposure_s = 1e-3;
+    let pieces = |scene: &Scene| substeps(scene, &scene.sensor.recorded_measurements(0).unwrap());
+    for v in [300.0, 1000.0, 3000.0] {
+        let scene = receding_plane(v, kinect_like(), None);
+        let step = |n: u32| 2.0 * PI * 30e6 * 2.0 * v * exposure_s / (n as f64 * 299_792_458.0);
+        let n = pieces(&scene);
+        assert!(step(n) <= MAX_PHASE_STEP_RAD, "{v} m/s: {n} pieces");
+        assert!(
+            n == 1 || step(n - 1) > MAX_PHASE_STEP_RAD,
+            "{v} m/s: {n} pieces, fewer do"
+        );
+    }
+    // 0.5 m away, sliding sideways: 8 px over 60°, so a pixel spans 0.5·2·tan 30°/8 m.
+    let pixel_m = 0.5 * 2.0 * (30f64).to_radians().tan() / 8.0;
+    for v in [20.0, 100.0] {
+        let mut scene = plane_scene(0.5, 8, 6, 1, PixelSampling::Center);
+        scene.sensor = kinect_like();
+        scene.motion = Some(Motion {
+            meshes: vec![Some(Trajectory {
+                pivot_m: DVec3::ZERO,
+                path: MotionPath::Constant {
+                    velocity_m_s: DVec3::new(v, 0.0, 0.0),
+                    angular_velocity_rad_s: DVec3::ZERO,
+                },
+            })],
+            camera: None,
+            lights_with_camera: vec![true],
+            substeps: None,
+        });
+        let n = pieces(&scene);
+        let pixels = v * exposure_s / n as f64 / pixel_m;
+        assert!(
+            pixels <= MAX_PIXEL_STEP,
+            "{v} m/s: {n} pieces move {pixels} px"
+        );
+    }
+    assert_eq!(
+        pieces(&receding_plane(1e6, kinect_like(), None)),
+        MAX_AUTO_SUBSTEPS
+    );
+    assert_eq!(pieces(&receding_plane(1e6, kinect_like(), Some(5))), 5);
+}

@@ -32,6 +32,7 @@ use beatnote_scene::Scene;
 use beatnote_sensor::frames::{Measurement, SensorModel};
 use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::{PixelHeader, TransportSetup};
+use glam::DVec3;
 
 /// Largest phase change of any path within one piece of an exposure, radians, at the
 /// sensor's highest line (the automatic piece count keeps under it).
@@ -80,12 +81,12 @@ pub fn substeps(scene: &Scene, measurements: &[Measurement]) -> u32 {
         .map(|m| m.frame_table().line_hz.iter().copied().fold(0.0, f64::max))
         .fold(0.0, f64::max);
     let cam = scene.camera.position_m;
-    // Every world vertex with the entry (material) it belongs to.
-    let vertices: Vec<_> = scene
+    // Every world triangle with the entry (material) it belongs to.
+    let triangles: Vec<_> = scene
         .geometry
         .world_triangles()
         .zip(&scene.geometry.material_index)
-        .flat_map(|(t, &m)| t.map(|p| (m, p)))
+        .map(|(t, &m)| (m, t))
         .collect();
     // Pixel pitch at unit distance.
     let pitch_per_m =
@@ -96,26 +97,31 @@ pub fn substeps(scene: &Scene, measurements: &[Measurement]) -> u32 {
         speed_m_s = speed_m_s.max(speed);
         pixel_rate_per_s = pixel_rate_per_s.max(speed / (pitch_per_m * nearest_m.max(1e-6)));
     };
+    // The farthest point of a triangle from a pivot is a vertex; the nearest to the
+    // camera need not be (a large quad seen face on is nearest at its middle).
+    let reach_from = |pivot: DVec3, of: &mut dyn Iterator<Item = &[DVec3; 3]>| {
+        of.flat_map(|t| t.iter().map(move |p| (*p - pivot).length()))
+            .fold(0.0, f64::max)
+    };
+    let nearest_to_camera = |of: &mut dyn Iterator<Item = &[DVec3; 3]>| {
+        of.map(|t| distance_to_triangle(cam, t))
+            .fold(f64::INFINITY, f64::min)
+    };
     for (i, trajectory) in motion.meshes.iter().enumerate() {
         let Some(t) = trajectory else { continue };
-        let mine = vertices.iter().filter(|(m, _)| *m as usize == i);
-        let reach = mine
-            .clone()
-            .map(|(_, p)| (*p - t.pivot_m).length())
-            .fold(0.0, f64::max);
-        let nearest = mine
-            .map(|(_, p)| (*p - cam).length())
-            .fold(f64::INFINITY, f64::min);
-        consider(t.max_speed_m_s(reach), nearest);
+        let mine = || {
+            triangles
+                .iter()
+                .filter(|(m, _)| *m as usize == i)
+                .map(|(_, t)| t)
+        };
+        let reach = reach_from(t.pivot_m, &mut mine());
+        consider(t.max_speed_m_s(reach), nearest_to_camera(&mut mine()));
     }
     if let Some(t) = &motion.camera {
-        let (reach, nearest) = vertices
-            .iter()
-            .fold((0.0f64, f64::INFINITY), |(r, n), (_, p)| {
-                let d = (*p - cam).length();
-                (r.max(d), n.min(d))
-            });
-        consider(t.max_speed_m_s(reach), nearest);
+        let all = || triangles.iter().map(|(_, t)| t);
+        let reach = reach_from(cam, &mut all());
+        consider(t.max_speed_m_s(reach), nearest_to_camera(&mut all()));
     }
     // A path has two legs (out and back), each changing at most at `speed`.
     let phase_step =
@@ -123,6 +129,46 @@ pub fn substeps(scene: &Scene, measurements: &[Measurement]) -> u32 {
     let pixel_step = pixel_rate_per_s * exposure_s;
     let need = (phase_step / MAX_PHASE_STEP_RAD).max(pixel_step / MAX_PIXEL_STEP);
     (need.ceil() as u32).clamp(1, MAX_AUTO_SUBSTEPS)
+}
+
+/// Distance from `p` to the nearest point of triangle `t` (Ericson, Real-Time Collision
+/// Detection 5.1.5: the Voronoi regions of the vertices, edges and face).
+fn distance_to_triangle(p: DVec3, [a, b, c]: &[DVec3; 3]) -> f64 {
+    let (ab, ac, ap) = (*b - *a, *c - *a, p - *a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return ap.length();
+    }
+    let bp = p - *b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return bp.length();
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return (p - (*a + ab * (d1 / (d1 - d3)))).length();
+    }
+    let cp = p - *c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return cp.length();
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return (p - (*a + ac * (d2 / (d2 - d6)))).length();
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (p - (*b + (*c - *b) * w)).length();
+    }
+    let denom = va + vb + vc;
+    if denom.abs() < f64::MIN_POSITIVE {
+        // Degenerate (all three on a line): the nearest vertex is close enough.
+        return ap.length().min(bp.length()).min(cp.length());
+    }
+    let (v, w) = (vb / denom, vc / denom);
+    (p - (*a + ab * v + ac * w)).length()
 }
 
 /// Every trace of the render, in time order within each capture: `substeps` pieces of
@@ -348,4 +394,47 @@ pub fn render(
         },
         bvh_seconds,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Against a brute-force search over a fine grid of the triangle's points, from points
+    /// nearest to its face, each edge and each vertex.
+    #[test]
+    fn distance_to_a_triangle_is_to_its_nearest_point() {
+        let t = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+        ];
+        let brute = |p: DVec3| {
+            let n = 400;
+            let mut best = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=(n - i) {
+                    let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+                    let q = t[0] + (t[1] - t[0]) * u + (t[2] - t[0]) * v;
+                    best = best.min((p - q).length());
+                }
+            }
+            best
+        };
+        for p in [
+            DVec3::new(0.5, 0.25, 3.0),  // above the face
+            DVec3::new(1.0, -1.0, 0.5),  // beside edge ab
+            DVec3::new(-1.0, 0.5, -0.2), // beside edge ac
+            DVec3::new(1.5, 1.5, 0.0),   // beside edge bc
+            DVec3::new(-1.0, -1.0, 1.0), // beyond a
+            DVec3::new(3.0, -0.5, 0.0),  // beyond b
+            DVec3::new(-0.2, 2.0, 0.3),  // beyond c
+        ] {
+            let (d, b) = (distance_to_triangle(p, &t), brute(p));
+            assert!(
+                (d - b).abs() < 1e-2 && d <= b + 1e-12,
+                "{p}: {d} against {b}"
+            );
+        }
+    }
 }
