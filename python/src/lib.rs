@@ -214,7 +214,7 @@ fn read_exr_attributes(py: Python<'_>, path: PathBuf) -> PyResult<BTreeMap<Strin
 fn adapters(py: Python<'_>) -> Vec<String> {
     py.detach(beatnote_gpu::list_adapters)
         .iter()
-        .map(|a| format!("{} ({:?}, {:?})", a.name, a.backend, a.device_type))
+        .map(beatnote_gpu::context::describe_adapter)
         .collect()
 }
 

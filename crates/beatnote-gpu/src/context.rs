@@ -218,12 +218,9 @@ impl GpuContext {
         }
     }
 
-    /// "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+    /// "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)" ([`describe_adapter`]).
     pub fn describe(&self) -> String {
-        format!(
-            "{} ({:?}, {:?})",
-            self.adapter_info.name, self.adapter_info.backend, self.adapter_info.device_type
-        )
+        describe_adapter(&self.adapter_info)
     }
 
     /// Largest storage buffer binding this device accepts, bytes.
@@ -321,6 +318,12 @@ pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
         .iter()
         .map(|a| a.get_info())
         .collect()
+}
+
+/// An adapter as [`GpuContext::describe`] names it: "llvmpipe (LLVM 15.0.6, 256 bits)
+/// (Vulkan, Cpu)".
+pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
+    format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
 }
 
 /// Returns memory the process has freed to the operating system. A software adapter
