@@ -59,23 +59,21 @@ impl Scene {
         }
     }
 
+    /// Reads the file once and resolves it against its folder, made absolute (as every
+    /// later edit is).
     fn load_path(py: Python<'_>, path: &Path) -> PyResult<Self> {
-        // The CLI's loader, for its messages (unreadable file, not UTF-8, invalid).
-        let loaded = py
-            .detach(|| beatnote_scene::load_scene(path))
-            .map_err(|e| scene_error(py, &e))?;
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+        let display = path.display().to_string();
+        let Ok(text) = std::fs::read_to_string(path) else {
+            // Unreadable or not UTF-8: the CLI's loader says which, as the CLI does.
+            return Err(match beatnote_scene::load_scene(path) {
+                Err(e) => scene_error(py, &e),
+                Ok(_) => PyOSError::new_err(format!("{display}: changed while it was read")),
+            });
+        };
         let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
         let base_dir = std::path::absolute(parent.unwrap_or(Path::new(".")))
-            .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
-        Ok(Self {
-            doc: parse_document(&text, &path.display().to_string())?,
-            base_dir,
-            display: path.display().to_string(),
-            source: Some(path.to_owned()),
-            resolved: Arc::new(loaded),
-        })
+            .map_err(|e| PyOSError::new_err(format!("{display}: {e}")))?;
+        Self::from_text(py, &text, base_dir, display, Some(path.to_owned()))
     }
 
     /// This scene with `edit` applied to a copy of its document, if the parser accepts it.
@@ -86,7 +84,8 @@ impl Scene {
     ) -> PyResult<Self> {
         let mut doc = self.doc.clone();
         edit(&mut doc)?;
-        let resolved = resolve(py, &doc, &self.base_dir, &self.display, &self.source)?;
+        let text = doc.to_string();
+        let resolved = resolve(py, &text, &self.base_dir, &self.display, &self.source)?;
         Ok(Self {
             doc,
             resolved: Arc::new(resolved),
@@ -133,17 +132,16 @@ fn parse_document(text: &str, display: &str) -> PyResult<DocumentMut> {
         .map_err(|e| PyValueError::new_err(format!("{display}: {e}")))
 }
 
-/// The scene parser's verdict on `doc`.
+/// The scene parser's verdict on `text`.
 fn resolve(
     py: Python<'_>,
-    doc: &DocumentMut,
+    text: &str,
     base_dir: &Path,
     display: &str,
     source: &Option<PathBuf>,
 ) -> PyResult<beatnote_scene::Scene> {
-    let text = doc.to_string();
     let mut scene = py
-        .detach(|| beatnote_scene::parse_scene_str(&text, base_dir, display))
+        .detach(|| beatnote_scene::parse_scene_str(text, base_dir, display))
         .map_err(|e| scene_error(py, &e))?;
     scene.source = source.clone();
     Ok(scene)
@@ -174,17 +172,7 @@ impl Scene {
     ) -> PyResult<Self> {
         let base_dir = std::path::absolute(base_dir.unwrap_or_else(|| PathBuf::from(".")))
             .map_err(|e| PyOSError::new_err(e.to_string()))?;
-        // The parser first, so that invalid TOML gets its located message.
-        let resolved = py
-            .detach(|| beatnote_scene::parse_scene_str(text, &base_dir, name))
-            .map_err(|e| scene_error(py, &e))?;
-        Ok(Self {
-            doc: parse_document(text, name)?,
-            base_dir,
-            display: name.to_owned(),
-            source: None,
-            resolved: Arc::new(resolved),
-        })
+        Self::from_text(py, text, base_dir, name.to_owned(), None)
     }
 
     /// The document as TOML text: the file as loaded, with the edits made since.
@@ -270,20 +258,22 @@ impl Scene {
         Ok((restore, args))
     }
 
+    /// The scene of `text` (also how a pickled scene is restored): the scene parser
+    /// first, so that invalid TOML gets its located message.
     #[staticmethod]
-    fn _restore(
+    #[pyo3(name = "_restore")]
+    fn from_text(
         py: Python<'_>,
         text: &str,
         base_dir: PathBuf,
-        display: &str,
+        display: String,
         source: Option<PathBuf>,
     ) -> PyResult<Self> {
-        let doc = parse_document(text, display)?;
-        let resolved = resolve(py, &doc, &base_dir, display, &source)?;
+        let resolved = resolve(py, text, &base_dir, &display, &source)?;
         Ok(Self {
-            doc,
+            doc: parse_document(text, &display)?,
             base_dir,
-            display: display.to_owned(),
+            display,
             source,
             resolved: Arc::new(resolved),
         })
