@@ -13,6 +13,7 @@ use beatnote_cli::pipeline::{
     RenderReport, RenderRequest, depth_image, frames_image, render_loaded, sensor_model,
     write_report,
 };
+use beatnote_cli::transient::{TransientArrays, TransientData};
 use beatnote_gpu::GpuContext;
 use numpy::ndarray::{Array, ShapeBuilder};
 use numpy::{Element, IntoPyArray, PyArray, PyArray2, PyArray4, PyArrayMethods};
@@ -133,7 +134,6 @@ pub fn render(
         tile_pixels,
         save_frames,
         save_transient,
-        transient_in_memory: true,
         ..Default::default()
     };
     let resolved = scene.resolved().clone();
@@ -162,11 +162,12 @@ pub fn render(
             }
         };
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            render_loaded(&gpu.ctx, resolved, &request, &mut poll)
+            let (report, transient) = render_loaded(&gpu.ctx, resolved, &request, &mut poll)?;
+            anyhow::Ok((report, transient.map(TransientArrays::finish).transpose()?))
         }))
     });
-    let report = match outcome {
-        Ok(Ok(report)) => report,
+    let (report, transient) = match outcome {
+        Ok(Ok(rendered)) => rendered,
         Ok(Err(e)) => return Err(render_error(&e)),
         Err(payload) if payload.is::<Interrupted>() => {
             let why = stopped.lock().unwrap_or_else(|p| p.into_inner()).take();
@@ -174,7 +175,7 @@ pub fn render(
         }
         Err(payload) => std::panic::resume_unwind(payload),
     };
-    Render::new(py, report, gpu.ctx.describe(), scene)
+    Render::new(py, report, transient, gpu.ctx.describe(), scene)
 }
 
 /// The result of `beatnote.render`: the depth EXR's channels as read-only float32 arrays
@@ -249,7 +250,8 @@ fn read_only_array<'py, T: Element, Sh: ShapeBuilder>(
 impl Render {
     fn new(
         py: Python<'_>,
-        mut report: RenderReport,
+        report: RenderReport,
+        transient: Option<TransientData>,
         adapter: String,
         scene: Scene,
     ) -> PyResult<Self> {
@@ -275,7 +277,7 @@ impl Render {
             }
             None => None,
         };
-        let (transient, transient_origin) = match report.transient.take() {
+        let (transient, transient_origin) = match transient {
             Some(t) => {
                 let histogram = read_only_array(py, (t.height, t.width, t.bins, 2), t.histogram)?;
                 let origin = read_only_array(py, (t.height, t.width), t.origin_m)?;

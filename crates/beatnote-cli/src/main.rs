@@ -304,7 +304,6 @@ fn run(cli: Cli) -> Result<()> {
                 shard,
                 max_memory_mb,
                 tracer_output: tracer_output.into(),
-                transient_in_memory: false,
             };
             let report = render_scene(&ctx, &scene, &request, &mut |f| {
                 // Ctrl-C stops here, between GPU dispatches (faults.rs).

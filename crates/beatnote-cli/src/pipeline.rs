@@ -17,6 +17,7 @@ pub use crate::images::{
     depth_image, depth_image_of, frames_exr_path, frames_image, validity, write_depth_outputs,
 };
 use crate::shard::{Part, Shard, scene_fingerprint};
+use crate::transient::{TransientFiles, TransientOut};
 
 /// Overrides from the command line.
 #[derive(Debug, Clone, Default)]
@@ -27,8 +28,10 @@ pub struct RenderRequest {
     pub tile_pixels: Option<u32>,
     /// Also write every frame to `<name>_frames.exr`.
     pub save_frames: bool,
-    /// Also write the path-length histograms to `<name>_transient.npy` and their
-    /// origins to `<name>_transient_origin.npy` ([`crate::transient`]).
+    /// Also take the path-length histograms and their origins ([`crate::transient`]):
+    /// [`render_scene`] writes them to `<name>_transient.npy` and
+    /// `<name>_transient_origin.npy`; [`render_loaded`] hands them to its caller's
+    /// [`TransientOut`].
     pub save_transient: bool,
     /// Render only this shard's pixels to `<name>.part-I-of-N.bin` (merged by
     /// [`crate::shard::merge_parts`]) instead of the EXR and PNG.
@@ -37,9 +40,6 @@ pub struct RenderRequest {
     pub max_memory_mb: Option<u64>,
     /// What the tracer hands the modulation (default: the cost model's choice).
     pub tracer_output: beatnote_gpu::TransportOutput,
-    /// With `save_transient`: keep the histograms in [`RenderReport::transient`] instead
-    /// of streaming them to files (the Python module).
-    pub transient_in_memory: bool,
 }
 
 /// What a render produced, for the summary line and for tests.
@@ -58,8 +58,6 @@ pub struct RenderReport {
     pub duplicates_removed: usize,
     pub write_seconds: f64,
     pub seconds: f64,
-    /// With `save_transient` and `transient_in_memory`: the histograms and origins.
-    pub transient: Option<crate::transient::TransientData>,
 }
 
 /// The scene's sensor as frame tables (validated when the scene was loaded).
@@ -135,7 +133,10 @@ pub fn render_scene(
     if let Some(dir) = &request.out_dir {
         scene.output.directory = dir.clone();
     }
-    let mut report = render_loaded(ctx, scene, request, progress)?;
+    let (mut report, transient) = render_loaded::<TransientFiles>(ctx, scene, request, progress)?;
+    if let Some(files) = transient {
+        files.finish()?;
+    }
     write_report(&mut report, request.shard, &ctx.describe())?;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(report)
@@ -143,16 +144,16 @@ pub fn render_scene(
 
 /// Renders a loaded scene (its overrides applied) as `render` does, in memory: the
 /// budget check, BVH, transport setup, sensor model and GPU render under the fault watch.
-/// With `request.save_transient`, the histograms are streamed to their files meanwhile,
-/// or kept in [`RenderReport::transient`] with `request.transient_in_memory`. Nothing
+/// With `request.save_transient`, the histograms go to a `T` (files or memory), opened
+/// once the render is accepted and returned unfinished: the caller finishes it. Nothing
 /// else is written: [`write_report`] writes the rest. `request.spp`, `seed` and
 /// `out_dir` are not read here (apply them to `scene` first).
-pub fn render_loaded(
+pub fn render_loaded<T: TransientOut>(
     ctx: &GpuContext,
     scene: Scene,
     request: &RenderRequest,
     progress: &mut dyn FnMut(f64),
-) -> Result<RenderReport> {
+) -> Result<(RenderReport, Option<T>)> {
     let start = Instant::now();
     let label = scene
         .source
@@ -199,22 +200,14 @@ pub fn render_loaded(
             "--save-transient is not supported with --shard (render the transient unsharded)"
         );
     }
-    let (transient_files, transient_arrays) = match request.save_transient {
-        false => (None, None),
-        true if request.transient_in_memory => {
-            (None, Some(crate::transient::TransientArrays::new(&scene)))
-        }
-        true => (
-            Some(crate::transient::TransientFiles::create(&scene)?),
-            None,
-        ),
-    };
+    let transient = (request.save_transient)
+        .then(|| T::open(&scene))
+        .transpose()?;
     let options = RenderOptions {
         tile_pixels: request.tile_pixels,
         keep_frames: request.save_frames,
         pixel_range: request.shard.map(|s| s.range(total)),
-        transient_sink: (transient_files.as_ref().map(|f| f.sink()))
-            .or_else(|| transient_arrays.as_ref().map(|a| a.sink())),
+        transient_sink: transient.as_ref().map(T::sink),
         transport_output: request.tracer_output,
         ..Default::default()
     };
@@ -233,16 +226,12 @@ pub fn render_loaded(
             m.result
         }
     };
-    if let Some(files) = transient_files {
-        files.finish()?;
-    }
-    let transient = transient_arrays.map(|a| a.finish()).transpose()?;
     // A shard's validity is decided at the merge, against the whole image.
     let valid = match request.shard {
         Some(_) => Vec::new(),
         None => validity(&result.pixels, scene.sensor.amplitude_floor),
     };
-    Ok(RenderReport {
+    let report = RenderReport {
         exr_path: scene.output.depth_exr(),
         png_path: scene.output.preview_png(),
         scene,
@@ -253,14 +242,14 @@ pub fn render_loaded(
         duplicates_removed,
         write_seconds: 0.0,
         seconds: start.elapsed().as_secs_f64(),
-        transient,
-    })
+    };
+    Ok((report, transient))
 }
 
 /// Writes a finished render's files into its scene's output directory: with `shard`,
 /// the part file (`adapter` is recorded in it); else the depth EXR, the PNG preview and,
-/// when kept, the frames EXR. Sets the report's paths and write time. A transient kept in
-/// memory is not written here ([`crate::transient::write_transient_npy`]).
+/// when kept, the frames EXR. Sets the report's paths and write time. The transient is
+/// not written here ([`crate::transient`]).
 pub fn write_report(report: &mut RenderReport, shard: Option<Shard>, adapter: &str) -> Result<()> {
     // A second Ctrl-C waits for the files to be written whole (faults.rs).
     let _writing = crate::faults::writing();

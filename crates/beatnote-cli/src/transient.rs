@@ -1,7 +1,8 @@
-//! `--save-transient`: the per-pixel path-length histograms as NumPy arrays, streamed
-//! tile by tile while the render runs (memory stays bounded whatever the size), or kept
-//! in memory ([`TransientArrays`], for the Python module) and written later as the same
-//! bytes ([`write_transient_npy`]).
+//! `--save-transient`: the per-pixel path-length histograms as NumPy arrays, taken tile by
+//! tile while the render runs: streamed to the files ([`TransientFiles`]: memory stays
+//! bounded whatever the size), or kept in memory ([`TransientArrays`], for the Python
+//! module) and written later as the same bytes by the same writer
+//! ([`write_transient_npy`]).
 //!
 //! - `<name>_transient.npy`: float32, shape (height, width, temporal_bins + 1, 2), C order,
 //!   rows top to bottom. `[y, x, b, 0]` = Σw, `[y, x, b, 1]` = Σw·(L − L_b), with
@@ -13,7 +14,7 @@
 //!   reached the pixel.
 
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 use anyhow::Result;
 use beatnote_gpu::TransientSink;
@@ -21,31 +22,77 @@ use beatnote_output::{NpyWriter, write_npy_f64};
 use beatnote_scene::Scene;
 use beatnote_transport::{NO_ORIGIN, quanta_to_m};
 
-/// Where the histogram values go as the tiles arrive.
-enum Histograms {
-    File(Option<NpyWriter>),
-    Memory(Vec<f32>),
+/// Where a render's transient goes while it runs: opened by
+/// [`crate::pipeline::render_loaded`] once it has accepted the render, finished by its
+/// caller. [`TransientFiles`] streams it to the two files (the CLI), [`TransientArrays`]
+/// keeps it (the Python module).
+pub trait TransientOut: Sized {
+    fn open(scene: &Scene) -> Result<Self>;
+    /// The render's sink (tiles arrive in pixel order).
+    fn sink(&self) -> TransientSink;
 }
 
-impl Histograms {
+/// Where the histogram values go as the tiles arrive.
+trait Histograms: Send + 'static {
+    fn append(&mut self, data: &[f32]) -> Result<(), String>;
+}
+
+/// A file; None once committed.
+impl Histograms for Option<NpyWriter> {
     fn append(&mut self, data: &[f32]) -> Result<(), String> {
-        match self {
-            Histograms::File(writer) => writer
-                .as_mut()
-                .ok_or_else(|| "transient writer already closed".to_string())?
-                .write(data)
-                .map_err(|e| e.to_string()),
-            Histograms::Memory(values) => {
-                values.extend_from_slice(data);
-                Ok(())
-            }
-        }
+        self.as_mut()
+            .ok_or_else(|| "transient writer already closed".to_string())?
+            .write(data)
+            .map_err(|e| e.to_string())
     }
 }
 
-struct State {
-    histograms: Histograms,
+impl Histograms for Vec<f32> {
+    fn append(&mut self, data: &[f32]) -> Result<(), String> {
+        self.extend_from_slice(data);
+        Ok(())
+    }
+}
+
+/// What has arrived: the histograms and each pixel's origin.
+struct Arrived<H> {
+    histograms: H,
     origin_m: Vec<f64>,
+}
+
+/// Shared by the render's sink and the [`TransientOut`] that finishes it.
+struct Shared<H>(Arc<Mutex<Arrived<H>>>);
+
+impl<H: Histograms> Shared<H> {
+    fn new(scene: &Scene, histograms: H) -> Self {
+        let (height, width, _) = shape(scene);
+        Self(Arc::new(Mutex::new(Arrived {
+            histograms,
+            origin_m: vec![f64::NAN; width * height],
+        })))
+    }
+
+    fn lock(&self) -> Result<MutexGuard<'_, Arrived<H>>> {
+        self.0
+            .lock()
+            .map_err(|_| anyhow::anyhow!("transient writer poisoned"))
+    }
+
+    /// A sink that hands each tile's histogram on and records its pixels' origins.
+    fn sink(&self) -> TransientSink {
+        let state = Arc::clone(&self.0);
+        TransientSink::new(move |tile, _steady| {
+            let mut s = state
+                .lock()
+                .map_err(|_| "transient writer poisoned".to_string())?;
+            for (i, h) in tile.headers.iter().enumerate() {
+                if h.origin_quanta != NO_ORIGIN {
+                    s.origin_m[tile.first_pixel as usize + i] = quanta_to_m(h.origin_quanta) as f64;
+                }
+            }
+            s.histograms.append(bytemuck::cast_slice(&tile.histogram))
+        })
+    }
 }
 
 /// The arrays' shapes for `scene`: (height, width, bins + 1).
@@ -57,36 +104,10 @@ fn shape(scene: &Scene) -> (usize, usize, usize) {
     )
 }
 
-/// A sink that hands each tile's histogram to `state` and records its pixels' origins
-/// (tiles arrive in pixel order).
-fn sink_into(state: &Arc<Mutex<State>>) -> TransientSink {
-    let state = Arc::clone(state);
-    TransientSink::new(move |tile, _steady| {
-        let mut s = state
-            .lock()
-            .map_err(|_| "transient writer poisoned".to_string())?;
-        for (i, h) in tile.headers.iter().enumerate() {
-            if h.origin_quanta != NO_ORIGIN {
-                s.origin_m[tile.first_pixel as usize + i] = quanta_to_m(h.origin_quanta) as f64;
-            }
-        }
-        s.histograms.append(bytemuck::cast_slice(&tile.histogram))
-    })
-}
-
-fn new_state(scene: &Scene, histograms: Histograms) -> Arc<Mutex<State>> {
-    let (height, width, _) = shape(scene);
-    Arc::new(Mutex::new(State {
-        histograms,
-        origin_m: vec![f64::NAN; width * height],
-    }))
-}
-
 /// The two files of one render, open while it runs.
 pub struct TransientFiles {
-    state: Arc<Mutex<State>>,
-    pub histogram_path: PathBuf,
-    pub origin_path: PathBuf,
+    state: Shared<Option<NpyWriter>>,
+    origin_path: PathBuf,
     width: usize,
     height: usize,
 }
@@ -100,37 +121,38 @@ pub fn transient_paths(scene: &Scene) -> (PathBuf, PathBuf) {
     )
 }
 
-impl TransientFiles {
-    pub fn create(scene: &Scene) -> Result<Self> {
+impl TransientOut for TransientFiles {
+    fn open(scene: &Scene) -> Result<Self> {
         let (histogram_path, origin_path) = transient_paths(scene);
         let (height, width, bins) = shape(scene);
         let writer = NpyWriter::create(&histogram_path, &[height, width, bins, 2])?;
         Ok(Self {
-            state: new_state(scene, Histograms::File(Some(writer))),
-            histogram_path,
+            state: Shared::new(scene, Some(writer)),
             origin_path,
             width,
             height,
         })
     }
 
-    /// The render's sink: appends each tile (tiles arrive in pixel order).
-    pub fn sink(&self) -> TransientSink {
-        sink_into(&self.state)
+    fn sink(&self) -> TransientSink {
+        self.state.sink()
     }
+}
 
+impl TransientFiles {
     /// Commits both files (the histogram must be complete).
     pub fn finish(self) -> Result<()> {
-        let mut s = self
-            .state
-            .lock()
-            .map_err(|_| anyhow::anyhow!("transient writer poisoned"))?;
-        if let Histograms::File(writer) = &mut s.histograms
-            && let Some(w) = writer.take()
-        {
+        let mut s = self.state.lock()?;
+        let s = &mut *s;
+        self.commit(&mut s.histograms, &s.origin_m)
+    }
+
+    /// Commits the histogram file, then writes `origin_m` to the origin file.
+    fn commit(&self, histograms: &mut Option<NpyWriter>, origin_m: &[f64]) -> Result<()> {
+        if let Some(w) = histograms.take() {
             w.finish()?;
         }
-        write_npy_f64(&self.origin_path, &[self.height, self.width], &s.origin_m)?;
+        write_npy_f64(&self.origin_path, &[self.height, self.width], origin_m)?;
         Ok(())
     }
 }
@@ -150,37 +172,30 @@ pub struct TransientData {
 
 /// Collects a render's transient in memory (the same tiles [`TransientFiles`] streams).
 pub struct TransientArrays {
-    state: Arc<Mutex<State>>,
+    state: Shared<Vec<f32>>,
     shape: (usize, usize, usize),
 }
 
-impl TransientArrays {
-    pub fn new(scene: &Scene) -> Self {
+impl TransientOut for TransientArrays {
+    fn open(scene: &Scene) -> Result<Self> {
         let (height, width, bins) = shape(scene);
-        Self {
-            state: new_state(
-                scene,
-                Histograms::Memory(Vec::with_capacity(height * width * bins * 2)),
-            ),
+        Ok(Self {
+            state: Shared::new(scene, Vec::with_capacity(height * width * bins * 2)),
             shape: (height, width, bins),
-        }
+        })
     }
 
-    pub fn sink(&self) -> TransientSink {
-        sink_into(&self.state)
+    fn sink(&self) -> TransientSink {
+        self.state.sink()
     }
+}
 
+impl TransientArrays {
     /// The arrays; an error if the render did not deliver every pixel.
     pub fn finish(self) -> Result<TransientData> {
         let (height, width, bins) = self.shape;
-        let mut s = self
-            .state
-            .lock()
-            .map_err(|_| anyhow::anyhow!("transient collector poisoned"))?;
-        let Histograms::Memory(histogram) = &mut s.histograms else {
-            unreachable!("TransientArrays collects in memory");
-        };
-        let histogram = std::mem::take(histogram);
+        let mut s = self.state.lock()?;
+        let histogram = std::mem::take(&mut s.histograms);
         anyhow::ensure!(
             histogram.len() == height * width * bins * 2,
             "the transient holds {} values, not {height}×{width}×{bins}×2",
@@ -196,17 +211,14 @@ impl TransientArrays {
     }
 }
 
-/// Writes a transient kept in memory to `scene`'s two files: the bytes `--save-transient`
-/// streams.
+/// Writes a transient kept in memory to `scene`'s two files through [`TransientFiles`]:
+/// the bytes `--save-transient` streams.
 pub fn write_transient_npy(scene: &Scene, histogram: &[f32], origin_m: &[f64]) -> Result<()> {
-    let (histogram_path, origin_path) = transient_paths(scene);
-    let (height, width, bins) = shape(scene);
-    let mut writer = NpyWriter::create(&histogram_path, &[height, width, bins, 2])?;
+    let files = TransientFiles::open(scene)?;
+    let mut s = files.state.lock()?;
     // In slices of 1 Mi values: the writer converts each to bytes.
     for chunk in histogram.chunks(1 << 20) {
-        writer.write(chunk)?;
+        s.histograms.append(chunk).map_err(anyhow::Error::msg)?;
     }
-    writer.finish()?;
-    write_npy_f64(&origin_path, &[height, width], origin_m)?;
-    Ok(())
+    files.commit(&mut s.histograms, origin_m)
 }
