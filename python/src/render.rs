@@ -10,8 +10,7 @@ use std::time::{Duration, Instant};
 
 use beatnote_cli::faults::Interrupted;
 use beatnote_cli::pipeline::{
-    RenderReport, RenderRequest, depth_image, frames_image, render_loaded, sensor_model,
-    write_report,
+    RenderReport, RenderRequest, depth_image, frames_image, render_loaded, write_report,
 };
 use beatnote_cli::transient::{TransientArrays, TransientData};
 use beatnote_gpu::GpuContext;
@@ -136,7 +135,7 @@ pub fn render(
         save_transient,
         ..Default::default()
     };
-    let resolved = scene.resolved().clone();
+    let resolved = scene.shared();
     // Why the render stopped early: the KeyboardInterrupt of Ctrl-C, or what `progress` raised.
     let stopped: Mutex<Option<PyErr>> = Mutex::new(None);
     let outcome = py.detach(|| {
@@ -223,7 +222,8 @@ pub struct Render {
     /// float64 (height, width); NaN where nothing reached the pixel. Else None.
     #[pyo3(get)]
     transient_origin: Option<Py<PyArray2<f64>>>,
-    /// The scene as rendered (the `spp` and `seed` overrides applied).
+    /// The scene as rendered (the `spp` and `seed` overrides applied); the report's
+    /// scene is the same, not a copy.
     #[pyo3(get)]
     scene: Scene,
     /// The depth EXR's header attributes (`beatnote.version`, `beatnote.seed`, …).
@@ -267,11 +267,11 @@ impl Render {
         let (z, z_truth, path_m) = (plane("Z")?, plane("Z_truth")?, plane("path_m")?);
         let (phase_rad, amplitude) = (plane("phase_rad")?, plane("amplitude")?);
         let valid = read_only_array(py, (h, w), report.valid.clone())?.unbind();
-        let sensor = sensor_model(&report.scene).map_err(|e| render_error(&e))?;
+        let sensor = &report.sensor;
         let frame_target_hz = sensor.tables.iter().map(|t| t.target_hz()).collect();
         let frames = match &report.result.frames {
             Some(frames) => {
-                let image = frames_image(&sensor, &report.result, frames);
+                let image = frames_image(sensor, &report.result, frames);
                 let counts: Vec<usize> = sensor.tables.iter().map(|t| t.frames).collect();
                 Some(frames_array(py, image.channels, &counts, h, w)?)
             }
@@ -423,8 +423,9 @@ impl Render {
         let report = &mut self.report;
         let adapter = &self.adapter;
         py.detach(|| -> anyhow::Result<Vec<PathBuf>> {
-            report.scene.output.directory = directory;
-            write_report(report, None, adapter)?;
+            // The first write copies the scene: `self.scene` stays the scene as rendered.
+            Arc::make_mut(&mut report.scene).output.directory = directory;
+            write_report(report, adapter)?;
             let mut written = vec![report.exr_path.clone(), report.png_path.clone()];
             if report.result.frames.is_some() {
                 written.push(beatnote_cli::pipeline::frames_exr_path(&report.scene));

@@ -41,6 +41,11 @@ impl Scene {
         &self.resolved
     }
 
+    /// The same, shared (a render keeps it without copying it).
+    pub fn shared(&self) -> Arc<beatnote_scene::Scene> {
+        Arc::clone(&self.resolved)
+    }
+
     /// Loads `path` (a scene file) or takes a `Scene` as it is.
     pub fn from_arg(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Self> {
         match obj.cast::<Scene>() {

@@ -3,6 +3,7 @@
 //! scenes through the same [`render_loaded`] and writes them with [`write_report`].
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -44,14 +45,19 @@ pub struct RenderRequest {
 
 /// What a render produced, for the summary line and for tests.
 pub struct RenderReport {
-    pub scene: Scene,
+    pub scene: Arc<Scene>,
+    /// The scene's sensor as frame tables (the frames EXR is laid out by them).
+    pub sensor: SensorModel,
     pub result: RenderResult,
-    /// Pixels that pass every validity test (return seen, amplitude above the floor).
+    /// [`RenderRequest::shard`]: `result.pixels` holds only the shard's pixels, and
+    /// [`write_report`] writes its part file instead of the EXR and PNG.
+    pub shard: Option<Shard>,
+    /// Pixels that pass every validity test (return seen, amplitude above the floor);
+    /// empty for a shard, whose validity is decided at the merge, against the whole image.
     pub valid: Vec<bool>,
     pub exr_path: PathBuf,
     pub png_path: PathBuf,
-    /// With [`RenderRequest::shard`]: the part file written (then no EXR or PNG was
-    /// written, `valid` is empty and `result.pixels` holds only the shard's pixels).
+    /// With [`Self::shard`]: the part file written.
     pub part_path: Option<PathBuf>,
     pub bvh_seconds: f64,
     /// Exact duplicate triangles the BVH build dropped.
@@ -60,7 +66,6 @@ pub struct RenderReport {
     pub seconds: f64,
 }
 
-/// The scene's sensor as frame tables (validated when the scene was loaded).
 /// A render of an already loaded (and possibly edited) scene, kept in memory.
 pub struct InMemoryRender {
     pub result: RenderResult,
@@ -106,6 +111,7 @@ pub fn render_in_memory(
     })
 }
 
+/// The scene's sensor as frame tables (validated when the scene was loaded).
 pub fn sensor_model(scene: &Scene) -> Result<SensorModel> {
     scene.sensor.model().map_err(|e| anyhow::anyhow!("{e}"))
 }
@@ -133,11 +139,12 @@ pub fn render_scene(
     if let Some(dir) = &request.out_dir {
         scene.output.directory = dir.clone();
     }
-    let (mut report, transient) = render_loaded::<TransientFiles>(ctx, scene, request, progress)?;
+    let (mut report, transient) =
+        render_loaded::<TransientFiles>(ctx, Arc::new(scene), request, progress)?;
     if let Some(files) = transient {
         files.finish()?;
     }
-    write_report(&mut report, request.shard, &ctx.describe())?;
+    write_report(&mut report, &ctx.describe())?;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(report)
 }
@@ -150,7 +157,7 @@ pub fn render_scene(
 /// `out_dir` are not read here (apply them to `scene` first).
 pub fn render_loaded<T: TransientOut>(
     ctx: &GpuContext,
-    scene: Scene,
+    scene: Arc<Scene>,
     request: &RenderRequest,
     progress: &mut dyn FnMut(f64),
 ) -> Result<(RenderReport, Option<T>)> {
@@ -226,7 +233,6 @@ pub fn render_loaded<T: TransientOut>(
             m.result
         }
     };
-    // A shard's validity is decided at the merge, against the whole image.
     let valid = match request.shard {
         Some(_) => Vec::new(),
         None => validity(&result.pixels, scene.sensor.amplitude_floor),
@@ -235,7 +241,9 @@ pub fn render_loaded<T: TransientOut>(
         exr_path: scene.output.depth_exr(),
         png_path: scene.output.preview_png(),
         scene,
+        sensor,
         result,
+        shard: request.shard,
         valid,
         part_path: None,
         bvh_seconds,
@@ -246,11 +254,11 @@ pub fn render_loaded<T: TransientOut>(
     Ok((report, transient))
 }
 
-/// Writes a finished render's files into its scene's output directory: with `shard`,
-/// the part file (`adapter` is recorded in it); else the depth EXR, the PNG preview and,
+/// Writes a finished render's files into its scene's output directory: for a shard, the
+/// part file (`adapter` is recorded in it); else the depth EXR, the PNG preview and,
 /// when kept, the frames EXR. Sets the report's paths and write time. The transient is
 /// not written here ([`crate::transient`]).
-pub fn write_report(report: &mut RenderReport, shard: Option<Shard>, adapter: &str) -> Result<()> {
+pub fn write_report(report: &mut RenderReport, adapter: &str) -> Result<()> {
     // A second Ctrl-C waits for the files to be written whole (faults.rs).
     let _writing = crate::faults::writing();
     let t = Instant::now();
@@ -258,7 +266,7 @@ pub fn write_report(report: &mut RenderReport, shard: Option<Shard>, adapter: &s
     let result = &report.result;
     report.exr_path = scene.output.depth_exr();
     report.png_path = scene.output.preview_png();
-    if let Some(shard) = shard {
+    if let Some(shard) = report.shard {
         let total = scene.camera.width_px * scene.camera.height_px;
         let part_path = scene
             .output
@@ -279,10 +287,6 @@ pub fn write_report(report: &mut RenderReport, shard: Option<Shard>, adapter: &s
         .write(&part_path)?;
         report.part_path = Some(part_path);
     } else {
-        // render_loaded decided it (a report rendered as a shard has none yet).
-        if report.valid.is_empty() {
-            report.valid = validity(&result.pixels, scene.sensor.amplitude_floor);
-        }
         write_depth_outputs(
             scene,
             result.width,
@@ -295,7 +299,7 @@ pub fn write_report(report: &mut RenderReport, shard: Option<Shard>, adapter: &s
         if let Some(frames) = &result.frames {
             write_exr(
                 frames_exr_path(scene),
-                &frames_image(&sensor_model(scene)?, result, frames),
+                &frames_image(&report.sensor, result, frames),
             )?;
         }
     }
@@ -448,7 +452,7 @@ impl RenderReport {
                      degenerate or non-finite)"
                 ));
             }
-            if !self.valid.is_empty() && !self.valid.iter().any(|&v| v) {
+            if self.shard.is_none() && !self.valid.iter().any(|&v| v) {
                 w.push(
                     "no pixel has a valid return: the geometry is outside the view, unlit, or \
                      below sensor.amplitude_floor"
