@@ -1,7 +1,7 @@
 //! `beatnote.render`, `beatnote.Context` and `beatnote.Render`: a scene rendered through
 //! the CLI's own pipeline (`beatnote_cli::pipeline::render_loaded`: budget check, BVH,
 //! fault watch, GPU render) with the GIL released, and its results as the arrays of
-//! the EXR the CLI writes (built by the CLI's `depth_image` and `frames_image`).
+//! the EXR the CLI writes (built by the CLI's `depth_image` and `frame_plane`).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use beatnote_cli::faults::Interrupted;
 use beatnote_cli::pipeline::{
-    RenderReport, RenderRequest, depth_image, frames_image, render_loaded, write_report,
+    RenderReport, RenderRequest, depth_image, frame_plane, render_loaded, write_report,
 };
 use beatnote_cli::transient::{TransientArrays, TransientData};
-use beatnote_gpu::GpuContext;
+use beatnote_gpu::{GpuContext, RenderResult};
 use numpy::ndarray::{Array, ShapeBuilder};
 use numpy::{Element, IntoPyArray, PyArray, PyArray2, PyArray4, PyArrayMethods};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError};
@@ -267,13 +267,12 @@ impl Render {
         let (z, z_truth, path_m) = (plane("Z")?, plane("Z_truth")?, plane("path_m")?);
         let (phase_rad, amplitude) = (plane("phase_rad")?, plane("amplitude")?);
         let valid = read_only_array(py, (h, w), report.valid.clone())?.unbind();
-        let sensor = &report.sensor;
-        let frame_target_hz = sensor.tables.iter().map(|t| t.target_hz()).collect();
+        let tables = &report.sensor.tables;
+        let frame_target_hz = tables.iter().map(|t| t.target_hz()).collect();
         let frames = match &report.result.frames {
             Some(frames) => {
-                let image = frames_image(sensor, &report.result, frames);
-                let counts: Vec<usize> = sensor.tables.iter().map(|t| t.frames).collect();
-                Some(frames_array(py, image.channels, &counts, h, w)?)
+                let counts: Vec<usize> = tables.iter().map(|t| t.frames).collect();
+                Some(frames_array(py, &report.result, frames, &counts)?)
             }
             None => None,
         };
@@ -309,27 +308,35 @@ impl Render {
     }
 }
 
-/// The frames EXR's channels (`m<i>.f<kk>`, measurement-major) as one array
-/// (measurements, frames, height, width), or a tuple of (frames, height, width) arrays
-/// where the measurements record different numbers of frames.
+/// The frames (`counts[i]` of measurement i, measurement-major: the frames EXR's
+/// channels `m<i>.f<kk>`, taken by the same [`frame_plane`] and copied once) as one
+/// array (measurements, frames, height, width), or a tuple of (frames, height, width)
+/// arrays where the measurements record different numbers of frames.
 fn frames_array(
     py: Python<'_>,
-    channels: Vec<(String, Vec<f32>)>,
+    result: &RenderResult,
+    frames: &[f32],
     counts: &[usize],
-    h: usize,
-    w: usize,
 ) -> PyResult<Py<PyAny>> {
-    let mut samples = channels.into_iter().map(|(_, s)| s);
+    let (h, w) = (result.height as usize, result.width as usize);
+    // Frames `first..first + n` of every pixel, plane after plane.
+    let planes = |first: usize, n: usize| {
+        let mut data = Vec::with_capacity(n * h * w);
+        for f in first..first + n {
+            data.extend(frame_plane(result, frames, f));
+        }
+        data
+    };
     if counts.windows(2).all(|c| c[0] == c[1]) {
-        let all: Vec<f32> = samples.flatten().collect();
         let k = counts.first().copied().unwrap_or(0);
-        let array = read_only_array(py, (counts.len(), k, h, w), all)?;
+        let array = read_only_array(py, (counts.len(), k, h, w), planes(0, counts.len() * k))?;
         return Ok(array.into_any().unbind());
     }
     let mut arrays = Vec::new();
+    let mut first = 0;
     for &k in counts {
-        let data: Vec<f32> = samples.by_ref().take(k).flatten().collect();
-        arrays.push(read_only_array(py, (k, h, w), data)?.into_any());
+        arrays.push(read_only_array(py, (k, h, w), planes(first, k))?.into_any());
+        first += k;
     }
     Ok(PyTuple::new(py, arrays)?.into_any().unbind())
 }

@@ -112,7 +112,7 @@ pub fn write_depth_outputs(
         let png = scope.spawn(preview);
         let exr = write_exr(
             exr_path,
-            &depth_image_of(scene, width, height, pixels, &valid),
+            &depth_image_of(scene, width, height, pixels, valid),
         );
         (exr, png.join())
     });
@@ -132,17 +132,11 @@ pub fn frames_exr_path(scene: &Scene) -> PathBuf {
 /// Every frame as a channel `m<i>.f<kk>` (measurement i in unwrapping order, coarsest
 /// first; frame k in time order), in histogram weight × seconds (W·m⁻²·sr⁻¹·s).
 pub fn frames_image(sensor: &SensorModel, result: &RenderResult, frames: &[f32]) -> ExrImage {
-    let per_pixel = result.frames_per_pixel;
     let mut image = ExrImage::new(result.width as usize, result.height as usize);
     let mut offset = 0;
     for (i, t) in sensor.tables.iter().enumerate() {
         for k in 0..t.frames {
-            let channel = frames
-                .iter()
-                .skip(offset + k)
-                .step_by(per_pixel)
-                .copied()
-                .collect();
+            let channel = frame_plane(result, frames, offset + k).collect();
             image = image.with_channel(format!("m{i}.f{k:02}"), channel);
         }
         offset += t.frames;
@@ -155,4 +149,19 @@ pub fn frames_image(sensor: &SensorModel, result: &RenderResult, frames: &[f32])
         "beatnote.units",
         "frames: W m^-2 sr^-1 s (histogram weight times exposure)",
     )
+}
+
+/// Frame `f` of every pixel, in pixel order: the frames are stored pixel after pixel,
+/// `result.frames_per_pixel` each, measurement after measurement (unwrapping order) and
+/// in time order within one.
+pub fn frame_plane<'a>(
+    result: &RenderResult,
+    frames: &'a [f32],
+    f: usize,
+) -> impl Iterator<Item = f32> + use<'a> {
+    frames
+        .iter()
+        .skip(f)
+        .step_by(result.frames_per_pixel)
+        .copied()
 }

@@ -15,7 +15,8 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_transport::TransportSetup;
 
 pub use crate::images::{
-    depth_image, depth_image_of, frames_exr_path, frames_image, validity, write_depth_outputs,
+    depth_image, depth_image_of, frame_plane, frames_exr_path, frames_image, validity,
+    write_depth_outputs,
 };
 use crate::shard::{Part, Shard, scene_fingerprint};
 use crate::transient::{TransientFiles, TransientOut};
