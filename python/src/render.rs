@@ -361,23 +361,14 @@ impl Render {
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = &self.report.result.stats;
         let stages = PyDict::new(py);
-        let row = |dispatches: Option<u32>, host: f64, gpu: Option<f64>, mib: Option<f64>| {
+        for row in self.report.stage_rows() {
             let d = PyDict::new(py);
-            d.set_item("dispatches", dispatches)?;
-            d.set_item("host_s", host)?;
-            d.set_item("gpu_s", gpu)?;
-            d.set_item("device_mib", mib)?;
-            Ok::<_, PyErr>(d)
-        };
-        stages.set_item("bvh", row(None, self.report.bvh_seconds, None, None)?)?;
-        for st in &s.stages {
-            let mib = st.device_bytes as f64 / (1u64 << 20) as f64;
-            stages.set_item(
-                st.name,
-                row(Some(st.dispatches), st.seconds, st.gpu_seconds, Some(mib))?,
-            )?;
+            d.set_item("dispatches", row.dispatches)?;
+            d.set_item("host_s", row.host_seconds)?;
+            d.set_item("gpu_s", row.gpu_seconds)?;
+            d.set_item("device_mib", row.device_mib)?;
+            stages.set_item(row.name, d)?;
         }
-        stages.set_item("write", row(None, self.report.write_seconds, None, None)?)?;
         let d = PyDict::new(py);
         d.set_item("stages", stages)?;
         d.set_item("seconds", self.report.seconds)?;

@@ -308,18 +308,49 @@ pub fn write_report(report: &mut RenderReport, adapter: &str) -> Result<()> {
     Ok(())
 }
 
+/// A row of the stage table: a stage that ran and what it cost.
+#[derive(Debug, Clone)]
+pub struct StageRow<'a> {
+    pub name: &'a str,
+    /// Compute passes dispatched; None for the host's stages (`bvh`, `write`).
+    pub dispatches: Option<u32>,
+    pub host_seconds: f64,
+    /// From timestamp queries; None where the adapter has none or the stage runs on
+    /// the host.
+    pub gpu_seconds: Option<f64>,
+    /// Device memory the stage allocated; None for the host's stages.
+    pub device_mib: Option<f64>,
+}
+
 impl RenderReport {
+    /// The stages that ran, in order: `bvh`, the GPU's, `write`.
+    pub fn stage_rows(&self) -> Vec<StageRow<'_>> {
+        let host = |name, host_seconds| StageRow {
+            name,
+            dispatches: None,
+            host_seconds,
+            gpu_seconds: None,
+            device_mib: None,
+        };
+        let gpu = self.result.stats.stages.iter().map(|s| StageRow {
+            name: s.name,
+            dispatches: Some(s.dispatches),
+            host_seconds: s.seconds,
+            gpu_seconds: s.gpu_seconds,
+            device_mib: Some(s.device_bytes as f64 / (1u64 << 20) as f64),
+        });
+        std::iter::once(host("bvh", self.bvh_seconds))
+            .chain(gpu)
+            .chain(std::iter::once(host("write", self.write_seconds)))
+            .collect()
+    }
+
     /// One line: what was rendered, how fast, which stages ran and what each cost.
     pub fn summary(&self, adapter: &str) -> String {
         let s = &self.result.stats;
         let cam = &self.scene.camera;
-        let stages: Vec<String> = std::iter::once(format!("bvh {:.3}s", self.bvh_seconds))
-            .chain(
-                s.stages
-                    .iter()
-                    .map(|st| format!("{} {:.3}s", st.name, st.seconds)),
-            )
-            .chain(std::iter::once(format!("write {:.3}s", self.write_seconds)))
+        let stages: Vec<String> = (self.stage_rows().iter())
+            .map(|r| format!("{} {:.3}s", r.name, r.host_seconds))
             .collect();
         let valid = self.valid.iter().filter(|&&v| v).count();
         let (shard, wrote) = match (&self.part_path, self.result.pixels.len()) {
@@ -359,25 +390,21 @@ impl RenderReport {
     /// seconds (timestamp queries; "-" where the adapter has none or the stage runs on
     /// the host) and the device memory it allocated.
     pub fn stage_table(&self) -> String {
-        let row = |name: &str, dispatches: &str, host: f64, gpu: String, mib: String| {
-            format!("  {name:<10} {dispatches:>10} {host:>9.4} {gpu:>9} {mib:>11}\n")
-        };
         let dash = || "-".to_string();
         let mut t = format!(
             "  {:<10} {:>10} {:>9} {:>9} {:>11}\n",
             "stage", "dispatches", "host s", "GPU s", "device MiB"
         );
-        t += &row("bvh", "-", self.bvh_seconds, dash(), dash());
-        for s in &self.result.stats.stages {
-            t += &row(
-                s.name,
-                &s.dispatches.to_string(),
-                s.seconds,
-                s.gpu_seconds.map_or_else(dash, |g| format!("{g:.4}")),
-                format!("{:.3}", s.device_bytes as f64 / (1u64 << 20) as f64),
+        for r in self.stage_rows() {
+            t += &format!(
+                "  {:<10} {:>10} {:>9.4} {:>9} {:>11}\n",
+                r.name,
+                r.dispatches.map_or_else(dash, |d| d.to_string()),
+                r.host_seconds,
+                r.gpu_seconds.map_or_else(dash, |g| format!("{g:.4}")),
+                r.device_mib.map_or_else(dash, |m| format!("{m:.3}")),
             );
         }
-        t += &row("write", "-", self.write_seconds, dash(), dash());
         t += &match (
             self.result.stats.strategy,
             self.result.stats.baked_triangles,
