@@ -97,7 +97,7 @@ class Scene:
 
 @final
 class Context:
-    """A GPU device with its compiled pipelines, kept across renders. ``adapter``: an
+    """A GPU device, kept across renders with the pipelines it built. ``adapter``: an
     index from ``adapters()`` or part of a name (default: $BEATNOTE_ADAPTER, else the
     best present). Renders on one context run one at a time."""
 

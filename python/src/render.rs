@@ -23,7 +23,7 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::errors::{RenderError, render_error};
 use crate::scene::Scene;
 
-/// A device, its queue and the pipelines compiled on it; one render at a time.
+/// A device, its queue and the pipelines built on it; one render at a time.
 pub struct Gpu {
     pub ctx: GpuContext,
     busy: Mutex<()>,
@@ -62,8 +62,8 @@ fn default_gpu(py: Python<'_>) -> PyResult<Arc<Gpu>> {
     Ok(Arc::clone(slot().get_or_insert(gpu)))
 }
 
-/// A GPU device with its compiled pipelines, kept across renders (the first render on
-/// a device compiles its shaders; later ones reuse them). `adapter`: an index from
+/// A GPU device, kept across renders with the pipelines it built (its `GpuContext`
+/// keeps the most recently used ones). `adapter`: an index from
 /// `beatnote.adapters()` or part of an adapter's name (default: $BEATNOTE_ADAPTER, else
 /// the best present). Renders on one context run one at a time; `render` without a
 /// context uses one shared default context.

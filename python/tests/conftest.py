@@ -84,7 +84,7 @@ def scene(scene_path: Path) -> beatnote.Scene:
 
 @pytest.fixture(scope="session")
 def context() -> beatnote.Context:
-    """One device for the whole session (the pipelines compile once)."""
+    """One device for the whole session (it keeps the pipelines it builds)."""
     return beatnote.Context()
 
 
