@@ -372,14 +372,14 @@ impl RenderReport {
             ),
         };
         format!(
-            "{}x{} px{shard} × {} spp in {:.2}s ({:.3e} paths/s, ≤{:.3e} rays/s) on {adapter}; {} tile(s) of {} px; \
+            "{}x{} px{shard} × {} spp in {:.2}s ({:.3e} paths/s, {:.3e} rays/s) on {adapter}; {} tile(s) of {} px; \
              stages: {}; {wrote}",
             cam.width_px,
             cam.height_px,
             cam.spp,
             self.seconds,
             s.paths as f64 / s.seconds,
-            s.rays_upper_bound as f64 / s.seconds,
+            s.rays as f64 / s.seconds,
             s.tiles,
             s.tile_pixels,
             stages.join(", "),

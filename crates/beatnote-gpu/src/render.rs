@@ -372,7 +372,6 @@ pub fn render(
     }
     scope.pop()?;
     stats.paths = range_len as u64 * setup.spp as u64;
-    stats.rays_upper_bound = stats.rays;
     stats.overflow_samples = pixels.iter().map(|p| p.overflow_samples as u64).sum();
     stats.seconds = start.elapsed().as_secs_f64();
     Ok(RenderResult {

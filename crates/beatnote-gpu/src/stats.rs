@@ -30,8 +30,6 @@ pub struct RenderStats {
     pub paths: u64,
     /// Rays traced (counted on the device: camera, continuation and shadow rays).
     pub rays: u64,
-    /// Same as `rays` (kept for callers of the direct-light tracer, which estimated it).
-    pub rays_upper_bound: u64,
     /// Bytes of every device buffer the trace stage allocated (scene, tile histograms,
     /// headers, accumulator states).
     pub trace_device_bytes: u64,
@@ -96,7 +94,6 @@ impl RenderStats {
         self.tile_pixels = self.tile_pixels.max(other.tile_pixels);
         self.paths += other.paths;
         self.rays += other.rays;
-        self.rays_upper_bound += other.rays_upper_bound;
         self.trace_device_bytes = self.trace_device_bytes.max(other.trace_device_bytes);
         self.histogram_bytes = self.histogram_bytes.max(other.histogram_bytes);
         self.baked_triangles = self.baked_triangles.max(other.baked_triangles);
