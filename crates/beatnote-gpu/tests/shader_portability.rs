@@ -1,10 +1,12 @@
 //! Every compute stage, in every build the renderer makes (one lane or subgroups, with
 //! and without baked triangles, and the GPU strategy's wide-BVH build), specialised with each of its override constants at each
 //! value a render can ask for, passes naga's SPIR-V (Vulkan), MSL (Metal) and HLSL (DX12)
-//! back ends. naga keeps both sides of a branch on a constant, so every statement is
-//! translated whatever the constants; the values vary what the constant expressions fold
-//! to (loop bounds, array sizes, selects), one constant at a time from the defaults, and
-//! all booleans together on and off.
+//! back ends, both as wgpu would hand it on with the constants merely resolved (naga keeps
+//! both sides of a branch on a constant, so every statement is translated whatever the
+//! constants) and as the renderer hands it on, specialised (beatnote_gpu::specialize: the
+//! branches the constants rule out removed). The values vary what the constant
+//! expressions fold to (loop bounds, array sizes, selects), one constant at a time from
+//! the defaults, and all booleans together on and off.
 
 use beatnote_gpu::geometry::{baked_traversal_wgsl, bvh_records};
 use beatnote_gpu::shaders::{self, Build, Lanes, StageSource};
@@ -79,73 +81,90 @@ fn translate_everywhere(
             stage.name,
             baked.is_some()
         );
-        let (module, info) = naga::back::pipeline_constants::process_overrides(
+        let (resolved, resolved_info) = naga::back::pipeline_constants::process_overrides(
             &module,
             &info,
             Some((entry.0, &entry.1)),
             constants,
         )
         .unwrap_or_else(|e| panic!("{what}: overrides: {e}"));
-        let spv = naga::back::spv::Options {
-            lang_version: (1, 3),
-            ..Default::default()
-        };
-        naga::back::spv::write_vec(
-            &module,
-            &info,
-            &spv,
-            Some(&naga::back::spv::PipelineOptions {
-                shader_stage: entry.0,
-                entry_point: entry.1.clone(),
-            }),
-        )
-        .unwrap_or_else(|e| panic!("{what}: SPIR-V: {e}"));
-        let msl = naga::back::msl::Options {
-            lang_version: (2, 4),
-            ..Default::default()
-        };
-        let (metal, _) = naga::back::msl::write_string(
-            &module,
-            &info,
-            &msl,
-            &naga::back::msl::PipelineOptions {
-                entry_point: Some(entry.clone()),
-                ..Default::default()
-            },
-        )
-        .unwrap_or_else(|e| panic!("{what}: MSL: {e}"));
-        assert!(metal.contains("kernel void"), "{what}: MSL has no kernel");
-        let hlsl = naga::back::hlsl::Options {
-            shader_model: naga::back::hlsl::ShaderModel::V6_0,
-            ..Default::default()
-        };
-        let mut out = String::new();
-        naga::back::hlsl::Writer::new(
-            &mut out,
-            &hlsl,
-            &naga::back::hlsl::PipelineOptions {
-                entry_point: Some(entry.clone()),
-            },
-        )
-        .write(&module, &info, None)
-        .unwrap_or_else(|e| panic!("{what}: HLSL: {e}"));
-        assert!(
-            out.contains("[numthreads("),
-            "{what}: HLSL has no compute entry"
-        );
-        // The subgroup builds' packet operations reach both (simd_*, Wave*).
-        if lanes != Lanes::Single {
-            assert!(
-                metal.contains("simd_"),
-                "{what}: MSL lost the subgroup operations"
-            );
-            assert!(
-                out.contains("Wave"),
-                "{what}: HLSL lost the subgroup operations"
-            );
-        }
+        write_everywhere(&resolved, &resolved_info, lanes != Lanes::Single, &what);
+        let pairs: Vec<(&str, f64)> = constants.iter().map(|(n, &v)| (n.as_str(), v)).collect();
+        let mut validator = Validator::new(ValidationFlags::all(), Capabilities::all());
+        validator
+            .subgroup_stages(naga::valid::ShaderStages::COMPUTE)
+            .subgroup_operations(naga::valid::SubgroupOperationSet::all());
+        let lean = beatnote_gpu::specialize::specialize(&module, &info, &pairs, &mut validator)
+            .unwrap_or_else(|e| panic!("{what}: specialised: {e}"));
+        let lean_info = validate(&lean);
+        // (Specialised without packets, a stage keeps no subgroup operation.)
+        write_everywhere(&lean, &lean_info, false, &format!("{what}, specialised"));
     }
     sets.len()
+}
+
+/// SPIR-V, MSL and HLSL of `module` (overrides resolved), for `what`; with
+/// `subgroups`, its packet operations must reach MSL and HLSL.
+fn write_everywhere(module: &naga::Module, info: &ModuleInfo, subgroups: bool, what: &str) {
+    let entry = (naga::ShaderStage::Compute, "main".to_string());
+    let spv = naga::back::spv::Options {
+        lang_version: (1, 3),
+        ..Default::default()
+    };
+    naga::back::spv::write_vec(
+        module,
+        info,
+        &spv,
+        Some(&naga::back::spv::PipelineOptions {
+            shader_stage: entry.0,
+            entry_point: entry.1.clone(),
+        }),
+    )
+    .unwrap_or_else(|e| panic!("{what}: SPIR-V: {e}"));
+    let msl = naga::back::msl::Options {
+        lang_version: (2, 4),
+        ..Default::default()
+    };
+    let (metal, _) = naga::back::msl::write_string(
+        module,
+        info,
+        &msl,
+        &naga::back::msl::PipelineOptions {
+            entry_point: Some(entry.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{what}: MSL: {e}"));
+    assert!(metal.contains("kernel void"), "{what}: MSL has no kernel");
+    let hlsl = naga::back::hlsl::Options {
+        shader_model: naga::back::hlsl::ShaderModel::V6_0,
+        ..Default::default()
+    };
+    let mut out = String::new();
+    naga::back::hlsl::Writer::new(
+        &mut out,
+        &hlsl,
+        &naga::back::hlsl::PipelineOptions {
+            entry_point: Some(entry.clone()),
+        },
+    )
+    .write(module, info, None)
+    .unwrap_or_else(|e| panic!("{what}: HLSL: {e}"));
+    assert!(
+        out.contains("[numthreads("),
+        "{what}: HLSL has no compute entry"
+    );
+    // The subgroup builds' packet operations reach both (simd_*, Wave*).
+    if subgroups {
+        assert!(
+            metal.contains("simd_"),
+            "{what}: MSL lost the subgroup operations"
+        );
+        assert!(
+            out.contains("Wave"),
+            "{what}: HLSL lost the subgroup operations"
+        );
+    }
 }
 
 #[test]
