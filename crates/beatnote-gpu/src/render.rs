@@ -25,9 +25,9 @@ pub use crate::strategy::Strategy;
 use crate::timing::PassTimer;
 pub use crate::trace::Traversal;
 use crate::trace::{TraceStage, full_bin_range};
-use crate::{GpuContext, GpuError, shaders};
+use crate::{GpuContext, GpuError};
 pub use partial::{decode_frames, modulate_and_decode};
-use stages::{Pipelines, check_modulate_loop, decode_tables, modulation_tables};
+use stages::{DecodeStage, check_modulate_loop, modulate_pipeline, modulation_tables};
 pub use tiles::choose_tile_pixels;
 use tiles::tile_pixels_for;
 use tracer_output::phasor_lines;
@@ -131,7 +131,7 @@ pub fn render(
     }
     let scope = ValidationScope::push(ctx);
     let phasor_lines = phasor_lines(options, setup, sensor)?;
-    let pipelines = Pipelines::new(ctx, sensor, phasor_lines > 0)?;
+    let modulate = modulate_pipeline(ctx, sensor, phasor_lines > 0)?;
     let width = setup.camera.width;
     let height = setup.camera.height;
     let total = width * height;
@@ -201,7 +201,7 @@ pub fn render(
     // Written per tile (its pixel count).
     let (mod_uniform, mod_group) = modulation.bind(
         ctx,
-        &pipelines,
+        &modulate,
         &ModulateParams::default(),
         &histogram,
         &headers,
@@ -295,7 +295,7 @@ pub fn render(
                 .write_buffer(&trace.bin_ranges, 0, bytemuck::cast_slice(&every));
         }
         let writes = timer.writes(ctx, "modulate")?;
-        dispatch_timed(ctx, &pipelines.modulate, &mod_group, count, writes);
+        dispatch_timed(ctx, &modulate, &mod_group, count, writes);
         wait(ctx)?;
         stats.add("modulate", t.elapsed().as_secs_f64(), 1);
         if let Some(noise) = &noise {
@@ -306,14 +306,7 @@ pub fn render(
         }
         if let Some(decode) = &decode {
             let t = Instant::now();
-            let mut p = decode.params;
-            p.tile_start = tile_start;
-            p.tile_pixels = count;
-            ctx.queue
-                .write_buffer(&decode.uniform, 0, bytemuck::bytes_of(&p));
-            let writes = timer.writes(ctx, "decode")?;
-            dispatch_timed(ctx, &decode.pipeline, &decode.group, count, writes);
-            wait(ctx)?;
+            decode.run(ctx, tile_start, count, &mut timer)?;
             stats.add("decode", t.elapsed().as_secs_f64(), 1);
         }
         if transient.is_some() || options.transient_sink.is_some() {
@@ -385,56 +378,4 @@ pub fn render(
         frames_per_pixel: frames_per_pixel as usize,
         stats,
     })
-}
-
-/// The decode stage of a render: its pipeline, tables and output over every pixel up to
-/// `pixels_end` (indexed by absolute pixel: the shader needs it for the pixel's ray).
-struct DecodeStage {
-    pipeline: wgpu::ComputePipeline,
-    params: crate::layout::DecodeParams,
-    uniform: wgpu::Buffer,
-    group: wgpu::BindGroup,
-    decoded: wgpu::Buffer,
-    bytes: u64,
-}
-
-impl DecodeStage {
-    fn new(
-        ctx: &GpuContext,
-        setup: &TransportSetup,
-        sensor: &SensorModel,
-        frames: &wgpu::Buffer,
-        headers: &wgpu::Buffer,
-        pixels_end: u32,
-    ) -> Result<Self, GpuError> {
-        let pipeline = pipeline(ctx, &shaders::DECODE)?;
-        let decoded = scratch(
-            ctx,
-            "decoded",
-            pixels_end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
-        );
-        let dec = decode_tables(ctx, setup, sensor);
-        let uniform = uniform(ctx, "decode_params", &dec.params);
-        let group = bind(
-            ctx,
-            &pipeline,
-            &[
-                &uniform,
-                &dec.measurements,
-                &dec.weights,
-                frames,
-                headers,
-                &decoded,
-            ],
-        );
-        let bytes = buffer_bytes(&[&decoded, &dec.measurements, &dec.weights, &uniform]);
-        Ok(Self {
-            pipeline,
-            params: dec.params,
-            uniform,
-            group,
-            decoded,
-            bytes,
-        })
-    }
 }

@@ -6,13 +6,13 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::{PixelHeader, TransportSetup};
 
-use super::stages::{Pipelines, check_modulate_loop, decode_tables, modulation_tables};
+use super::stages::{DecodeStage, check_modulate_loop, modulate_pipeline, modulation_tables};
 use crate::kernels::*;
 use crate::layout::*;
 use crate::noise::NoiseStage;
 use crate::timing::PassTimer;
 use crate::trace::bin_ranges_of;
-use crate::{GpuContext, GpuError, shaders};
+use crate::{GpuContext, GpuError};
 
 /// Runs only the modulation and decode stages over given histograms (tests: exact
 /// phases at 100 GHz, mixed pixels, the GPU against the f64 reference).
@@ -22,7 +22,7 @@ pub fn modulate_and_decode(
     transient: &Transient,
     sensor: &SensorModel,
 ) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
-    noise_then_decode(ctx, setup, sensor, transient.first_pixel, |pipelines| {
+    noise_then_decode(ctx, setup, sensor, transient.first_pixel, |modulate| {
         let count = transient.headers.len() as u32;
         let frames_per_pixel = sensor.frames_per_pixel() as u32;
         let histogram = storage(ctx, "histogram", &transient.histogram, 1);
@@ -40,7 +40,7 @@ pub fn modulate_and_decode(
         let no_phasors = scratch(ctx, "phasors", crate::trace::PHASOR_BYTES);
         let (_uniform, g) = modulation.bind(
             ctx,
-            pipelines,
+            modulate,
             &p,
             &histogram,
             &headers,
@@ -48,7 +48,7 @@ pub fn modulate_and_decode(
             &ranges,
             &no_phasors,
         );
-        dispatch(ctx, &pipelines.modulate, &g, count);
+        dispatch(ctx, modulate, &g, count);
         Ok((headers, frames, count))
     })
 }
@@ -79,7 +79,7 @@ pub fn decode_frames(
     })
 }
 
-/// What the partial pipelines share, in one validation scope: the stages' pipelines;
+/// What the partial pipelines share, in one validation scope: the modulation pipeline;
 /// `frames_of`, which puts `count` pixels' tracer headers and frames on the device
 /// (running whatever stage makes the frames) and returns (headers, frames, count); then
 /// the noise stage (if the sensor asks for it) and the decode over those frames, the
@@ -90,39 +90,26 @@ fn noise_then_decode(
     setup: &TransportSetup,
     sensor: &SensorModel,
     first_pixel: u32,
-    frames_of: impl FnOnce(&Pipelines) -> Result<(wgpu::Buffer, wgpu::Buffer, u32), GpuError>,
+    frames_of: impl FnOnce(
+        &wgpu::ComputePipeline,
+    ) -> Result<(wgpu::Buffer, wgpu::Buffer, u32), GpuError>,
 ) -> Result<(Vec<DecodedPixel>, Vec<f32>), GpuError> {
     let scope = ValidationScope::push(ctx);
-    let pipelines = Pipelines::new(ctx, sensor, false)?;
-    let decode = pipeline(ctx, &shaders::DECODE)?;
-    let (headers, frames, count) = frames_of(&pipelines)?;
+    let modulate = modulate_pipeline(ctx, sensor, false)?;
+    let (headers, frames, count) = frames_of(&modulate)?;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
     if let Some(noise) = NoiseStage::new(ctx, sensor, setup.seed, &frames)? {
         noise.run_tile(ctx, first_pixel, count, &mut PassTimer::off())?;
     }
-    let dec = decode_tables(ctx, setup, sensor);
-    let mut p = dec.params;
-    p.tile_start = first_pixel;
-    p.tile_pixels = count;
-    let u = uniform(ctx, "decode_params", &p);
-    // The decoded buffer is indexed by absolute pixel: size it to cover first_pixel.
+    let decode = DecodeStage::new(ctx, setup, sensor, &frames, &headers, first_pixel + count)?;
+    decode.run(ctx, first_pixel, count, &mut PassTimer::off())?;
     let px = std::mem::size_of::<DecodedPixel>() as u64;
-    let decoded = scratch(ctx, "decoded", (first_pixel + count) as u64 * px);
-    let g = bind(
+    let out = read_back(
         ctx,
-        &decode,
-        &[
-            &u,
-            &dec.measurements,
-            &dec.weights,
-            &frames,
-            &headers,
-            &decoded,
-        ],
-    );
-    dispatch(ctx, &decode, &g, count);
-    wait(ctx)?;
-    let out = read_back(ctx, &decoded, first_pixel as u64 * px, count as u64 * px)?;
+        &decode.decoded,
+        first_pixel as u64 * px,
+        count as u64 * px,
+    )?;
     let f = read_back(ctx, &frames, 0, count as u64 * frames_per_pixel as u64 * 4)?;
     scope.pop()?;
     Ok((out, f))

@@ -8,11 +8,8 @@ use beatnote_transport::TransportSetup;
 
 use crate::kernels::*;
 use crate::layout::*;
+use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
-
-pub(crate) struct Pipelines {
-    pub modulate: wgpu::ComputePipeline,
-}
 
 /// Most lines the modulation stage accumulates in one pass over a histogram. Keep in
 /// sync with `LINE_GROUP` in shaders/modulate.wgsl.
@@ -24,24 +21,21 @@ fn line_group(sensor: &SensorModel) -> u32 {
     sensor.lines().clamp(1, MAX_LINE_GROUP) as u32
 }
 
-impl Pipelines {
-    /// `from_phasors`: the modulation reads the tracer's phasors, not histograms.
-    pub fn new(
-        ctx: &GpuContext,
-        sensor: &SensorModel,
-        from_phasors: bool,
-    ) -> Result<Self, GpuError> {
-        Ok(Self {
-            modulate: pipeline_with_constants(
-                ctx,
-                &shaders::MODULATE,
-                &[
-                    ("LINE_GROUP", line_group(sensor) as f64),
-                    ("FROM_PHASORS", from_phasors as u32 as f64),
-                ],
-            )?,
-        })
-    }
+/// The modulation stage's pipeline for `sensor`; `from_phasors`: it reads the tracer's
+/// phasors, not histograms.
+pub(super) fn modulate_pipeline(
+    ctx: &GpuContext,
+    sensor: &SensorModel,
+    from_phasors: bool,
+) -> Result<wgpu::ComputePipeline, GpuError> {
+    pipeline_with_constants(
+        ctx,
+        &shaders::MODULATE,
+        &[
+            ("LINE_GROUP", line_group(sensor) as f64),
+            ("FROM_PHASORS", from_phasors as u32 as f64),
+        ],
+    )
 }
 
 /// The modulation tables of every measurement together: the lines one after another,
@@ -88,7 +82,7 @@ impl ModulationTables {
     pub(super) fn bind(
         &self,
         ctx: &GpuContext,
-        pipelines: &Pipelines,
+        pipeline: &wgpu::ComputePipeline,
         params: &ModulateParams,
         histogram: &wgpu::Buffer,
         headers: &wgpu::Buffer,
@@ -99,7 +93,7 @@ impl ModulationTables {
         let u = uniform(ctx, "modulate_params", params);
         let g = bind(
             ctx,
-            &pipelines.modulate,
+            pipeline,
             &[
                 &u,
                 &self.lines,
@@ -200,5 +194,78 @@ pub(super) fn decode_tables(
             synthetic_window_frac,
             _pad: [0; 2],
         },
+    }
+}
+
+/// The decode stage over `frames` and `headers`: its pipeline, tables and output over
+/// every pixel up to `pixels_end` (indexed by absolute pixel: the shader needs it for the
+/// pixel's ray).
+pub(super) struct DecodeStage {
+    pipeline: wgpu::ComputePipeline,
+    params: DecodeParams,
+    uniform: wgpu::Buffer,
+    group: wgpu::BindGroup,
+    /// Indexed by absolute pixel.
+    pub(super) decoded: wgpu::Buffer,
+    pub(super) bytes: u64,
+}
+
+impl DecodeStage {
+    pub(super) fn new(
+        ctx: &GpuContext,
+        setup: &TransportSetup,
+        sensor: &SensorModel,
+        frames: &wgpu::Buffer,
+        headers: &wgpu::Buffer,
+        pixels_end: u32,
+    ) -> Result<Self, GpuError> {
+        let pipeline = pipeline(ctx, &shaders::DECODE)?;
+        let decoded = scratch(
+            ctx,
+            "decoded",
+            pixels_end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+        );
+        let dec = decode_tables(ctx, setup, sensor);
+        let uniform = uniform(ctx, "decode_params", &dec.params);
+        let group = bind(
+            ctx,
+            &pipeline,
+            &[
+                &uniform,
+                &dec.measurements,
+                &dec.weights,
+                frames,
+                headers,
+                &decoded,
+            ],
+        );
+        let bytes = buffer_bytes(&[&decoded, &dec.measurements, &dec.weights, &uniform]);
+        Ok(Self {
+            pipeline,
+            params: dec.params,
+            uniform,
+            group,
+            decoded,
+            bytes,
+        })
+    }
+
+    /// Decodes the `count` pixels from absolute pixel `tile_start` (the frames and
+    /// headers hold them from their start), timed by `timer`.
+    pub(super) fn run(
+        &self,
+        ctx: &GpuContext,
+        tile_start: u32,
+        count: u32,
+        timer: &mut PassTimer,
+    ) -> Result<(), GpuError> {
+        let mut p = self.params;
+        p.tile_start = tile_start;
+        p.tile_pixels = count;
+        ctx.queue
+            .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&p));
+        let writes = timer.writes(ctx, "decode")?;
+        dispatch_timed(ctx, &self.pipeline, &self.group, count, writes);
+        wait(ctx)
     }
 }
