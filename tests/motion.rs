@@ -531,8 +531,9 @@ fn motion_that_moves_nothing_counts_what_a_static_render_does() {
 }
 
 /// A path-traced enclosure that would bake its triangles into the trace shader takes the
-/// BVH once a mesh moves: baked triangles are shader constants, and every piece would
-/// compile a shader of its own. Without motion it bakes.
+/// BVH once a mesh or the camera moves (a moving camera re-anchors a loaded scene's
+/// device frame): baked triangles are shader constants, and every piece would compile a
+/// shader of its own. Without motion it bakes.
 #[test]
 fn a_moving_mesh_keeps_path_traced_pieces_on_the_bvh() {
     let ctx = gpu();
@@ -563,6 +564,26 @@ fn a_moving_mesh_keeps_path_traced_pieces_on_the_bvh() {
     assert_eq!(
         triangles, 0,
         "pieces of a moving mesh baked their triangles"
+    );
+    // A moving camera re-anchors the device frame of a loaded scene: every vertex moves.
+    let mut panning = still.clone();
+    panning.motion = Some(Motion {
+        meshes: vec![None; 4],
+        camera: Some(Trajectory {
+            pivot_m: DVec3::ZERO,
+            path: MotionPath::Constant {
+                velocity_m_s: DVec3::new(0.5, 0.0, 0.0),
+                angular_velocity_rad_s: DVec3::ZERO,
+            },
+        }),
+        lights_with_camera: vec![true],
+        substeps: Some(2),
+    });
+    let (triangles, traces) = baked(&panning);
+    assert!(traces > 2, "the motion path ran");
+    assert_eq!(
+        triangles, 0,
+        "pieces of a moving camera baked their triangles"
     );
 }
 

@@ -20,8 +20,8 @@
 //!
 //! Cost: pieces × frames traces, each of `spp / pieces` samples (at least 1) modulating
 //! the one frame it records: about `frames` times a static render's transport, plus a
-//! BVH build per piece. Path-traced pieces of a moving mesh take the BVH: baked
-//! triangles would compile a trace shader per piece.
+//! BVH build per piece. Path-traced pieces take the BVH: baked triangles would compile a
+//! trace shader per piece.
 
 use std::time::Instant;
 
@@ -208,12 +208,9 @@ pub fn plan(measurements: &[Measurement], substeps: u32, spp: u32) -> Vec<Motion
 /// goes to [`SensorModel::frame_offset`]`(capture) + frame` of the full record.
 pub fn step_model(full: &SensorModel, recorded: &[Measurement], step: &MotionStep) -> SensorModel {
     let piece = recorded[step.capture].exposed_window(step.frame, step.start_s, step.exposure_s);
-    let mut table = full.tables[step.capture].with_actual_frames(&piece.frame_table());
-    let lines = table.lines();
-    table.coeff = table.coeff[step.frame * lines..(step.frame + 1) * lines].to_vec();
-    table.frames = 1;
+    let table = full.tables[step.capture].with_actual_frames(&piece.frame_table());
     SensorModel {
-        tables: vec![table],
+        tables: vec![table.only_frame(step.frame)],
         unwrap: full.unwrap,
         noise: None,
         steps: Vec::new(),
@@ -268,16 +265,18 @@ pub fn render(
     let mut sum: Vec<f64> = Vec::new();
     let mut lit = Vec::new();
     let mut overflow = Vec::new();
-    // Baked triangles are constants of the trace shader: with a mesh moving, every piece
-    // would compile a shader of its own, which no cache has seen. Path-traced pieces take
-    // the BVH then (direct light never bakes, and keeps its camera lists).
-    let meshes_move = (scene.motion.iter()).any(|m| m.meshes.iter().any(Option::is_some));
-    let path_traced = {
-        let at_rest = TransportSetup::new(scene);
-        at_rest.max_bounces > 1 || at_rest.has_emitters()
-    };
+    // The truth and the decode's camera: the scene at the middle of the schedule (one
+    // sample: the truth is the pixel-centre ray's first hit).
+    let mid = scene.at_time(mid_time_s(&recorded));
+    let mut mid_setup = TransportSetup::new(&mid);
+    mid_setup.spp = 1;
+    // Baked triangles are constants of the trace shader, and a piece's triangles differ
+    // from the last piece's whenever anything moves (a moving camera re-anchors the
+    // device frame, so every vertex changes): every piece would compile a shader of its
+    // own. Path-traced pieces take the BVH (direct light never bakes, and keeps its
+    // camera lists).
     let traversal = match options.traversal {
-        Traversal::Auto if meshes_move && path_traced => Traversal::Bvh,
+        Traversal::Auto if mid_setup.path_traces() => Traversal::Bvh,
         chosen => chosen,
     };
     // A static render counts each pixel's lit and overflowing contributions over its
@@ -335,11 +334,6 @@ pub fn render(
         }
         stats.absorb(&r.stats);
     }
-    // The truth and the decode's camera: the scene at the middle of the schedule (one
-    // sample: the truth is the pixel-centre ray's first hit).
-    let mid = scene.at_time(mid_time_s(&recorded));
-    let mut mid_setup = TransportSetup::new(&mid);
-    mid_setup.spp = 1;
     let truth = trace(
         &mid,
         &mid_setup,

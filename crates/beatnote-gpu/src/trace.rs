@@ -208,7 +208,7 @@ fn camera_lists_for(
     traversal: Traversal,
     strategy: Strategy,
 ) -> Result<Option<CameraLists>, GpuError> {
-    let direct = setup.max_bounces <= 1 && !setup.has_emitters();
+    let direct = !setup.path_traces();
     // A packet is 8 consecutive pixels of a tile: every tile must start a whole number
     // of packets past the range's start (the tiles the renderer chooses are whole
     // workgroups).
@@ -269,7 +269,7 @@ impl TraceStage {
             bvh_records(bvh)
         };
         let wide = WideGeometry::for_stage(ctx, bvh, gpu_shaped)?;
-        let path_tracing = setup.max_bounces > 1 || setup.has_emitters();
+        let path_tracing = setup.path_traces();
         let count = records.triangle_count();
         let bake = match traversal {
             Traversal::Baked if gpu_shaped => {

@@ -403,11 +403,12 @@ impl FrameTable {
         out
     }
 
-    /// The same table recording nothing (every coefficient 0): a capture that is not
-    /// exposed while a scene in motion is traced at some instant.
-    pub fn silenced(&self) -> FrameTable {
+    /// The same table recording frame `k` alone (one frame, its row of coefficients).
+    pub fn only_frame(&self, k: usize) -> FrameTable {
+        let lines = self.lines();
         let mut out = self.clone();
-        out.coeff.iter_mut().for_each(|c| *c = 0.0.into());
+        out.coeff = self.coeff[k * lines..(k + 1) * lines].to_vec();
+        out.frames = 1;
         out
     }
 

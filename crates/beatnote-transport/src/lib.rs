@@ -262,6 +262,12 @@ impl TransportSetup {
         !self.emitters.is_empty()
     }
 
+    /// Paths go past their first bounce (more than one bounce, or emitters to hit): the
+    /// tracer traces paths, not packets of camera rays with their shadow rays.
+    pub fn path_traces(&self) -> bool {
+        self.max_bounces > 1 || self.has_emitters()
+    }
+
     /// The light's offset from the camera (for radial distance from path length).
     /// With several lights the first one defines the decode geometry.
     pub fn decode_light_offset(&self) -> Vec3 {
