@@ -123,9 +123,8 @@ pub fn transient_paths(scene: &Scene) -> (PathBuf, PathBuf) {
 
 impl TransientOut for TransientFiles {
     fn open(scene: &Scene) -> Result<Self> {
-        let (histogram_path, origin_path) = transient_paths(scene);
-        let (height, width, bins) = shape(scene);
-        let writer = NpyWriter::create(&histogram_path, &[height, width, bins, 2])?;
+        let (writer, origin_path) = create_histogram_file(scene)?;
+        let (height, width, _) = shape(scene);
         Ok(Self {
             state: Shared::new(scene, Some(writer)),
             origin_path,
@@ -143,18 +142,31 @@ impl TransientFiles {
     /// Commits both files (the histogram must be complete).
     pub fn finish(self) -> Result<()> {
         let mut s = self.state.lock()?;
-        let s = &mut *s;
-        self.commit(&mut s.histograms, &s.origin_m)
+        let shape = [self.height, self.width];
+        commit(s.histograms.take(), &self.origin_path, shape, &s.origin_m)
     }
+}
 
-    /// Commits the histogram file, then writes `origin_m` to the origin file.
-    fn commit(&self, histograms: &mut Option<NpyWriter>, origin_m: &[f64]) -> Result<()> {
-        if let Some(w) = histograms.take() {
-            w.finish()?;
-        }
-        write_npy_f64(&self.origin_path, &[self.height, self.width], origin_m)?;
-        Ok(())
+/// The histogram file's writer (shape from `scene`) and the origin file's path.
+fn create_histogram_file(scene: &Scene) -> Result<(NpyWriter, PathBuf)> {
+    let (histogram_path, origin_path) = transient_paths(scene);
+    let (height, width, bins) = shape(scene);
+    let writer = NpyWriter::create(&histogram_path, &[height, width, bins, 2])?;
+    Ok((writer, origin_path))
+}
+
+/// Commits the histogram file, then writes `origin_m` ((height, width)) to `origin_path`.
+fn commit(
+    histograms: Option<NpyWriter>,
+    origin_path: &std::path::Path,
+    shape: [usize; 2],
+    origin_m: &[f64],
+) -> Result<()> {
+    if let Some(w) = histograms {
+        w.finish()?;
     }
+    write_npy_f64(origin_path, &shape, origin_m)?;
+    Ok(())
 }
 
 /// A render's transient kept in memory: the arrays the two files hold.
@@ -211,14 +223,14 @@ impl TransientArrays {
     }
 }
 
-/// Writes a transient kept in memory to `scene`'s two files through [`TransientFiles`]:
-/// the bytes `--save-transient` streams.
+/// Writes a transient kept in memory to `scene`'s two files with [`TransientFiles`]'s
+/// writer: the bytes `--save-transient` streams.
 pub fn write_transient_npy(scene: &Scene, histogram: &[f32], origin_m: &[f64]) -> Result<()> {
-    let files = TransientFiles::open(scene)?;
-    let mut s = files.state.lock()?;
+    let (mut writer, origin_path) = create_histogram_file(scene)?;
     // In slices of 1 Mi values: the writer converts each to bytes.
     for chunk in histogram.chunks(1 << 20) {
-        s.histograms.append(chunk).map_err(anyhow::Error::msg)?;
+        writer.write(chunk)?;
     }
-    files.commit(&mut s.histograms, origin_m)
+    let (height, width, _) = shape(scene);
+    commit(Some(writer), &origin_path, [height, width], origin_m)
 }
