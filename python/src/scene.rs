@@ -68,13 +68,8 @@ impl Scene {
     /// later edit is).
     fn load_path(py: Python<'_>, path: &Path) -> PyResult<Self> {
         let display = path.display().to_string();
-        let Ok(text) = std::fs::read_to_string(path) else {
-            // Unreadable or not UTF-8: the CLI's loader says which, as the CLI does.
-            return Err(match beatnote_scene::load_scene(path) {
-                Err(e) => scene_error(py, &e),
-                Ok(_) => PyOSError::new_err(format!("{display}: changed while it was read")),
-            });
-        };
+        // Unreadable or not UTF-8: the CLI's message.
+        let text = beatnote_scene::read_scene_text(path).map_err(|e| scene_error(py, &e))?;
         let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
         let base_dir = std::path::absolute(parent.unwrap_or(Path::new(".")))
             .map_err(|e| PyOSError::new_err(format!("{display}: {e}")))?;

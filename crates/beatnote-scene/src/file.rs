@@ -55,14 +55,14 @@ pub const MAX_BOUNCES: u32 = 64;
 /// Largest `motion.substeps` (traces per frame exposure).
 pub const MAX_MOTION_SUBSTEPS: u32 = 1024;
 
-/// Reads and resolves a scene file; mesh and output paths are relative to its directory.
-/// Messages name the file as `path` is written.
-pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
+/// A scene file's text: an error that names the file if it cannot be read, or locates
+/// the first byte that is not UTF-8.
+pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
     let bytes = std::fs::read(path).map_err(|error| SceneError::Read {
         path: path.to_owned(),
         error,
     })?;
-    let text = String::from_utf8(bytes).map_err(|e| {
+    String::from_utf8(bytes).map_err(|e| {
         // Located at the first byte that is not UTF-8 (the text before it is).
         let valid = e.utf8_error().valid_up_to();
         let prefix = std::str::from_utf8(&e.as_bytes()[..valid]).unwrap_or_default();
@@ -74,7 +74,13 @@ pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
                 e.as_bytes()[valid]
             ),
         }
-    })?;
+    })
+}
+
+/// Reads and resolves a scene file; mesh and output paths are relative to its directory.
+/// Messages name the file as `path` is written.
+pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
+    let text = read_scene_text(path)?;
     let scene_dir = path.parent().unwrap_or(Path::new(""));
     let mut scene = parse_scene_str(&text, scene_dir, &path.display().to_string())?;
     scene.source = Some(path.to_owned());

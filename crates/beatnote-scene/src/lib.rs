@@ -8,7 +8,7 @@ pub mod motion;
 pub mod types;
 
 pub use error::{Location, SceneError};
-pub use file::{MAX_BOUNCES, SUPPORTED_VERSIONS, load_scene, parse_scene_str};
+pub use file::{MAX_BOUNCES, SUPPORTED_VERSIONS, load_scene, parse_scene_str, read_scene_text};
 pub use mesh::{MeshData, MeshError, load_mesh};
 pub use motion::{Keyframe, Motion, Path as MotionPath, RigidMap, Trajectory};
 pub use types::*;
