@@ -6,8 +6,9 @@
 //! accumulation and the area lights, guarded by constant-false conditions. The driver
 //! removes them in the end, but only after inlining and converting all of it; lavapipe's
 //! front end runs on every process start, before Mesa's shader cache is consulted, so
-//! the dead text is paid at every render (the plane's trace pipeline took 0.46 s of a
-//! 0.7 s warm render on llvmpipe, 0.07 s specialised). Here each `if` whose condition the
+//! the dead text is paid at every render (creating the plane's trace pipeline took 0.46 s
+//! of a 0.7 s warm render on llvmpipe; specialised, the whole upload stage takes 0.07 s).
+//! Here each `if` whose condition the
 //! constants decide (directly, through `&&`, `||` and `!`, or through the locals naga
 //! evaluates `a && b` into) is replaced by the branch taken, statements after a certain
 //! `return` or `break` are dropped, and so are the functions no longer called (naga's
