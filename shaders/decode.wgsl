@@ -3,9 +3,9 @@
 // unwrapping across the steps (coarsest first) → path length → radial and planar depth
 // (SPEC §6, §12).
 // CPU twin: beatnote_sensor::decode::{decode, unwrap} (f64).
-// Prepended: shared/phase.wgsl.
+// Prepended: shared/phase.wgsl, shared/pixel.wgsl.
 
-// Keep in sync with beatnote_gpu::layout::DecodeParams.
+// Host twin: beatnote_gpu::layout::DecodeParams.
 struct DecodeParams {
     cam_fwd: vec3<f32>,
     width: u32,
@@ -30,7 +30,7 @@ struct DecodeParams {
 
 // One decode step: a measurement's target, or one line of a beat comb (several steps
 // then read the same capture's frames, each with its own weights).
-// Keep in sync with beatnote_gpu::layout::GpuMeasurement.
+// Host twin: beatnote_gpu::layout::GpuMeasurement.
 struct Measurement {
     // conj(response) / |response|²: multiplying Z by it removes the system phase.
     inv_response: vec2<f32>,
@@ -44,15 +44,7 @@ struct Measurement {
     weight_offset: u32,
 }
 
-// Keep in sync with beatnote_transport::PixelHeader.
-struct PixelHeader {
-    origin_quanta: u32,
-    truth_depth_m: f32,
-    overflow_samples: u32,
-    lit_samples: u32,
-}
-
-// Keep in sync with beatnote_gpu::layout::DecodedPixel.
+// Host twin: beatnote_gpu::layout::DecodedPixel.
 struct DecodedPixel {
     depth_m: f32,
     path_m: f32,
@@ -78,9 +70,6 @@ struct DecodedPixel {
 fn is_finite(x: f32) -> bool {
     return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
 }
-
-// Frame value the noise stage writes for a saturated frame. Keep in sync with noise.wgsl.
-const SATURATED_FRAME: f32 = -3.0e38;
 
 struct Phase {
     cycles: f32,

@@ -4,23 +4,15 @@
 // CPU twin: beatnote_sensor::decode::{phasor, frames} (f64; tests/cascade_gpu.rs and
 // tests/analytic_plane.rs hold the GPU's frames to it), and beatnote_sensor::phase for
 // the fixed-point phase and cos_sin_cycles.
-// Prepended: shared/phase.wgsl.
+// Prepended: shared/phase.wgsl, shared/pixel.wgsl.
 
-// Keep in sync with beatnote_gpu::layout::ModulateParams.
+// Host twin: beatnote_gpu::layout::ModulateParams.
 struct ModulateParams {
     tile_pixels: u32,
     bins: u32,
     // Lines of every measurement, measurement after measurement.
     lines: u32,
     frames_per_pixel: u32,
-}
-
-// Keep in sync with beatnote_gpu::layout::PixelHeader (only the origin is read).
-struct PixelHeader {
-    origin_quanta: u32,
-    truth_depth_m: f32,
-    overflow_samples: u32,
-    lit_samples: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: ModulateParams;
@@ -42,8 +34,8 @@ override FROM_PHASORS: bool = false;
 
 // Lines whose phasors one pass over the histogram accumulates (1–4; the host sets it
 // to the sensor's line count, every measurement's together, at most 4). On lavapipe a
-// storage load runs lane by lane, and reading each bin once per line was three quarters
-// of this stage's time (two lines, 8193 bins: measured with tools/profile/jit_profile.sh).
+// storage load runs lane by lane, and reading each bin once per line was most of this
+// stage's time (docs/performance.md, "Measurements behind the code").
 override LINE_GROUP: u32 = 1u;
 
 // Adds Re(C_kj H_j) to the frames of `line` (h: its phasor).

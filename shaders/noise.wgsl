@@ -4,14 +4,14 @@
 // SATURATED_FRAME, which the decode flags. Only the effects a scene asks for are compiled in: each is
 // an `override` constant, so a disabled effect costs no instruction.
 // CPU twin: beatnote_sensor::noise::noisy_frame. Prepended: shared/random.wgsl,
-// shared/phase.wgsl (cos_sin_cycles).
+// shared/phase.wgsl (cos_sin_cycles), shared/pixel.wgsl (SATURATED_FRAME).
 
 override SHOT: bool = false;
 override READ_NOISE: bool = false;
 override FULL_WELL: bool = false;
 override ADC: bool = false;
 
-// Keep in sync with beatnote_gpu::layout::NoiseParams.
+// Host twin: beatnote_gpu::layout::NoiseParams.
 struct NoiseParams {
     tile_start: u32,
     tile_pixels: u32,
@@ -31,10 +31,7 @@ struct NoiseParams {
 @group(0) @binding(1) var<storage, read> offset_e: array<f32>;
 @group(0) @binding(2) var<storage, read_write> frames: array<f32>;
 
-// Frame value of a saturated frame. Keep in sync with decode.wgsl.
-const SATURATED_FRAME: f32 = -3.0e38;
-
-// Keep in sync with beatnote_sensor::noise::NOISE_STREAM.
+// Host twin: beatnote_sensor::noise::NOISE_STREAM.
 const NOISE_STREAM: u32 = 0x6e6f6973u;
 
 fn noise_uniform(pixel: u32, frame: u32, dim: u32) -> vec4<f32> {

@@ -2,7 +2,7 @@
 // Invocation i draws random4(seed, i, 0, 0) and samples the material for `wo`; the output
 // is (wi, weight), weight < 0 when the sample was rejected (left below the surface).
 
-// Keep in sync with beatnote_gpu::layout::SampleParams.
+// Host twin: beatnote_gpu::layout::SampleParams.
 struct SampleParams {
     wo: vec3<f32>,
     count: u32,

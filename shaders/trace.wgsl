@@ -25,7 +25,7 @@
 // trace/accumulate.wgsl (pending bins, histogram, phasors), trace/lights.wgsl
 // (next-event estimation).
 // Prepended: shared/random.wgsl, shared/geometry.wgsl, shared/sampling.wgsl,
-// shared/phase.wgsl; appended: the three trace/ files, then
+// shared/phase.wgsl, shared/pixel.wgsl; appended: the three trace/ files, then
 // the scene's baked triangles (or shared/baked_none.wgsl), shared/wide.wgsl (GPU
 // strategy; else shared/wide_none.wgsl), shared/lists.wgsl (camera rays against
 // candidate lists; else shared/lists_none.wgsl) and shared/lanes.wgsl (or
@@ -61,8 +61,8 @@ override PACKET_RAYS: bool = PACKETS && MAX_BOUNCES == 1u && !HAS_EMITTERS;
 // Path tracing with subgroups runs in uniform control flow too: every lane takes a step
 // of its path in every iteration (a lane without a path follows), so that its rays are
 // traced as packets: the shadow rays, which all head for the same few lights, share
-// most nodes (Cornell box, 4 bounces: −12 % trace time); bounce rays scatter, and as
-// packets they cost about what they cost one per lane (−4 %).
+// most nodes; bounce rays scatter, and as packets they cost about what they cost one
+// per lane (docs/performance.md, "Measurements behind the code").
 override PATH_PACKETS: bool = PACKETS && !PACKET_RAYS;
 
 const PATH_QUANTA_PER_M: f32 = 1048576.0;
@@ -70,7 +70,7 @@ const PATH_QUANTA_PER_M: f32 = 1048576.0;
 const R2: vec2<f32> = vec2<f32>(0.75487766624669276, 0.56984029099805327);
 const NO_ORIGIN: u32 = 0xffffffffu;
 const NO_BIN: u32 = 0xffffffffu;
-// Random-number dimensions; keep in sync with beatnote_transport::random.
+// Random-number dimensions; host twin: beatnote_transport::random.
 const DIM_PIXEL_ROTATION: u32 = 0u;
 const DIM_LENS: u32 = 1u;
 
@@ -81,9 +81,8 @@ var<private> hist_base: u32;
 var<private> bin_range: vec2<u32>;
 var<private> phasor_acc: array<vec4<f32>, MAX_PHASOR_LINES>;
 // phasor_lines, read once per invocation: on lavapipe a storage load runs lane by lane
-// with a bounds check; read at every contribution, scene (a) traced in 0.192–0.199 s
-// through the BVH instead of 0.159–0.176 s (256 spp). The loops over lines have a
-// constant trip count and unroll, so these stay in registers.
+// with a bounds check, too slow at every contribution (docs/performance.md, "Measurements behind the code"). The
+// loops over lines have a constant trip count and unroll, so these stay in registers.
 var<private> lines_cache: array<Line, MAX_PHASOR_LINES>;
 
 fn scene_node_count() -> u32 {

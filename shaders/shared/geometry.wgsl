@@ -11,7 +11,7 @@
 // strategy's wide BVH (shared/wide.wgsl, appended to the GPU strategy's build; the
 // CPU-adapter build gets shared/wide_none.wgsl, so it compiles none of that code).
 
-// Keep in sync with beatnote_bvh::GPU_STACK_SIZE.
+// Host twin: beatnote_bvh::GPU_STACK_SIZE.
 const BVH_STACK_SIZE: u32 = 64u;
 
 // Loop iterations this invocation has run. lavapipe (llvmpipe) ends every loop of a
@@ -32,7 +32,7 @@ var<private> loop_iterations: u32;
 // Built from the obvhs BVH2 by beatnote_gpu::geometry::bvh_records; the CPU twin
 // (beatnote_bvh::SceneBvh::traverse) traverses the obvhs tree with the same arithmetic
 // and tie rule.
-// Keep in sync with beatnote_gpu::geometry.
+// Host twin: beatnote_gpu::geometry.
 const GEOMETRY_TEXTURE_SHIFT: u32 = 12u;
 const GEOMETRY_TEXTURE_WIDTH: u32 = 4096u;
 // Triangles a record holds: 1 or 2, chosen per scene (beatnote_gpu::geometry::bvh_records).
@@ -57,11 +57,10 @@ struct TriangleRecord {
 
 // The records live in `bvh_uniform` instead of the texture (the BVH fits in
 // GEOMETRY_UNIFORM_TEXELS texels): lavapipe gathers uniform-buffer loads in a few
-// instructions per lane, and reading the records from there instead of the texture took
-// 19 % off the trace time of a 98-triangle scene. A specialisation, so only one of the
-// two is compiled.
+// instructions per lane, faster than the texture (docs/performance.md, "Measurements behind the code").
+// A specialisation, so only one of the two is compiled.
 override BVH_IN_UNIFORM: bool = false;
-// Keep in sync with beatnote_gpu::geometry::UNIFORM_TEXELS (64 KiB: wgpu's default limit;
+// Host twin: beatnote_gpu::geometry::UNIFORM_TEXELS (64 KiB: wgpu's default limit;
 // lavapipe allows 64 KiB; GpuContext refuses an adapter that allows less): 512 records of
 // one triangle, 372 of two, with their attributes.
 const GEOMETRY_UNIFORM_TEXELS: u32 = 4096u;
@@ -165,9 +164,8 @@ fn flat_axes(inv_dir: vec3<f32>) -> vec3<bool> {
 // beyond 1e23 m for a box 0.1 µm away). Taking every such slab to hold the ray, as this
 // test did before, let a ray straight down a large flat mesh (a pixel-corner probe at
 // the image centre) enter every box of it: 10⁵ triangles ran past llvmpipe's loop
-// budget. The product costs nothing measurable (5 alternating runs on llvmpipe: (a)
-// trace 0.184 s against 0.197 s, (b) through the BVH 0.366 against 0.366); comparing
-// the origin with both bounds cost 6–8 %.
+// budget. The product costs nothing measurable, where comparing the origin with both
+// bounds did (docs/performance.md, "Measurements behind the code").
 // min/max without NaN handling (no operand here is NaN): lavapipe's min and max
 // spend a compare and a blend on NaN rules.
 fn min_plain(a: f32, b: f32) -> f32 {
@@ -278,7 +276,7 @@ fn closer(best: Hit, h: Hit, slot: u32, better: bool) -> Hit {
 
 // The traversal stack: a private global, not a local of traverse, because WGSL
 // zero-initialises a local array on every call, and lavapipe spends longer clearing 64
-// entries per ray than traversing a small BVH (measured: about −30 % trace time).
+// entries per ray than traversing a small BVH (docs/performance.md, "Measurements behind the code").
 // Entries: (reference, entry distance bits).
 var<private> bvh_stack: array<vec2<u32>, BVH_STACK_SIZE>;
 
@@ -318,7 +316,7 @@ fn baked_test(best: ptr<function, Hit>, origin: vec3<f32>, dir: vec3<f32>, shear
 }
 
 // One triangle of occluded_baked: does it block (t_min, t_max)? (No closest hit to keep:
-// a third less work than baked_test; −11 % of the Cornell box's trace time.)
+// a third less work than baked_test.)
 fn baked_blocks(origin: vec3<f32>, dir: vec3<f32>, shear: RayShear, t_min: f32, t_max: f32, v0: vec3<f32>,
     v1: vec3<f32>, v2: vec3<f32>, n: vec3<f32>) -> bool {
     return intersect_triangle(origin, dir, shear, t_min, t_max, v0, v1, v2, n).triangle != NO_HIT;

@@ -13,22 +13,21 @@ const CAMERA_LISTS: bool = true;
 
 // Per packet (pixels list_origin + 8k ..): (first candidate texel, candidate count, 0,
 // 0); then the candidates, an even number a packet (padded with an all-zero triangle,
-// which no ray hits). Keep in sync with beatnote_gpu::camera_lists::CameraLists.
+// which no ray hits). Host twin: beatnote_gpu::camera_lists::CameraLists.
 @group(0) @binding(16) var<storage, read> camera_lists: array<vec4<u32>>;
 
 // Candidates a list may hold: the render's longest list rounded up
 // (beatnote_gpu::camera_lists::shader_capacity), written here when the stage is assembled
 // (shaders::Build::CameraLists). lavapipe turns the dynamic index into list_share into a
-// ladder of selects over every entry, whose compile time grows with the array: 96
-// candidates cost 0.5 s more on a cold start than 32.
+// ladder of selects over every entry, whose compile time grows with the array
+// (docs/performance.md, "Measurements behind the code").
 const LIST_CAPACITY: u32 = 128u;
 
 // This invocation's packet: (first candidate texel, candidate count).
 var<private> packet_list: vec2<u32>;
 // This lane's share of the packet's list, loaded once per dispatch: texel 8j + lane of
 // the candidates, so pair j is candidate 2j in lanes 0..3 and 2j + 1 in lanes 4..7.
-// (Every sample tests the same list: read from the storage buffer at every sample, lane
-// by lane, scene (a) traced in 0.133–0.143 s instead of 0.088–0.101 s at 256 spp.)
+// (Every sample tests the same list; a storage load runs lane by lane on lavapipe.)
 var<private> list_share: array<vec4<u32>, LIST_CAPACITY / 2u>;
 
 // Every lane of the subgroup calls it (uniform control flow); lane 0's packet is every

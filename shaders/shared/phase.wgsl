@@ -1,7 +1,7 @@
 // Exact range-reduced phase: 64-bit fixed-point products of integer path indices
 // with frac(f·q/c) and frac(f·Δ/c). CPU twin: crates/beatnote-sensor/src/phase.rs.
 
-// Keep in sync with beatnote_gpu::layout::GpuLine.
+// Host twin: beatnote_gpu::layout::GpuLine.
 struct Line {
     // frac(f·q/c) as a 64-bit fixed-point number: (lo, hi) words.
     per_quantum: vec2<u32>,

@@ -3,7 +3,7 @@
 // order). `wo` points from the surface toward the previous vertex, `wi` toward the next;
 // local frames have z along the geometric normal on the side of `wo`.
 
-// Keep in sync with beatnote_transport::sampling::KIND_*.
+// Host twin: beatnote_transport::sampling::KIND_*.
 const KIND_LAMBERTIAN: u32 = 0u;
 const KIND_MIRROR: u32 = 1u;
 const KIND_GGX: u32 = 2u;
@@ -15,7 +15,7 @@ override HAS_MIRROR: bool = true;
 const PI: f32 = 3.14159265358979;
 const INV_PI: f32 = 0.31830988618;
 
-// Keep in sync with beatnote_transport::SurfaceMaterial.
+// Host twin: beatnote_transport::SurfaceMaterial.
 struct Material {
     kind: u32,
     albedo: f32,

@@ -1,9 +1,8 @@
 // The GPU strategy's traversal, appended after shared/geometry.wgsl (whose
 // traverse and fetch_triangle hand over to it when WIDE_BVH) in the GPU strategy's
 // builds only; the CPU-adapter builds get shared/wide_none.wgsl instead, so that they
-// pay nothing for it at pipeline creation (measured on llvmpipe: compiled in as dead
-// code, it made a warm `beatnote render` of the plane take 0.55 s instead of 0.40 s,
-// the module going through naga and lavapipe's front end whole).
+// pay nothing for it at pipeline creation (compiled in as dead code, it went through
+// naga and lavapipe's front end whole at every start: docs/performance.md, "Measurements behind the code").
 // The stage declares `wide_nodes` and `wide_triangles` (read-only storage,
 // array<vec4<u32>>).
 // ---- The GPU strategy: per-ray traversal of a compressed wide BVH (CWBVH: Ylitie,
@@ -12,7 +11,7 @@
 // established shape for GPUs with 32 or 64 lanes and caches in front of storage (not
 // measured on one here; on lavapipe it is the slower shape: docs/speed-notes.md).
 const WIDE_BVH: bool = true;
-// Keep in sync with beatnote_gpu::wide::WIDE_STACK_SIZE.
+// Host twin: beatnote_gpu::wide::WIDE_STACK_SIZE.
 const WIDE_STACK_SIZE: u32 = 32u;
 // Node groups still to visit: (first child node, hit bits 24..31 | inner-child mask).
 var<private> wide_stack: array<vec2<u32>, WIDE_STACK_SIZE>;

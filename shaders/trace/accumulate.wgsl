@@ -36,11 +36,11 @@ fn add_phasors(rel: f32, weight: f32) {
         let line = lines_cache[j];
         let cs = cos_sin_cycles(phase_of_fixed(bin_phase_fixed(line, hdr.origin_quanta, bin), line.per_metre, residual_m));
         let v = weight * vec2<f32>(cs.x, -cs.y);
-        // Kahan, as the bins (see TraceParams::one).
+        // Kahan, as the bins (see TraceParams::kahan_one).
         let acc = phasor_acc[j];
         let y = v - acc.zw;
         let t = acc.xy + y;
-        phasor_acc[j] = vec4<f32>(t, (t * params.one - acc.xy) - y);
+        phasor_acc[j] = vec4<f32>(t, (t * params.kahan_one - acc.xy) - y);
     }
 }
 
@@ -51,10 +51,10 @@ fn contribute(t0: f32, tail: f32, last: f32, weight: f32) {
     }
     let origin_m = f32(hdr.origin_quanta) / PATH_QUANTA_PER_M;
     let rel = ((t0 + last) - origin_m) + tail;
-    // The steady-state total (Kahan, see TraceParams::one) and the count, either output.
+    // The steady-state total (Kahan, see TraceParams::kahan_one) and the count, either output.
     let ys = weight - st.steady_c;
     let ts = st.steady_w + ys;
-    st.steady_c = (ts * params.one - st.steady_w) - ys;
+    st.steady_c = (ts * params.kahan_one - st.steady_w) - ys;
     st.steady_w = ts;
     hdr.lit_samples += 1u;
     if PHASOR_LINES > 0u {
@@ -71,10 +71,10 @@ fn contribute(t0: f32, tail: f32, last: f32, weight: f32) {
         flush_slot(k);
         st.pending_bin[k] = bin;
     }
-    // Kahan sums (see TraceParams::one).
+    // Kahan sums (see TraceParams::kahan_one).
     let y = weight - st.pending_c[k];
     let t = st.pending_w[k] + y;
-    st.pending_c[k] = (t * params.one - st.pending_w[k]) - y;
+    st.pending_c[k] = (t * params.kahan_one - st.pending_w[k]) - y;
     st.pending_w[k] = t;
     st.pending_m[k] += weight * moment;
     if bin == params.bins {

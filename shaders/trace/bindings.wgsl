@@ -1,7 +1,7 @@
 // Stage 1's data (part of trace.wgsl's stage): its parameters, the per-pixel records it
 // keeps between dispatches, the bindings, and the light and material tables.
 
-// Keep in sync with beatnote_gpu::layout::TraceParams.
+// Host twin: beatnote_gpu::layout::TraceParams.
 struct TraceParams {
     cam_pos: vec3<f32>,
     width: u32,
@@ -39,8 +39,8 @@ struct TraceParams {
     // more than twice as many is reported (lavapipe may have cut a loop short).
     iteration_budget: u32,
     // 1.0, opaque to the compiler: Kahan's compensation (t − s) − y is algebraically
-    // zero, and lavapipe's optimiser folds it away unless t is written t·one.
-    one: f32,
+    // zero, and lavapipe's optimiser folds it away unless t is written t·kahan_one.
+    kahan_one: f32,
     // The first pixel of the render's range: camera list k holds pixels list_origin + 8k ..
     // (shared/lists.wgsl).
     list_origin: u32,
@@ -50,7 +50,7 @@ struct TraceParams {
     pad2: u32,
 }
 
-// Keep in sync with beatnote_transport::DeltaLight.
+// Host twin: beatnote_transport::DeltaLight.
 struct Light {
     position: vec3<f32>,
     intensity_w_sr: f32,
@@ -64,7 +64,7 @@ struct Light {
     pad2: u32,
 }
 
-// Keep in sync with beatnote_transport::Emitter.
+// Host twin: beatnote_transport::Emitter.
 struct Emitter {
     v0: vec3<f32>,
     cdf: f32,
@@ -74,19 +74,7 @@ struct Emitter {
     radiance_w_m2_sr: f32,
 }
 
-// Keep in sync with beatnote_transport::PixelHeader.
-struct PixelHeader {
-    // Histogram origin in path quanta (2^-20 m); 0xffffffff until a sample hits.
-    origin_quanta: u32,
-    // Planar depth of the pixel-centre ray's first hit (m), or -1 when it misses.
-    truth_depth_m: f32,
-    // Contributions that landed in the overflow bin.
-    overflow_samples: u32,
-    // Contributions (light samples and emitter hits) that reached the histogram.
-    lit_samples: u32,
-}
-
-// Keep in sync with beatnote_transport::TraceState.
+// Host twin: beatnote_transport::TraceState.
 struct TraceState {
     // Two pending sums, slot = bin parity (a pixel straddling two bins never flushes).
     pending_bin: vec2<u32>,
@@ -116,11 +104,11 @@ struct TraceState {
 // Per pixel of the tile, the bins the tracer wrote: (0xffffffff − lowest, highest + 1);
 // (0, 0) when none (the host clears it with the histogram). The modulation stage loops
 // over that range only: a direct-light pixel's returns span a few of thousands of bins.
-// Keep in sync with beatnote_gpu::trace::BinRange.
+// Host twin: beatnote_gpu::trace::BinRange.
 @group(0) @binding(11) var<storage, read_write> bin_ranges: array<vec2<u32>>;
 // PHASOR_LINES > 0: the lines (shared/phase.wgsl; the modulation stage's table) and, per
 // pixel of the tile and line, the phasor Σ w·e^{−iφ} with its Kahan compensation
-// (re, im, c_re, c_im). Keep in sync with beatnote_gpu::trace::PHASOR_BYTES.
+// (re, im, c_re, c_im). Host twin: beatnote_gpu::trace::PHASOR_BYTES.
 @group(0) @binding(12) var<storage, read> phasor_lines: array<Line>;
 @group(0) @binding(13) var<storage, read_write> phasors: array<vec4<f32>>;
 // The GPU strategy's wide BVH (shared/wide.wgsl); the CPU-adapter build does not use
@@ -130,10 +118,10 @@ struct TraceState {
 
 // The lights and materials live in `tables` (a uniform buffer) instead of the storage
 // buffers when they fit: on lavapipe a storage load runs lane by lane with a bounds
-// check, and the light and material reads of every path vertex cost 12 % and 7 % of a
-// direct-light render (measured, scene (a)). A specialisation, like BVH_IN_UNIFORM.
+// check, and the light and material reads of every path vertex are a visible part of a
+// direct-light render (docs/performance.md, "Measurements behind the code"). A specialisation, like BVH_IN_UNIFORM.
 override TABLES_IN_UNIFORM: bool = false;
-// Keep in sync with beatnote_gpu::trace::{UNIFORM_LIGHTS, UNIFORM_MATERIALS}
+// Host twin: beatnote_gpu::trace::{UNIFORM_LIGHTS, UNIFORM_MATERIALS}
 // (256 · 48 B + 3072 · 16 B = 60 KiB of the 64 KiB a uniform binding may hold).
 const UNIFORM_LIGHTS: u32 = 256u;
 const UNIFORM_MATERIALS: u32 = 3072u;

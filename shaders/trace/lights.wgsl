@@ -107,7 +107,7 @@ fn next_event(pixel: u32, s: u32, v: u32, x: Vertex, valid_vertex: bool, t0: f32
         delta_light(0u, !(LIGHT0_AT_CAMERA && v == 0u), x, valid, t0, tail, scale);
     }
     // Guarded by a constant: lavapipe runs a loop's body once even when no lane enters
-    // it, and this one holds a shadow ray (measured: 16 % of a one-light render).
+    // it, and this one holds a shadow ray.
     if LIGHT_COUNT > 1u {
         for (var l = 1u; l < LIGHT_COUNT; l++) {
             loop_iterations += 1u;

@@ -1,10 +1,24 @@
-//! Every struct shared with WGSL, `#[repr(C)]` + `Pod`. Keep each in sync with the
-//! WGSL struct of the same name; `tests::layouts_match_naga` checks size and every
-//! field offset against naga's layout of the shaders.
+//! Every struct shared with WGSL, `#[repr(C)]` + `Pod`, and the sizes the host allocates
+//! by. Each WGSL struct is defined in one shader file (named on its Rust twin);
+//! `tests::layouts_match_naga` checks its size, its member count and every field offset
+//! against naga's layout of the shaders, `tests::constants_match_naga` every constant
+//! both sides spell, so a changed field fails a test, not a render.
 
 use bytemuck::{Pod, Zeroable};
 
-/// Keep in sync with `TraceParams` in shaders/trace.wgsl.
+pub use beatnote_transport::PixelHeader;
+
+/// One histogram bin on the device: (Σw, Σw·(L − L_b)), f32 each (SPEC §3).
+pub type HistogramBin = [f32; 2];
+
+/// Bytes of `count` values of `T` on the device: the host types here are laid out as
+/// their WGSL twins (checked by the tests below), so sizes come from the type, never
+/// from a literal.
+pub const fn device_bytes<T>(count: u64) -> u64 {
+    count * std::mem::size_of::<T>() as u64
+}
+
+/// `TraceParams` in shaders/trace/bindings.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct TraceParams {
@@ -35,8 +49,9 @@ pub struct TraceParams {
     pub rr_start_bounce: u32,
     pub first_dispatch: u32,
     pub iteration_budget: u32,
-    /// Always 1.0 (see `TraceParams::one` in trace.wgsl).
-    pub one: f32,
+    /// Always 1.0, a factor the compiler cannot see through: the tracer's Kahan sums
+    /// multiply by it so the optimiser keeps their compensation term (bindings.wgsl).
+    pub kahan_one: f32,
     /// The render's first pixel: camera list k holds pixels `list_origin + 8k ..`.
     pub list_origin: u32,
     /// Samples `sample_first .. sample_first + spp` are this render's.
@@ -44,7 +59,7 @@ pub struct TraceParams {
     pub _pad: u32,
 }
 
-/// Keep in sync with `SampleParams` in shaders/sampling_test.wgsl.
+/// `SampleParams` in shaders/sampling_test.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct SampleParams {
@@ -55,7 +70,7 @@ pub struct SampleParams {
     pub _pad: [u32; 2],
 }
 
-/// Keep in sync with `Line` in shaders/shared/phase.wgsl.
+/// `Line` in shaders/shared/phase.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuLine {
@@ -86,7 +101,7 @@ impl From<beatnote_sensor::phase::PhaseKey> for GpuLine {
     }
 }
 
-/// Keep in sync with `ModulateParams` in shaders/modulate.wgsl.
+/// `ModulateParams` in shaders/modulate.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct ModulateParams {
@@ -97,7 +112,7 @@ pub struct ModulateParams {
     pub frames_per_pixel: u32,
 }
 
-/// Keep in sync with `DecodeParams` in shaders/decode.wgsl.
+/// `DecodeParams` in shaders/decode.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct DecodeParams {
@@ -118,7 +133,7 @@ pub struct DecodeParams {
     pub _pad: [u32; 2],
 }
 
-/// One measurement as the decode reads it. Keep in sync with `Measurement` in
+/// One measurement as the decode reads it: `Measurement` in
 /// shaders/decode.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
@@ -134,7 +149,7 @@ pub struct GpuMeasurement {
     pub weight_offset: u32,
 }
 
-/// Keep in sync with `NoiseParams` in shaders/noise.wgsl.
+/// `NoiseParams` in shaders/noise.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct NoiseParams {
@@ -151,7 +166,7 @@ pub struct NoiseParams {
     pub full_well_e: f32,
 }
 
-/// One decoded pixel. Keep in sync with `DecodedPixel` in shaders/decode.wgsl.
+/// One decoded pixel: `DecodedPixel` in shaders/decode.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct DecodedPixel {
@@ -181,7 +196,7 @@ pub const FLAG_SATURATED: u32 = 4;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::shaders;
+    use crate::shaders::{self, Build, Lanes};
     use std::mem::{offset_of, size_of};
 
     fn wgsl_layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
@@ -201,6 +216,9 @@ mod tests {
         panic!("struct {name} not found in WGSL");
     }
 
+    /// The WGSL struct's size equals the Rust type's, every listed field sits at the
+    /// same offset, and every WGSL member but padding (`_…`, `pad…`) is listed: a field added on
+    /// either side fails here.
     macro_rules! check {
         ($module:expr, $wgsl:literal, $ty:ty, [$($field:ident => $wfield:literal),* $(,)?]) => {{
             let (span, members) = wgsl_layout($module, $wgsl);
@@ -209,7 +227,127 @@ mod tests {
                 let off = members.iter().find(|(n, _)| n == $wfield).unwrap_or_else(|| panic!("{}.{}", $wgsl, $wfield)).1;
                 assert_eq!(off as usize, offset_of!($ty, $field), "{}.{}", $wgsl, $wfield);
             )*
+            let listed = [$($wfield),*];
+            for (name, _) in &members {
+                assert!(
+                    name.starts_with('_') || name.starts_with("pad") || listed.contains(&name.as_str()),
+                    "{}.{name} has no Rust twin in this check", $wgsl
+                );
+            }
         }};
+    }
+
+    /// The value of the module-scope constant `name` (naga has folded its expression).
+    fn wgsl_constant(module: &naga::Module, name: &str) -> f64 {
+        let (_, c) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("const {name} not found in WGSL"));
+        match module.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => v as f64,
+            naga::Expression::Literal(naga::Literal::I32(v)) => v as f64,
+            naga::Expression::Literal(naga::Literal::F32(v)) => v as f64,
+            ref e => panic!("const {name} is not a scalar literal: {e:?}"),
+        }
+    }
+
+    #[test]
+    fn constants_match_naga() {
+        use beatnote_transport::{random, sampling};
+        let trace = shaders::TRACE.validate().unwrap();
+        let f = |x: f32| x as f64;
+        for (name, host) in [
+            (
+                "PATH_QUANTA_PER_M",
+                f(beatnote_transport::PATH_QUANTA_PER_M),
+            ),
+            (
+                "MAX_ORIGIN_PATH_M",
+                f(beatnote_transport::MAX_ORIGIN_PATH_M),
+            ),
+            ("NO_ORIGIN", beatnote_transport::NO_ORIGIN as f64),
+            ("NO_BIN", beatnote_transport::NO_BIN as f64),
+            ("DIM_PIXEL_ROTATION", random::DIM_PIXEL_ROTATION as f64),
+            ("DIM_LENS", random::DIM_LENS as f64),
+            ("KIND_LAMBERTIAN", sampling::KIND_LAMBERTIAN as f64),
+            ("KIND_MIRROR", sampling::KIND_MIRROR as f64),
+            ("KIND_GGX", sampling::KIND_GGX as f64),
+            ("UNIFORM_LIGHTS", crate::trace::UNIFORM_LIGHTS as f64),
+            ("UNIFORM_MATERIALS", crate::trace::UNIFORM_MATERIALS as f64),
+            ("MAX_PHASOR_LINES", crate::trace::MAX_PHASOR_LINES as f64),
+            ("BVH_STACK_SIZE", beatnote_bvh::GPU_STACK_SIZE as f64),
+            ("CULL_MARGIN", f(beatnote_bvh::CULL_MARGIN)),
+            ("REF_NONE", crate::geometry::REF_NONE as f64),
+            (
+                "GEOMETRY_TEXTURE_WIDTH",
+                crate::geometry::TEXTURE_WIDTH as f64,
+            ),
+            (
+                "GEOMETRY_UNIFORM_TEXELS",
+                crate::geometry::UNIFORM_TEXELS as f64,
+            ),
+            ("SATURATED_FRAME", f(crate::noise::SATURATED_FRAME)),
+        ] {
+            assert_eq!(wgsl_constant(&trace, name), host, "{name}");
+        }
+        assert_eq!(
+            f(beatnote_transport::PATH_QUANTA_PER_M),
+            1.0 / beatnote_sensor::phase::PATH_QUANTUM_M
+        );
+        let noise = shaders::NOISE.validate().unwrap();
+        assert_eq!(
+            wgsl_constant(&noise, "NOISE_STREAM"),
+            beatnote_sensor::noise::NOISE_STREAM as f64
+        );
+        let wide = shaders::TRACE
+            .validate_with(Lanes::Single, None, Build::Wide)
+            .unwrap();
+        assert_eq!(
+            wgsl_constant(&wide, "WIDE_STACK_SIZE"),
+            crate::wide::WIDE_STACK_SIZE as f64
+        );
+        // The entry point's workgroup, with and without subgroups.
+        for lanes in [Lanes::Single, Lanes::Subgroup { eight: true }] {
+            let module = shaders::TRACE.validate_for(lanes).unwrap();
+            assert_eq!(
+                module.entry_points[0].workgroup_size,
+                [crate::trace::TRACE_WORKGROUP, 1, 1]
+            );
+        }
+    }
+
+    /// Each WGSL struct is defined in one file of shaders/ and included where it is
+    /// needed, so there is one definition to check and to change.
+    #[test]
+    fn every_wgsl_struct_is_defined_once() {
+        fn wgsl_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+            for entry in std::fs::read_dir(dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    wgsl_files(&path, out);
+                } else if path.extension().is_some_and(|e| e == "wgsl") {
+                    out.push(path);
+                }
+            }
+        }
+        let mut files = Vec::new();
+        wgsl_files(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shaders"),
+            &mut files,
+        );
+        files.sort();
+        let mut seen = std::collections::HashMap::new();
+        for path in &files {
+            for line in std::fs::read_to_string(path).unwrap().lines() {
+                if let Some(rest) = line.strip_prefix("struct ") {
+                    let name = rest.split([' ', '{']).next().unwrap().to_string();
+                    let first = seen.entry(name.clone()).or_insert(path.clone());
+                    assert_eq!(first, path, "struct {name} is defined twice");
+                }
+            }
+        }
+        assert!(files.len() > 10 && seen.contains_key("PixelHeader"));
     }
 
     #[test]
@@ -223,7 +361,7 @@ mod tests {
             origin_mode => "origin_mode", fixed_origin_quanta => "fixed_origin_quanta", light_count => "light_count",
             node_count => "node_count", seed => "seed", sample_begin => "sample_begin", sample_end => "sample_end",
             emitter_count => "emitter_count", rr_start_bounce => "rr_start_bounce",
-            first_dispatch => "first_dispatch", iteration_budget => "iteration_budget", one => "one",
+            first_dispatch => "first_dispatch", iteration_budget => "iteration_budget", kahan_one => "kahan_one",
             list_origin => "list_origin", sample_first => "sample_first"]);
         use beatnote_transport::{DeltaLight, Emitter, SurfaceMaterial, TraceState};
         check!(&trace, "Light", DeltaLight, [position => "position", intensity_w_sr => "intensity_w_sr",
@@ -268,7 +406,7 @@ mod tests {
             synthetic_window_whole => "synthetic_window_whole", synthetic_window_frac => "synthetic_window_frac"]);
         check!(&decode, "Measurement", GpuMeasurement, [inv_response => "inv_response", wavelength_m => "wavelength_m",
             frames => "frames", frame_offset => "frame_offset", window_whole => "window_whole",
-            window_frac => "window_frac"]);
+            window_frac => "window_frac", weight_offset => "weight_offset"]);
         let noise = shaders::NOISE.validate().unwrap();
         check!(&noise, "NoiseParams", NoiseParams, [tile_start => "tile_start", tile_pixels => "tile_pixels",
             frames => "frames", frame_offset => "frame_offset", frames_per_pixel => "frames_per_pixel",
