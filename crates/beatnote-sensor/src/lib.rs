@@ -5,6 +5,8 @@
 //! - [`phase`]: exact range-reduced phase of a histogram position (shared with WGSL).
 //! - [`element`]: modulating elements as Fourier series; chains multiply.
 //! - [`frames`]: a measurement → the frame table the GPU evaluates.
+//! - [`model`]: the resolved sensor ([`model::SensorModel`]): every capture's table, the
+//!   decode steps, unwrapping and noise.
 //! - [`decode`]: reference histogram → phasor → frames → decoded path length.
 
 pub mod bessel;
@@ -13,6 +15,7 @@ pub mod decode;
 pub mod element;
 pub mod error;
 pub mod frames;
+pub mod model;
 pub mod noise;
 pub mod perturb;
 pub mod phase;

@@ -12,8 +12,8 @@ pub const HC_J_M: f64 = 6.626_070_15e-34 * 299_792_458.0;
 /// Distinguishes noise streams from the tracer's (pixel, sample, dimension) streams.
 pub const NOISE_STREAM: u32 = 0x6e6f_6973;
 
-/// Per-frame constants of the noise stage. Keep in sync with `NoiseParams` use in
-/// shaders/noise.wgsl (beatnote_gpu::layout::NoiseParams).
+/// Per-frame constants of the noise stage, as beatnote-gpu uploads them
+/// (`beatnote_gpu::layout::NoiseParams`, `NoiseParams` in shaders/noise.wgsl).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NoiseModel {
     /// Electrons per frame unit (W·m⁻²·sr⁻¹·s of histogram weight × exposure).

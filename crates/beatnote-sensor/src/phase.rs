@@ -28,7 +28,8 @@ pub fn cycles_to_fixed(cycles: f64) -> u64 {
 }
 
 /// Everything needed to evaluate the phase of one emitted line at any histogram
-/// position. Keep in sync with `PhaseKey` in shaders/shared/phase.wgsl.
+/// position. The device reads it as `Line` in shaders/shared/phase.wgsl
+/// (`beatnote_gpu::layout::GpuLine`, whose layout beatnote-gpu's tests check).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhaseKey {
     /// frac(f·q/c) as 64-bit fixed point.

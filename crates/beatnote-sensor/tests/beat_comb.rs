@@ -199,7 +199,7 @@ fn colliding_and_malformed_combs_are_refused() {
 
 #[test]
 fn erfc_matches_tabulated_values() {
-    use beatnote_sensor::frames::erfc;
+    use beatnote_sensor::model::erfc;
     for (x, want) in [
         (0.0, 1.0),
         (0.5, 0.479_500_122_186_953_5),

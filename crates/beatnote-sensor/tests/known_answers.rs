@@ -7,7 +7,8 @@ use std::f64::consts::{PI, TAU};
 use beatnote_sensor::Complex64;
 use beatnote_sensor::config::{SensorConfig, Unwrap, Waveform};
 use beatnote_sensor::decode::{PixelHistogram, decode, frames, unwrap};
-use beatnote_sensor::frames::{FrameTable, Measurement, SensorModel, exposure_integral};
+use beatnote_sensor::frames::{FrameTable, Measurement, exposure_integral};
+use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::phase::{C_M_PER_S, PATH_QUANTUM_M, path_per_degree_m};
 
 /// A histogram holding one return of weight `w` at path `path_m`.
