@@ -35,6 +35,7 @@ mod lights;
 mod meshes;
 mod motion_keys;
 mod output;
+mod rotation;
 mod sensor;
 mod version;
 

@@ -3,6 +3,7 @@
 
 mod error;
 mod file;
+mod instant;
 pub mod mesh;
 pub mod motion;
 pub mod types;

@@ -5,7 +5,7 @@ use glam::{DQuat, DVec3};
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::meshes::xyz_rotation;
+use super::rotation::xyz_rotation;
 use super::{Context, MAX_MOTION_SUBSTEPS, RawCamera, RawLight, RawMesh};
 use crate::error::SceneError;
 use crate::motion::{Keyframe, Motion, Path as MotionPath, Trajectory};
