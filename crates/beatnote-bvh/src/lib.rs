@@ -14,7 +14,8 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Vec3, Vec3A};
 use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, triangle::Triangle};
 
-/// A BVH node as uploaded. Keep in sync with `BvhNode` in shaders/shared/geometry.wgsl.
+/// A node of the CPU twin's BVH2. The device reads it re-encoded as records
+/// (`beatnote_gpu::geometry::Record`, `Record` in shaders/shared/geometry.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct BvhNode {
@@ -26,9 +27,9 @@ pub struct BvhNode {
     pub first_index: u32,
 }
 
-/// A triangle as uploaded: full f32 vertices (never f16-compressed: micrometre path
-/// lengths need every bit), `material` in the spare lane of `v0`.
-/// Keep in sync with `Triangle` in shaders/shared/geometry.wgsl.
+/// A triangle of the CPU twin: full f32 vertices (never f16-compressed: micrometre path
+/// lengths need every bit), `material` in the spare lane of `v0`. The device reads the
+/// same f32 bits from its records (`beatnote_gpu::geometry::record_triangle`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuTriangle {
@@ -58,8 +59,8 @@ pub struct SceneBvh {
     pub duplicates_removed: usize,
 }
 
-/// Deepest tree the GPU traversal stack holds. Keep in sync with
-/// `BVH_STACK_SIZE` in shaders/shared/geometry.wgsl.
+/// Deepest tree the GPU traversal stack holds: `BVH_STACK_SIZE` in
+/// shaders/shared/geometry.wgsl (checked by beatnote-gpu's `layout` tests).
 pub const GPU_STACK_SIZE: usize = 64;
 
 /// Errors from building the BVH.
@@ -286,7 +287,8 @@ impl SceneBvh {
 
 /// A box or stack entry is skipped only when it starts beyond the closest hit by more
 /// than rounding (8 ulp), so a triangle hit at exactly the closest distance is always
-/// tested. Keep in sync with `CULL_MARGIN` in shaders/shared/geometry.wgsl.
+/// tested. `CULL_MARGIN` in shaders/shared/geometry.wgsl is checked against it by
+/// beatnote-gpu's `layout` tests.
 pub const CULL_MARGIN: f32 = 1.0 + 8.0 * f32::EPSILON;
 
 /// The next f32 above `t` for finite t ≥ 0 (a test `t' < next_above(t)` accepts t' = t),

@@ -35,7 +35,7 @@ use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::scaling::PowerLaw;
-use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, Traversal, render};
+use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, Traversal, run_stages};
 use beatnote_scene::Scene;
 use beatnote_transport::{TransportSetup, test_scenes};
 
@@ -101,7 +101,7 @@ fn run(ctx: &GpuContext, case: &Case, repeat: usize, mode: Mode) -> Measured {
     let setup = TransportSetup::new(scene);
     let sensor = scene.sensor.model().expect("sensor");
     let go = |setup: &TransportSetup, what: &str| {
-        render(
+        run_stages(
             ctx,
             setup,
             &bvh,

@@ -22,15 +22,14 @@ use crate::geometry::{BvhRecords, RecordTriangle};
 pub const PACKET_PIXELS: u32 = 8;
 
 /// Texels of one candidate on the device: v0, v1, v2 (with the normal in their w
-/// components) and (slot, material, source index, 0). Keep in sync with
-/// shaders/shared/lists.wgsl.
+/// components) and (slot, material, source index, 0), as shaders/shared/lists.wgsl
+/// reads them.
 pub const CANDIDATE_TEXELS: usize = 4;
 
 /// The lists are used when a packet has at most this many candidates on average. Not a
-/// measured crossover: the measured cases are far below it (scene (a): 3.4 a packet,
-/// trace 0.084–0.101 s against 0.159–0.176 s through the BVH; the key 6.1, the chart 7.7),
-/// and the 288k-triangle bust (92) keeps the BVH. Where between the two the BVH wins has
-/// not been measured.
+/// measured crossover: the scenes measured faster with lists have 3–8 candidates a
+/// packet, the bust (92) keeps the BVH, and where between the two the BVH wins has not
+/// been measured (docs/performance.md, "Measurements behind the code").
 pub const MAX_MEAN_CANDIDATES: f64 = 24.0;
 
 /// The binding of the lists in shared/lists.wgsl (after the wide BVH's 14 and 15).

@@ -28,9 +28,11 @@ pub struct GpuContext {
     /// constants (tests check that both give the same bits).
     pub specialize: bool,
     /// Pipelines this device already built, by stage, source and constants: a second
-    /// render of the same variants in the process builds nothing (lavapipe spent
-    /// 0.2–0.37 s creating the trace pipeline, measured, at every render).
+    /// render of the same variants in the process builds nothing (on lavapipe creating
+    /// the trace pipeline costs more than tracing a small render).
     pub(crate) built: Arc<std::sync::Mutex<PipelineMemo>>,
+    /// The GPU strategy's last wide BVH, kept across renders of the same triangles.
+    pub(crate) wide_built: Arc<std::sync::Mutex<crate::wide::WideMemo>>,
 }
 
 /// The most recently used pipelines of a device, at most [`PipelineMemo::CAPACITY`]:
@@ -126,8 +128,9 @@ impl GpuContext {
         let adapter_info = adapter.get_info();
         let limits = adapter.limits();
         // The tracer always binds the 64 KiB uniform form of the BVH records.
-        let uniform_bytes = crate::geometry::UNIFORM_TEXELS * 16;
-        if limits.max_uniform_buffer_binding_size < uniform_bytes as u64 {
+        let uniform_bytes =
+            crate::layout::device_bytes::<[u32; 4]>(crate::geometry::UNIFORM_TEXELS as u64);
+        if limits.max_uniform_buffer_binding_size < uniform_bytes {
             return Err(GpuError::Device(format!(
                 "{}: uniform buffers of at most {} bytes; beatnote needs {uniform_bytes} \
                  (pick another adapter with --adapter)",
@@ -184,6 +187,7 @@ impl GpuContext {
             pipeline_cache,
             specialize: true,
             built: Default::default(),
+            wide_built: Default::default(),
         })
     }
 
@@ -206,6 +210,7 @@ impl GpuContext {
             specialize: self.specialize,
             // Another lane build: other pipelines (the key holds the lanes anyway).
             built: self.built.clone(),
+            wide_built: self.wide_built.clone(),
         }
     }
 

@@ -27,24 +27,24 @@ pub use baked::{BAKE_MAX_TRIANGLES, baked_traversal_wgsl};
 pub(crate) use upload::{Binding, GeometryRecords, bind_mixed, bind_numbered};
 pub use upload::{RecordLayout, record_constants};
 
-/// Texels per row. Keep in sync with `GEOMETRY_TEXTURE_WIDTH` in geometry.wgsl.
+/// Texels per row: `GEOMETRY_TEXTURE_WIDTH` in shaders/shared/geometry.wgsl (checked by
+/// the `layout` tests).
 pub const TEXTURE_WIDTH: u32 = 4096;
 /// Texels of the uniform-buffer form (64 KiB: 512 one-triangle or 372 two-triangle
-/// records with their attributes). Keep in sync with
-/// `GEOMETRY_UNIFORM_TEXELS` in geometry.wgsl.
+/// records with their attributes): `GEOMETRY_UNIFORM_TEXELS` in
+/// shaders/shared/geometry.wgsl (checked by the `layout` tests).
 pub const UNIFORM_TEXELS: u32 = 4096;
 /// The most triangles a record holds (the shader's `RECORD_TRIANGLES` is 1 or 2, chosen
 /// per scene by [`bvh_records`]).
 pub const MAX_RECORD_TRIANGLES: usize = 2;
 /// Texels of a record of `per_record` triangles: the node (with the triangles' tie keys),
-/// then three per triangle. Keep in sync with `record_texels` in geometry.wgsl.
+/// then three per triangle: `record_texels()` in shaders/shared/geometry.wgsl.
 pub const fn record_texels(per_record: usize) -> usize {
     4 + 3 * per_record
 }
-/// What a traversal step costs with two triangles a record, relative to one: 885 x86
-/// instructions instead of 673 in the Cornell box's closest-hit loop, and more in time
-/// (measured: the steps two triangles a record save pay off only when they are at least
-/// 30 % fewer).
+/// What a traversal step costs with two triangles a record, relative to one: more
+/// instructions per step (885 x86 against 673 in the Cornell box's closest-hit loop), so
+/// two pay off only when they save enough steps (docs/performance.md, "Measurements behind the code").
 const STEP_COST_TWO: f64 = 1.45;
 /// No child.
 pub const REF_NONE: u32 = 0x7fff_ffff;
@@ -66,7 +66,7 @@ pub struct RecordTriangle {
 /// with no triangle is all zeros (degenerate: no ray hits it). Only what a traversal step
 /// tests is here (28 or 40 words on the device); the triangles' material and source index
 /// are in [`BvhRecords::attributes`], read once per hit.
-/// Keep in sync with the texel layout in geometry.wgsl.
+/// Its texels are `Record` in shaders/shared/geometry.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Record {
@@ -208,11 +208,10 @@ pub(crate) fn record_triangle(bvh: &SceneBvh, order: u32) -> RecordTriangle {
 
 /// The records of `bvh` (none for an empty scene), record 0 the root, with one or two
 /// triangles a record, whichever [`BvhRecords::expected_cost`] prefers. Two pay off in
-/// small scenes of large triangles (the Cornell box: bounce packets take 8.0 steps
-/// instead of 12.7, −10 % trace time), not in meshes, whose rays need about as many steps
-/// either way (the blocks plane: +4 %; 100k triangles: +15 %).
+/// small scenes of large triangles (the Cornell box), not in meshes, whose rays need
+/// about as many steps either way (docs/performance.md, "Measurements behind the code").
 pub fn bvh_records(bvh: &SceneBvh) -> BvhRecords {
-    // Side by side: each is 0.3-0.45 s at 1M triangles, on this path before every render.
+    // Side by side: each build is a noticeable part of a large scene's upload.
     let (one, two) = std::thread::scope(|s| {
         let two = s.spawn(|| bvh_records_with(bvh, 2));
         let one = bvh_records_with(bvh, 1);

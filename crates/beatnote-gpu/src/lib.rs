@@ -7,9 +7,9 @@ pub mod camera_lists;
 pub mod context;
 pub mod geometry;
 pub mod hull_faces;
-mod kernels;
 pub mod layout;
 pub mod noise;
+mod passes;
 pub mod pipeline_cache;
 pub mod render;
 pub mod sampling;
@@ -26,7 +26,7 @@ pub mod wide;
 pub use context::{GpuContext, list_adapters};
 pub use render::{
     RenderOptions, RenderResult, RenderStats, StageStats, Strategy, TransientSink, TransportOutput,
-    Traversal, decode_frames, modulate_and_decode, render,
+    Traversal, decode_frames, modulate_and_decode, run_stages,
 };
 
 /// Everything that can go wrong on the device side, with what to do about it.

@@ -2,19 +2,19 @@
 //! no pipeline, no buffer and no dispatch otherwise (SPEC §8). Each effect is an
 //! `override` constant, so the compiled shader holds only the effects asked for.
 
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::noise::NoiseModel;
 
-use crate::kernels::{
+use crate::layout::{NoiseParams, device_bytes};
+use crate::passes::{
     ValidationScope, bind, buffer_bytes, dispatch_timed, pipeline_with_constants, read_back,
     scratch, storage, uniform, wait,
 };
-use crate::layout::NoiseParams;
 use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
 
-/// Frame value of a saturated frame. Keep in sync with SATURATED_FRAME in
-/// shaders/noise.wgsl and decode.wgsl.
+/// Frame value of a saturated frame: `SATURATED_FRAME` in shaders/shared/pixel.wgsl
+/// (checked by the `layout` tests).
 pub const SATURATED_FRAME: f32 = -3.0e38;
 
 pub(crate) struct NoiseStage {
@@ -130,7 +130,7 @@ pub fn noisy_frames(
     }
     let scope = ValidationScope::push(ctx);
     let tile_values = tile_pixels as usize * per_pixel;
-    let buffer = scratch(ctx, "frames", tile_values as u64 * 4);
+    let buffer = scratch(ctx, "frames", device_bytes::<f32>(tile_values as u64));
     let stage = NoiseStage::new(ctx, sensor, seed, &buffer)?;
     let mut out = Vec::with_capacity(frames.len());
     for (i, tile) in frames.chunks(tile_values).enumerate() {
@@ -144,7 +144,12 @@ pub fn noisy_frames(
         let tile_start = first_pixel + i as u32 * tile_pixels;
         stage.run_tile(ctx, tile_start, count, &mut PassTimer::off())?;
         wait(ctx)?;
-        out.extend(read_back::<f32>(ctx, &buffer, 0, tile.len() as u64 * 4)?);
+        out.extend(read_back::<f32>(
+            ctx,
+            &buffer,
+            0,
+            device_bytes::<f32>(tile.len() as u64),
+        )?);
     }
     scope.pop()?;
     Ok(out)

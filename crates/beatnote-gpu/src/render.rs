@@ -10,16 +10,17 @@ mod stages;
 mod tiles;
 mod tracer_output;
 
+use std::ops::Range;
 use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_transport::reference::Transient;
-use beatnote_transport::{PixelHeader, TransportSetup};
+use beatnote_transport::{TraceState, TransportSetup};
 
-use crate::kernels::*;
 use crate::layout::*;
 use crate::noise::NoiseStage;
+use crate::passes::*;
 pub use crate::stats::{RenderStats, StageStats};
 pub use crate::strategy::Strategy;
 use crate::timing::PassTimer;
@@ -27,7 +28,9 @@ pub use crate::trace::Traversal;
 use crate::trace::{TraceStage, full_bin_range};
 use crate::{GpuContext, GpuError};
 pub use partial::{decode_frames, modulate_and_decode};
-use stages::{DecodeStage, check_modulate_loop, modulate_pipeline, modulation_tables};
+use stages::{
+    DecodeStage, ModulationTables, check_modulate_loop, modulate_pipeline, modulation_tables,
+};
 pub use tiles::choose_tile_pixels;
 use tiles::tile_pixels_for;
 use tracer_output::phasor_lines;
@@ -113,9 +116,11 @@ pub struct RenderResult {
     pub stats: RenderStats,
 }
 
-/// Renders `setup` over `bvh` and decodes every measurement of `sensor`, unwrapped
-/// into one path per pixel.
-pub fn render(
+/// Runs the device stages for one still scene: traces `setup` over `bvh`, modulates the
+/// result into `sensor`'s frames, adds noise and decodes every measurement, unwrapped
+/// into one path per pixel, tile after tile. The CLI's pipeline (`beatnote_cli::pipeline`)
+/// is the user's way in; this is the layer it and the tests drive.
+pub fn run_stages(
     ctx: &GpuContext,
     setup: &TransportSetup,
     bvh: &SceneBvh,
@@ -132,99 +137,32 @@ pub fn render(
     let scope = ValidationScope::push(ctx);
     let phasor_lines = phasor_lines(options, setup, sensor)?;
     let modulate = modulate_pipeline(ctx, sensor, phasor_lines > 0)?;
-    let width = setup.camera.width;
-    let height = setup.camera.height;
-    let total = width * height;
-    let range = options.pixel_range.clone().unwrap_or(0..total);
-    if range.start >= range.end || range.end > total {
-        return Err(GpuError::InvalidOptions(format!(
-            "pixel range {}..{} is empty or outside the image's {total} pixels",
-            range.start, range.end
-        )));
-    }
-    let range_len = range.end - range.start;
+    let range = pixel_range(options, setup)?;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
-    let tile = match options.tile_pixels {
-        Some(t) => t.max(1),
-        None if phasor_lines > 0 => {
-            let bytes = phasor_lines as u64 * crate::trace::PHASOR_BYTES;
-            tile_pixels_for(ctx, range_len, bytes, frames_per_pixel).ok_or_else(|| {
-                GpuError::TooLarge(format!(
-                    "{phasor_lines} phasors need {bytes} bytes per pixel; not even \
-                     {WORKGROUP} pixels fit the device's storage binding"
-                ))
-            })?
-        }
-        None => choose_tile_pixels(ctx, range_len, setup.bins, frames_per_pixel)?,
-    };
-    let stride = setup.bins as u64 + 1;
+    let tile = tile_pixels(ctx, options, setup, phasor_lines, &range, frames_per_pixel)?;
     let mut stats = RenderStats {
         tile_pixels: tile,
         histogram_bytes: if phasor_lines > 0 {
             0
         } else {
-            tile as u64 * stride * 8
+            device_bytes::<HistogramBin>(tile as u64 * (setup.bins as u64 + 1))
         },
         phasor_lines,
         ..Default::default()
     };
-
     let upload = Instant::now();
-    let modulation = modulation_tables(ctx, sensor, setup.bin_width_m);
-    let strategy = options.strategy.resolve(ctx)?;
-    stats.strategy = strategy;
-    let mut trace = TraceStage::new(
+    let mut stages = DeviceStages::upload(
         ctx,
         setup,
         bvh,
-        range.clone(),
+        sensor,
+        options,
+        modulate,
+        &range,
         tile,
-        options.traversal,
-        strategy,
-        &modulation.lines,
         phasor_lines,
+        &mut stats,
     )?;
-    stats.trace_device_bytes = trace.bytes;
-    stats.baked_triangles = trace.baked_triangles;
-    stats.shadow_free_triangles = trace.shadow_free_triangles;
-    stats.camera_lists = trace.camera_lists;
-    let histogram = trace.histogram.clone();
-    let headers = trace.headers.clone();
-    let frames = scratch(
-        ctx,
-        "frames",
-        tile as u64 * frames_per_pixel.max(1) as u64 * 4,
-    );
-    if phasor_lines == 0 {
-        check_modulate_loop(ctx, sensor, setup.bins)?;
-    }
-    // Written per tile (its pixel count).
-    let (mod_uniform, mod_group) = modulation.bind(
-        ctx,
-        &modulate,
-        &ModulateParams::default(),
-        &histogram,
-        &headers,
-        &frames,
-        &trace.bin_ranges,
-        &trace.phasors,
-    );
-    let noise = if options.frames_only {
-        None
-    } else {
-        NoiseStage::new(ctx, sensor, setup.seed, &frames)?
-    };
-    // No decode for a render that stops at the frames: its sensor may hold only the
-    // frames one trace records (a piece of a scene in motion).
-    let decode = if options.frames_only {
-        None
-    } else {
-        Some(DecodeStage::new(
-            ctx, setup, sensor, &frames, &headers, range.end,
-        )?)
-    };
-    let modulate_bytes =
-        buffer_bytes(&[&frames, &modulation.lines, &modulation.coeff, &mod_uniform]);
     let mut timer = PassTimer::new(ctx);
     stats.add("upload", upload.elapsed().as_secs_f64(), 0);
 
@@ -232,150 +170,394 @@ pub fn render(
         .samples_per_pass
         .unwrap_or_else(|| (PATHS_PER_DISPATCH / tile as u64).clamp(1, u32::MAX as u64) as u32)
         .max(1);
-    let mut transient = options.keep_transient.then(|| Transient {
-        first_pixel: range.start,
-        headers: Vec::with_capacity(range_len as usize),
-        histogram: Vec::with_capacity(range_len as usize * stride as usize),
-        bins: setup.bins,
-        bin_width_m: setup.bin_width_m,
-    });
-    let mut steady = options
-        .keep_transient
-        .then(|| Vec::with_capacity(range_len as usize));
-    let mut all_frames = options
-        .keep_frames
-        .then(|| Vec::with_capacity(range_len as usize * frames_per_pixel as usize));
-    let mut all_headers = options
-        .keep_headers
-        .then(|| Vec::with_capacity(range_len as usize));
-    let work_total = range_len as f64 * setup.spp as f64;
+    let mut kept = KeptOutputs::new(options, setup, &range, frames_per_pixel);
+    let work_total = (range.end - range.start) as f64 * setup.spp as f64;
     let mut tile_start = range.start;
     while tile_start < range.end {
         let count = tile.min(range.end - tile_start);
-        trace.run_tile(
+        let done_before = (tile_start - range.start) as f64 * setup.spp as f64;
+        stages.trace.run_tile(
             ctx,
             tile_start,
             count,
             samples_per_pass,
             &mut stats,
             &mut timer,
-            &mut |done| {
-                progress(
-                    ((tile_start - range.start) as f64 * setup.spp as f64
-                        + count as f64 * done as f64)
-                        / work_total,
-                )
-            },
+            &mut |done| progress((done_before + count as f64 * done as f64) / work_total),
         )?;
-        let states = trace.read_states(ctx, count)?;
+        let states = stages.trace.read_states(ctx, count)?;
         stats.rays += states.iter().map(|st| st.rays as u64).sum::<u64>();
-        if let Some(h) = all_headers.as_mut() {
-            h.extend(read_back::<PixelHeader>(
-                ctx,
-                &headers,
-                0,
-                count as u64 * 16,
-            )?);
-        }
-        if let Some(st) = steady.as_mut() {
-            st.extend(states.iter().map(|st| st.steady_w - st.steady_c));
-        }
-        let t = Instant::now();
-        let p = ModulateParams {
-            tile_pixels: count,
-            bins: setup.bins,
-            lines: modulation.line_count,
-            frames_per_pixel,
-        };
-        ctx.queue
-            .write_buffer(&mod_uniform, 0, bytemuck::bytes_of(&p));
-        if options.modulate_every_bin {
-            let every = vec![full_bin_range(setup.bins); count as usize];
-            ctx.queue
-                .write_buffer(&trace.bin_ranges, 0, bytemuck::cast_slice(&every));
-        }
-        let writes = timer.writes(ctx, "modulate")?;
-        dispatch_timed(ctx, &modulate, &mod_group, count, writes);
-        wait(ctx)?;
-        stats.add("modulate", t.elapsed().as_secs_f64(), 1);
-        if let Some(noise) = &noise {
-            let t = Instant::now();
-            noise.run_tile(ctx, tile_start, count, &mut timer)?;
-            wait(ctx)?;
-            stats.add("noise", t.elapsed().as_secs_f64(), noise.dispatches());
-        }
-        if let Some(decode) = &decode {
-            let t = Instant::now();
-            decode.run(ctx, tile_start, count, &mut timer)?;
-            stats.add("decode", t.elapsed().as_secs_f64(), 1);
-        }
-        if transient.is_some() || options.transient_sink.is_some() {
-            let tile_transient = Transient {
-                first_pixel: tile_start,
-                headers: read_back::<PixelHeader>(ctx, &headers, 0, count as u64 * 16)?,
-                histogram: read_back::<[f32; 2]>(ctx, &histogram, 0, count as u64 * stride * 8)?,
-                bins: setup.bins,
-                bin_width_m: setup.bin_width_m,
-            };
-            if let Some(sink) = &options.transient_sink {
-                let tile_steady: Vec<f32> =
-                    states.iter().map(|st| st.steady_w - st.steady_c).collect();
-                let mut f = sink
-                    .0
-                    .lock()
-                    .map_err(|_| GpuError::Sink("transient sink poisoned".into()))?;
-                f(&tile_transient, &tile_steady).map_err(GpuError::Sink)?;
-            }
-            if let Some(tr) = transient.as_mut() {
-                tr.headers.extend(tile_transient.headers);
-                tr.histogram.extend(tile_transient.histogram);
-            }
-        }
-        if let Some(f) = all_frames.as_mut() {
-            f.extend(read_back::<f32>(
-                ctx,
-                &frames,
-                0,
-                count as u64 * frames_per_pixel as u64 * 4,
-            )?);
-        }
+        kept.headers_of(ctx, &stages, count)?;
+        kept.steady_of(&states);
+        stages.modulate_noise_decode(
+            ctx, options, setup, tile_start, count, &mut stats, &mut timer,
+        )?;
+        kept.transient_of(ctx, &stages, options, setup, tile_start, count, &states)?;
+        kept.frames_of(ctx, &stages, count)?;
         stats.tiles += 1;
         tile_start += count;
     }
     timer.finish(ctx, &mut stats)?;
-    stats.set_device_bytes("trace", trace.bytes);
-    stats.set_device_bytes("modulate", modulate_bytes);
-    if let Some(noise) = &noise {
-        stats.set_device_bytes("noise", noise.bytes);
+    let pixels = stages.read_decoded(ctx, &range, &mut stats)?;
+    scope.pop()?;
+    let range_len = range.end - range.start;
+    stats.paths = range_len as u64 * setup.spp as u64;
+    stats.overflow_samples = pixels.iter().map(|p| p.overflow_samples as u64).sum();
+    stats.seconds = start.elapsed().as_secs_f64();
+    Ok(RenderResult {
+        width: setup.camera.width,
+        height: setup.camera.height,
+        pixels,
+        transient: kept.transient,
+        steady: kept.steady,
+        frames: kept.frames,
+        headers: kept.headers,
+        frames_per_pixel: frames_per_pixel as usize,
+        stats,
+    })
+}
+
+/// The pixels `options` asks for (all by default), checked against the image.
+fn pixel_range(options: &RenderOptions, setup: &TransportSetup) -> Result<Range<u32>, GpuError> {
+    let total = setup.camera.width * setup.camera.height;
+    let range = options.pixel_range.clone().unwrap_or(0..total);
+    if range.start >= range.end || range.end > total {
+        return Err(GpuError::InvalidOptions(format!(
+            "pixel range {}..{} is empty or outside the image's {total} pixels",
+            range.start, range.end
+        )));
     }
-    let mut pixels: Vec<DecodedPixel> = Vec::new();
-    if let Some(decode) = &decode {
+    Ok(range)
+}
+
+/// Pixels per tile: the caller's, or the most whose tracer output (histograms or
+/// phasors) and frames fit the device.
+fn tile_pixels(
+    ctx: &GpuContext,
+    options: &RenderOptions,
+    setup: &TransportSetup,
+    phasor_lines: u32,
+    range: &Range<u32>,
+    frames_per_pixel: u32,
+) -> Result<u32, GpuError> {
+    let range_len = range.end - range.start;
+    match options.tile_pixels {
+        Some(t) => Ok(t.max(1)),
+        None if phasor_lines > 0 => {
+            let bytes = phasor_lines as u64 * crate::trace::PHASOR_BYTES;
+            tile_pixels_for(ctx, range_len, bytes, frames_per_pixel).ok_or_else(|| {
+                GpuError::TooLarge(format!(
+                    "{phasor_lines} phasors need {bytes} bytes per pixel; not even \
+                     {WORKGROUP} pixels fit the device's storage binding"
+                ))
+            })
+        }
+        None => choose_tile_pixels(ctx, range_len, setup.bins, frames_per_pixel),
+    }
+}
+
+/// Every stage of a render on the device, with the buffers they share: the tracer's
+/// histograms (or phasors) and headers feed the modulation, whose frames feed the
+/// noise and the decode.
+struct DeviceStages {
+    trace: TraceStage,
+    modulate: wgpu::ComputePipeline,
+    modulation: ModulationTables,
+    mod_uniform: wgpu::Buffer,
+    mod_group: wgpu::BindGroup,
+    frames: wgpu::Buffer,
+    frames_per_pixel: u32,
+    modulate_bytes: u64,
+    noise: Option<NoiseStage>,
+    decode: Option<DecodeStage>,
+}
+
+impl DeviceStages {
+    /// Uploads the scene and the sensor's tables and builds every stage's pipeline
+    /// (what the stage table calls "upload").
+    #[allow(clippy::too_many_arguments)]
+    fn upload(
+        ctx: &GpuContext,
+        setup: &TransportSetup,
+        bvh: &SceneBvh,
+        sensor: &SensorModel,
+        options: &RenderOptions,
+        modulate: wgpu::ComputePipeline,
+        range: &Range<u32>,
+        tile: u32,
+        phasor_lines: u32,
+        stats: &mut RenderStats,
+    ) -> Result<Self, GpuError> {
+        let modulation = modulation_tables(ctx, sensor, setup.bin_width_m);
+        let strategy = options.strategy.resolve(ctx)?;
+        stats.strategy = strategy;
+        let trace = TraceStage::new(
+            ctx,
+            setup,
+            bvh,
+            range.clone(),
+            tile,
+            options.traversal,
+            strategy,
+            &modulation.lines,
+            phasor_lines,
+        )?;
+        stats.trace_device_bytes = trace.bytes;
+        stats.baked_triangles = trace.baked_triangles;
+        stats.shadow_free_triangles = trace.shadow_free_triangles;
+        stats.camera_lists = trace.camera_lists;
+        stats.wide_bvh_reused = trace.wide_bvh_reused;
+        let frames_per_pixel = sensor.frames_per_pixel() as u32;
+        let frames = scratch(
+            ctx,
+            "frames",
+            device_bytes::<f32>(tile as u64 * frames_per_pixel.max(1) as u64),
+        );
+        if phasor_lines == 0 {
+            check_modulate_loop(ctx, sensor, setup.bins)?;
+        }
+        // Written per tile (its pixel count).
+        let (mod_uniform, mod_group) = modulation.bind(
+            ctx,
+            &modulate,
+            &ModulateParams::default(),
+            &trace.histogram,
+            &trace.headers,
+            &frames,
+            &trace.bin_ranges,
+            &trace.phasors,
+        );
+        let noise = if options.frames_only {
+            None
+        } else {
+            NoiseStage::new(ctx, sensor, setup.seed, &frames)?
+        };
+        // No decode for a render that stops at the frames: its sensor may hold only the
+        // frames one trace records (a piece of a scene in motion).
+        let decode = if options.frames_only {
+            None
+        } else {
+            Some(DecodeStage::new(
+                ctx,
+                setup,
+                sensor,
+                &frames,
+                &trace.headers,
+                range.end,
+            )?)
+        };
+        let modulate_bytes =
+            buffer_bytes(&[&frames, &modulation.lines, &modulation.coeff, &mod_uniform]);
+        Ok(Self {
+            trace,
+            modulate,
+            modulation,
+            mod_uniform,
+            mod_group,
+            frames,
+            frames_per_pixel,
+            modulate_bytes,
+            noise,
+            decode,
+        })
+    }
+
+    /// The traced tile's frames, their noise and their decode.
+    #[allow(clippy::too_many_arguments)]
+    fn modulate_noise_decode(
+        &self,
+        ctx: &GpuContext,
+        options: &RenderOptions,
+        setup: &TransportSetup,
+        tile_start: u32,
+        count: u32,
+        stats: &mut RenderStats,
+        timer: &mut PassTimer,
+    ) -> Result<(), GpuError> {
+        let t = Instant::now();
+        let p = ModulateParams {
+            tile_pixels: count,
+            bins: setup.bins,
+            lines: self.modulation.line_count,
+            frames_per_pixel: self.frames_per_pixel,
+        };
+        ctx.queue
+            .write_buffer(&self.mod_uniform, 0, bytemuck::bytes_of(&p));
+        if options.modulate_every_bin {
+            let every = vec![full_bin_range(setup.bins); count as usize];
+            ctx.queue
+                .write_buffer(&self.trace.bin_ranges, 0, bytemuck::cast_slice(&every));
+        }
+        let writes = timer.writes(ctx, "modulate")?;
+        dispatch_timed(ctx, &self.modulate, &self.mod_group, count, writes);
+        wait(ctx)?;
+        stats.add("modulate", t.elapsed().as_secs_f64(), 1);
+        if let Some(noise) = &self.noise {
+            let t = Instant::now();
+            noise.run_tile(ctx, tile_start, count, timer)?;
+            wait(ctx)?;
+            stats.add("noise", t.elapsed().as_secs_f64(), noise.dispatches());
+        }
+        if let Some(decode) = &self.decode {
+            let t = Instant::now();
+            decode.run(ctx, tile_start, count, timer)?;
+            stats.add("decode", t.elapsed().as_secs_f64(), 1);
+        }
+        Ok(())
+    }
+
+    /// Records every stage's device memory and reads the decoded pixels of `range` back
+    /// (none for a render that stops at the frames).
+    fn read_decoded(
+        &self,
+        ctx: &GpuContext,
+        range: &Range<u32>,
+        stats: &mut RenderStats,
+    ) -> Result<Vec<DecodedPixel>, GpuError> {
+        stats.set_device_bytes("trace", self.trace.bytes);
+        stats.set_device_bytes("modulate", self.modulate_bytes);
+        if let Some(noise) = &self.noise {
+            stats.set_device_bytes("noise", noise.bytes);
+        }
+        let Some(decode) = &self.decode else {
+            return Ok(Vec::new());
+        };
         stats.set_device_bytes("decode", decode.bytes);
         let t = Instant::now();
-        let readback_bytes = range_len as u64 * std::mem::size_of::<DecodedPixel>() as u64;
-        pixels = read_back(
+        let readback_bytes = device_bytes::<DecodedPixel>((range.end - range.start) as u64);
+        let pixels = read_back(
             ctx,
             &decode.decoded,
-            range.start as u64 * std::mem::size_of::<DecodedPixel>() as u64,
+            device_bytes::<DecodedPixel>(range.start as u64),
             readback_bytes,
         )?;
         stats.add("readback", t.elapsed().as_secs_f64(), 0);
         // read_back's staging buffer.
         stats.set_device_bytes("readback", readback_bytes.max(4));
+        Ok(pixels)
     }
-    scope.pop()?;
-    stats.paths = range_len as u64 * setup.spp as u64;
-    stats.overflow_samples = pixels.iter().map(|p| p.overflow_samples as u64).sum();
-    stats.seconds = start.elapsed().as_secs_f64();
-    Ok(RenderResult {
-        width,
-        height,
-        pixels,
-        transient,
-        steady,
-        frames: all_frames,
-        headers: all_headers,
-        frames_per_pixel: frames_per_pixel as usize,
-        stats,
-    })
+}
+
+/// What a render returns besides the decoded pixels, as [`RenderOptions`] asks: every
+/// tile's histograms, steady values, headers and frames, gathered as the tiles finish.
+struct KeptOutputs {
+    transient: Option<Transient>,
+    steady: Option<Vec<f32>>,
+    frames: Option<Vec<f32>>,
+    headers: Option<Vec<PixelHeader>>,
+}
+
+impl KeptOutputs {
+    fn new(
+        options: &RenderOptions,
+        setup: &TransportSetup,
+        range: &Range<u32>,
+        frames_per_pixel: u32,
+    ) -> Self {
+        let range_len = (range.end - range.start) as usize;
+        Self {
+            transient: options.keep_transient.then(|| Transient {
+                first_pixel: range.start,
+                headers: Vec::with_capacity(range_len),
+                histogram: Vec::with_capacity(range_len * (setup.bins as usize + 1)),
+                bins: setup.bins,
+                bin_width_m: setup.bin_width_m,
+            }),
+            steady: options
+                .keep_transient
+                .then(|| Vec::with_capacity(range_len)),
+            frames: options
+                .keep_frames
+                .then(|| Vec::with_capacity(range_len * frames_per_pixel as usize)),
+            headers: options.keep_headers.then(|| Vec::with_capacity(range_len)),
+        }
+    }
+
+    fn headers_of(
+        &mut self,
+        ctx: &GpuContext,
+        stages: &DeviceStages,
+        count: u32,
+    ) -> Result<(), GpuError> {
+        if let Some(h) = self.headers.as_mut() {
+            h.extend(read_back::<PixelHeader>(
+                ctx,
+                &stages.trace.headers,
+                0,
+                device_bytes::<PixelHeader>(count as u64),
+            )?);
+        }
+        Ok(())
+    }
+
+    fn steady_of(&mut self, states: &[TraceState]) {
+        if let Some(st) = self.steady.as_mut() {
+            st.extend(states.iter().map(|st| st.steady_w - st.steady_c));
+        }
+    }
+
+    /// The tile's histograms, kept and handed to the transient sink.
+    #[allow(clippy::too_many_arguments)]
+    fn transient_of(
+        &mut self,
+        ctx: &GpuContext,
+        stages: &DeviceStages,
+        options: &RenderOptions,
+        setup: &TransportSetup,
+        tile_start: u32,
+        count: u32,
+        states: &[TraceState],
+    ) -> Result<(), GpuError> {
+        if self.transient.is_none() && options.transient_sink.is_none() {
+            return Ok(());
+        }
+        let stride = setup.bins as u64 + 1;
+        let tile_transient = Transient {
+            first_pixel: tile_start,
+            headers: read_back(
+                ctx,
+                &stages.trace.headers,
+                0,
+                device_bytes::<PixelHeader>(count as u64),
+            )?,
+            histogram: read_back(
+                ctx,
+                &stages.trace.histogram,
+                0,
+                device_bytes::<HistogramBin>(count as u64 * stride),
+            )?,
+            bins: setup.bins,
+            bin_width_m: setup.bin_width_m,
+        };
+        if let Some(sink) = &options.transient_sink {
+            let tile_steady: Vec<f32> = states.iter().map(|st| st.steady_w - st.steady_c).collect();
+            let mut f = sink
+                .0
+                .lock()
+                .map_err(|_| GpuError::Sink("transient sink poisoned".into()))?;
+            f(&tile_transient, &tile_steady).map_err(GpuError::Sink)?;
+        }
+        if let Some(tr) = self.transient.as_mut() {
+            tr.headers.extend(tile_transient.headers);
+            tr.histogram.extend(tile_transient.histogram);
+        }
+        Ok(())
+    }
+
+    fn frames_of(
+        &mut self,
+        ctx: &GpuContext,
+        stages: &DeviceStages,
+        count: u32,
+    ) -> Result<(), GpuError> {
+        if let Some(f) = self.frames.as_mut() {
+            f.extend(read_back::<f32>(
+                ctx,
+                &stages.frames,
+                0,
+                device_bytes::<f32>(count as u64 * stages.frames_per_pixel as u64),
+            )?);
+        }
+        Ok(())
+    }
 }

@@ -4,10 +4,8 @@
 use beatnote_transport::SurfaceMaterial;
 use glam::Vec3;
 
-use crate::kernels::{
-    ValidationScope, bind, dispatch, pipeline, read_back, scratch, uniform, wait,
-};
-use crate::layout::SampleParams;
+use crate::layout::{SampleParams, device_bytes};
+use crate::passes::{ValidationScope, bind, dispatch, pipeline, read_back, scratch, uniform, wait};
 use crate::{GpuContext, GpuError, shaders};
 
 /// `count` samples of `material` for local `wo` (z along the normal), invocation i using
@@ -29,11 +27,11 @@ pub fn sample_directions(
         _pad: [0; 2],
     };
     let u = uniform(ctx, "sample_params", &params);
-    let out = scratch(ctx, "samples", count as u64 * 16);
+    let out = scratch(ctx, "samples", device_bytes::<[f32; 4]>(count as u64));
     let group = bind(ctx, &p, &[&u, &out]);
     dispatch(ctx, &p, &group, count);
     wait(ctx)?;
-    let raw: Vec<[f32; 4]> = read_back(ctx, &out, 0, count as u64 * 16)?;
+    let raw: Vec<[f32; 4]> = read_back(ctx, &out, 0, device_bytes::<[f32; 4]>(count as u64))?;
     scope.pop()?;
     Ok(raw
         .iter()

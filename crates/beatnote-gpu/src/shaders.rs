@@ -72,6 +72,7 @@ pub const TRACE: StageSource = StageSource {
         part!("shared/geometry.wgsl"),
         part!("shared/sampling.wgsl"),
         part!("shared/phase.wgsl"),
+        part!("shared/pixel.wgsl"),
         part!("trace.wgsl"),
         part!("trace/bindings.wgsl"),
         part!("trace/accumulate.wgsl"),
@@ -84,7 +85,11 @@ pub const TRACE: StageSource = StageSource {
 
 pub const MODULATE: StageSource = StageSource {
     name: "modulate",
-    parts: &[part!("shared/phase.wgsl"), part!("modulate.wgsl")],
+    parts: &[
+        part!("shared/phase.wgsl"),
+        part!("shared/pixel.wgsl"),
+        part!("modulate.wgsl"),
+    ],
     uses_lanes: false,
     traverses: false,
     camera_lists: false,
@@ -92,7 +97,11 @@ pub const MODULATE: StageSource = StageSource {
 
 pub const DECODE: StageSource = StageSource {
     name: "decode",
-    parts: &[part!("shared/phase.wgsl"), part!("decode.wgsl")],
+    parts: &[
+        part!("shared/phase.wgsl"),
+        part!("shared/pixel.wgsl"),
+        part!("decode.wgsl"),
+    ],
     uses_lanes: false,
     traverses: false,
     camera_lists: false,
@@ -125,6 +134,7 @@ pub const NOISE: StageSource = StageSource {
     parts: &[
         part!("shared/random.wgsl"),
         part!("shared/phase.wgsl"),
+        part!("shared/pixel.wgsl"),
         part!("noise.wgsl"),
     ],
     uses_lanes: false,

@@ -6,8 +6,8 @@
 //! accumulation and the area lights, guarded by constant-false conditions. The driver
 //! removes them in the end, but only after inlining and converting all of it; lavapipe's
 //! front end runs on every process start, before Mesa's shader cache is consulted, so
-//! the dead text is paid at every render (creating the plane's trace pipeline took 0.46 s
-//! of a 0.7 s warm render on llvmpipe; specialised, the whole upload stage takes 0.07 s).
+//! the dead text is paid at every render (most of a warm render of the plane, before this
+//! pass: docs/performance.md, "Measurements behind the code").
 //! Here each `if` whose condition the
 //! constants decide (directly, through `&&`, `||` and `!`, or through the locals naga
 //! evaluates `a && b` into) is replaced by the branch taken, statements after a certain
@@ -269,78 +269,14 @@ fn prune(block: Block, facts: &mut Facts, escapes: &[Handle<LocalVariable>]) -> 
                 condition,
                 accept,
                 reject,
-            } => match facts.decided(condition) {
-                Some(taken) => {
-                    let (branch, dropped) = if taken {
-                        (accept, reject)
-                    } else {
-                        (reject, accept)
-                    };
-                    evaluated_in(&dropped, &mut facts.dead);
-                    Statement::Block(prune(branch, facts, escapes))
-                }
-                None => {
-                    let before = facts.known.clone();
-                    let accept = prune(accept, facts, escapes);
-                    let after_accept = std::mem::replace(&mut facts.known, before);
-                    let reject = prune(reject, facts, escapes);
-                    // Known after the `if`: what both ways agree on (a way that leaves
-                    // does not reach it).
-                    facts.known = match (leaves(&accept), leaves(&reject)) {
-                        (true, false) => facts.known.clone(),
-                        (false, true) => after_accept,
-                        _ => facts
-                            .known
-                            .iter()
-                            .filter(|(v, b)| after_accept.get(v) == Some(b))
-                            .map(|(v, b)| (*v, *b))
-                            .collect(),
-                    };
-                    Statement::If {
-                        condition,
-                        accept,
-                        reject,
-                    }
-                }
-            },
+            } => prune_if(condition, accept, reject, facts, escapes),
             Statement::Block(b) => Statement::Block(prune(b, facts, escapes)),
             Statement::Loop {
                 body,
                 continuing,
                 break_if,
-            } => {
-                // Inside and after the loop, only what it never writes stays known.
-                facts.forget_written_in(&body);
-                facts.forget_written_in(&continuing);
-                let kept = facts.known.clone();
-                let body = prune(body, facts, escapes);
-                facts.known = kept.clone();
-                let continuing = prune(continuing, facts, escapes);
-                facts.known = kept;
-                Statement::Loop {
-                    body,
-                    continuing,
-                    break_if,
-                }
-            }
-            Statement::Switch { selector, cases } => {
-                for case in &cases {
-                    facts.forget_written_in(&case.body);
-                }
-                let kept = facts.known.clone();
-                let cases = cases
-                    .into_iter()
-                    .map(|case| {
-                        facts.known = kept.clone();
-                        naga::SwitchCase {
-                            body: prune(case.body, facts, escapes),
-                            ..case
-                        }
-                    })
-                    .collect();
-                facts.known = kept;
-                Statement::Switch { selector, cases }
-            }
+            } => prune_loop(body, continuing, break_if, facts, escapes),
+            Statement::Switch { selector, cases } => prune_switch(selector, cases, facts, escapes),
             Statement::Call {
                 function,
                 arguments,
@@ -393,6 +329,95 @@ fn prune(block: Block, facts: &mut Facts, escapes: &[Handle<LocalVariable>]) -> 
         }
     }
     out
+}
+
+/// An `if`: the branch taken when `facts` decide its condition (the other one's
+/// expressions become dead), else both branches pruned, and known after it what both
+/// ways that reach its end agree on.
+fn prune_if(
+    condition: Handle<Expression>,
+    accept: Block,
+    reject: Block,
+    facts: &mut Facts,
+    escapes: &[Handle<LocalVariable>],
+) -> Statement {
+    if let Some(taken) = facts.decided(condition) {
+        let (branch, dropped) = if taken {
+            (accept, reject)
+        } else {
+            (reject, accept)
+        };
+        evaluated_in(&dropped, &mut facts.dead);
+        return Statement::Block(prune(branch, facts, escapes));
+    }
+    let before = facts.known.clone();
+    let accept = prune(accept, facts, escapes);
+    let after_accept = std::mem::replace(&mut facts.known, before);
+    let reject = prune(reject, facts, escapes);
+    // Known after the `if`: what both ways agree on (a way that leaves does not reach it).
+    facts.known = match (leaves(&accept), leaves(&reject)) {
+        (true, false) => facts.known.clone(),
+        (false, true) => after_accept,
+        _ => facts
+            .known
+            .iter()
+            .filter(|(v, b)| after_accept.get(v) == Some(b))
+            .map(|(v, b)| (*v, *b))
+            .collect(),
+    };
+    Statement::If {
+        condition,
+        accept,
+        reject,
+    }
+}
+
+/// A loop: inside and after it, only what it never writes stays known.
+fn prune_loop(
+    body: Block,
+    continuing: Block,
+    break_if: Option<Handle<Expression>>,
+    facts: &mut Facts,
+    escapes: &[Handle<LocalVariable>],
+) -> Statement {
+    facts.forget_written_in(&body);
+    facts.forget_written_in(&continuing);
+    let kept = facts.known.clone();
+    let body = prune(body, facts, escapes);
+    facts.known = kept.clone();
+    let continuing = prune(continuing, facts, escapes);
+    facts.known = kept;
+    Statement::Loop {
+        body,
+        continuing,
+        break_if,
+    }
+}
+
+/// A switch: each case pruned from what holds before it, and after it only what no case
+/// writes stays known.
+fn prune_switch(
+    selector: Handle<Expression>,
+    cases: Vec<naga::SwitchCase>,
+    facts: &mut Facts,
+    escapes: &[Handle<LocalVariable>],
+) -> Statement {
+    for case in &cases {
+        facts.forget_written_in(&case.body);
+    }
+    let kept = facts.known.clone();
+    let cases = cases
+        .into_iter()
+        .map(|case| {
+            facts.known = kept.clone();
+            naga::SwitchCase {
+                body: prune(case.body, facts, escapes),
+                ..case
+            }
+        })
+        .collect();
+    facts.known = kept;
+    Statement::Switch { selector, cases }
 }
 
 #[cfg(test)]

@@ -47,6 +47,9 @@ pub struct RenderStats {
     pub phasor_lines: u32,
     /// The strategy the trace stage ran ([`Strategy::Auto`] resolved).
     pub strategy: Strategy,
+    /// The GPU strategy's wide BVH was the device's kept one (an earlier render of the
+    /// same triangles), not built and uploaded again.
+    pub wide_bvh_reused: bool,
     /// Sample–light pairs that fell past the last bin.
     pub overflow_samples: u64,
     /// Traces a scene in motion took, each of the scene at one instant (0: static).
@@ -101,6 +104,7 @@ impl RenderStats {
         self.camera_lists = self.camera_lists.or(other.camera_lists);
         self.phasor_lines = self.phasor_lines.max(other.phasor_lines);
         self.strategy = other.strategy;
+        self.wide_bvh_reused = other.wide_bvh_reused;
         self.overflow_samples += other.overflow_samples;
     }
 

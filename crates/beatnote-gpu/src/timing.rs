@@ -4,7 +4,7 @@
 //! once at the end of the render, never per dispatch, so the trace stage's many short
 //! dispatches pay nothing but the two timestamp writes.
 
-use crate::kernels::read_back;
+use crate::passes::read_back;
 use crate::stats::RenderStats;
 use crate::{GpuContext, GpuError};
 

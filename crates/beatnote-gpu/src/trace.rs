@@ -14,8 +14,8 @@ use crate::geometry::{
     BAKE_MAX_TRIANGLES, Binding, BvhRecords, GeometryRecords, RecordLayout, baked_traversal_wgsl,
     bind_numbered, bvh_records, record_constants,
 };
-use crate::kernels::{buffer_bytes, pipeline_with_baked, read_back, scratch, storage, uniform};
-use crate::layout::TraceParams;
+use crate::layout::{HistogramBin, PixelHeader, TraceParams, device_bytes};
+use crate::passes::{buffer_bytes, pipeline_with_baked, read_back, scratch, storage, uniform};
 use crate::shaders::{Build, Lanes};
 use crate::stats::RenderStats;
 use crate::strategy::Strategy;
@@ -42,11 +42,12 @@ pub enum Traversal {
     CameraLists,
 }
 
-/// Keep in sync with `@workgroup_size` of `main` in shaders/shared/lanes*.wgsl.
+/// The `@workgroup_size` of `main` in shaders/shared/lanes.wgsl and lanes_single.wgsl
+/// (checked by the `layout` tests).
 pub const TRACE_WORKGROUP: u32 = 64;
 
-/// Lights and materials the uniform-buffer tables hold (60 KiB). Keep in sync with
-/// `UNIFORM_LIGHTS` and `UNIFORM_MATERIALS` in shaders/trace.wgsl.
+/// Lights and materials the uniform-buffer tables hold (60 KiB): `UNIFORM_LIGHTS` and
+/// `UNIFORM_MATERIALS` in shaders/trace/bindings.wgsl (checked by the `layout` tests).
 pub const UNIFORM_LIGHTS: usize = 256;
 pub const UNIFORM_MATERIALS: usize = 3072;
 
@@ -78,10 +79,10 @@ fn uniform_tables(setup: &TransportSetup, strategy: Strategy) -> Vec<u8> {
 /// Bytes of per-pixel trace memory besides the histogram: header + accumulator state +
 /// bin range.
 pub const TRACE_BYTES_PER_PIXEL: u64 =
-    16 + std::mem::size_of::<TraceState>() as u64 + std::mem::size_of::<BinRange>() as u64;
+    device_bytes::<PixelHeader>(1) + device_bytes::<TraceState>(1) + device_bytes::<BinRange>(1);
 
 /// The bins of a pixel's histogram that may hold weight, as the tracer records them for
-/// the modulation stage (`bin_ranges` in shaders/trace.wgsl and modulate.wgsl):
+/// the modulation stage (`bin_ranges` in shaders/trace/bindings.wgsl and modulate.wgsl):
 /// `[0xffffffff − lowest, highest + 1]`, `[0, 0]` for none, so that a cleared buffer
 /// means "nothing yet" and the tracer merges with a plain max.
 pub type BinRange = [u32; 2];
@@ -92,7 +93,8 @@ pub fn full_bin_range(bins: u32) -> BinRange {
     [u32::MAX, bins + 1]
 }
 
-/// Most lines the tracer sums phasors for itself (`MAX_PHASOR_LINES` in trace.wgsl).
+/// Most lines the tracer sums phasors for itself: `MAX_PHASOR_LINES` in shaders/trace.wgsl
+/// (checked by the `layout` tests).
 pub const MAX_PHASOR_LINES: usize = 8;
 
 /// Device bytes per pixel and line of the tracer's phasors: (re, im) and their Kahan
@@ -137,6 +139,8 @@ pub(crate) struct TraceStage {
     pub shadow_free_triangles: u32,
     /// Camera rays test candidate lists: their mean candidates per packet.
     pub camera_lists: Option<f64>,
+    /// The wide BVH was the device's kept one ([`crate::wide::WideMemo`]).
+    pub wide_bvh_reused: bool,
     spp: u32,
 }
 
@@ -147,9 +151,9 @@ pub(crate) struct TraceStage {
 /// under 65535 whatever they do. Packets: every loop but the emitter search runs with
 /// all lanes in step (uniform control flow), so the batch counts what each lane
 /// counts, plus at most one iteration a path vertex where the lanes' binary searches
-/// differ in depth — under 2 × (2 × 12288) = 49152. (Measured: budgets of 60000 with one
-/// ray a lane and 100000 with packets change the bits of a long render; see
-/// tests/transport_invariance.rs.) Other drivers have no such limit.
+/// differ in depth — under 2 × (2 × 12288) = 49152. (Larger budgets were seen to change
+/// a long render's bits: docs/performance.md, "Measurements behind the code"; tests/transport_invariance.rs holds the
+/// renders.) Other drivers have no such limit.
 pub fn iteration_budget(ctx: &GpuContext) -> u32 {
     match (is_llvmpipe(ctx), ctx.lanes) {
         (false, _) => 1 << 30,
@@ -242,6 +246,194 @@ fn camera_lists_for(
     }
 }
 
+/// How the trace stage finds hits for `traversal`: true to bake every triangle into the
+/// shader, false for the BVH (an error where `traversal` cannot be had).
+fn bakes(
+    traversal: Traversal,
+    gpu_shaped: bool,
+    path_tracing: bool,
+    records: &BvhRecords,
+) -> Result<bool, GpuError> {
+    let count = records.triangle_count();
+    match traversal {
+        Traversal::Baked if gpu_shaped => Err(GpuError::InvalidOptions(
+            "Traversal::Baked is the CPU-adapter strategy's; the GPU strategy always \
+             traverses its wide BVH (use Traversal::Auto or Bvh, or Strategy::CpuAdapter)"
+                .into(),
+        )),
+        _ if gpu_shaped => Ok(false),
+        Traversal::Auto => Ok(path_tracing && records.bake_pays()),
+        Traversal::Bvh => Ok(false),
+        Traversal::Baked if count > BAKE_MAX_TRIANGLES => Err(GpuError::InvalidOptions(format!(
+            "Traversal::Baked: the scene has {count} triangles and at most \
+                 {BAKE_MAX_TRIANGLES} are baked into a shader; use Traversal::Auto or Bvh"
+        ))),
+        Traversal::Baked => Ok(true),
+        Traversal::CameraLists => Ok(false),
+    }
+}
+
+/// The trace stage's own buffers: the scene's tables and a tile's worth of per-pixel
+/// output and state.
+struct TraceBuffers {
+    materials: wgpu::Buffer,
+    lights: wgpu::Buffer,
+    emitters: wgpu::Buffer,
+    tables: wgpu::Buffer,
+    histogram: wgpu::Buffer,
+    phasors: wgpu::Buffer,
+    headers: wgpu::Buffer,
+    states: wgpu::Buffer,
+    status: wgpu::Buffer,
+    bin_ranges: wgpu::Buffer,
+}
+
+impl TraceBuffers {
+    fn new(
+        ctx: &GpuContext,
+        setup: &TransportSetup,
+        strategy: Strategy,
+        tile: u32,
+        phasor_lines: u32,
+    ) -> Self {
+        let stride = setup.bins as u64 + 1;
+        // With phasors nothing is binned: a placeholder binding.
+        let histogram_bytes = if phasor_lines > 0 {
+            8
+        } else {
+            device_bytes::<HistogramBin>(tile as u64 * stride)
+        };
+        Self {
+            materials: storage(ctx, "materials", &setup.materials, 1),
+            lights: storage(ctx, "lights", &setup.lights, 1),
+            emitters: storage(ctx, "emitters", &setup.emitters, 1),
+            tables: wgpu::util::DeviceExt::create_buffer_init(
+                &ctx.device,
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some("trace_tables"),
+                    contents: &uniform_tables(setup, strategy),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                },
+            ),
+            histogram: scratch(ctx, "histogram", histogram_bytes),
+            phasors: scratch(
+                ctx,
+                "phasors",
+                (tile as u64 * phasor_lines as u64 * PHASOR_BYTES).max(PHASOR_BYTES),
+            ),
+            headers: scratch(ctx, "headers", device_bytes::<PixelHeader>(tile as u64)),
+            states: scratch(ctx, "trace_states", device_bytes::<TraceState>(tile as u64)),
+            status: scratch(ctx, "trace_status", 8),
+            bin_ranges: scratch(ctx, "bin_ranges", device_bytes::<BinRange>(tile as u64)),
+        }
+    }
+
+    fn bytes(&self) -> u64 {
+        buffer_bytes(&[
+            &self.materials,
+            &self.lights,
+            &self.emitters,
+            &self.tables,
+            &self.histogram,
+            &self.headers,
+            &self.states,
+            &self.status,
+            &self.bin_ranges,
+            &self.phasors,
+        ])
+    }
+}
+
+/// The trace stage's uniform at the start of a render (the tile and sample fields are
+/// set per dispatch).
+fn initial_params(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    range: &Range<u32>,
+    node_count: u32,
+) -> TraceParams {
+    let cam = &setup.camera;
+    TraceParams {
+        cam_pos: cam.position.into(),
+        width: cam.width,
+        cam_fwd: cam.forward.into(),
+        height: cam.height,
+        cam_right: cam.right.into(),
+        spp: setup.spp,
+        cam_up: cam.up.into(),
+        sampling: if setup.center_sampling { 0 } else { 1 },
+        lens_right: cam.lens_right.into(),
+        focus_distance_m: cam.focus_distance_m,
+        lens_up: cam.lens_up.into(),
+        emitter_power: setup.emitter_power,
+        tile_start: 0,
+        tile_pixels: 0,
+        bins: setup.bins,
+        bin_width_m: setup.bin_width_m,
+        origin_mode: setup.fixed_origin_quanta.is_some() as u32,
+        fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
+        light_count: setup.lights.len() as u32,
+        node_count,
+        seed: setup.seed,
+        sample_begin: 0,
+        sample_end: 0,
+        emitter_count: setup.emitters.len() as u32,
+        rr_start_bounce: setup.rr_start_bounce,
+        first_dispatch: 0,
+        iteration_budget: iteration_budget(ctx),
+        kahan_one: 1.0,
+        list_origin: range.start,
+        sample_first: setup.first_sample,
+        _pad: 0,
+    }
+}
+
+/// The trace stage's bind group: bindings 0–13 in shaders/trace/bindings.wgsl's order,
+/// then the wide BVH's two (GPU strategy) and the camera lists' (when used).
+#[allow(clippy::too_many_arguments)]
+fn bind_trace(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    uniform: &wgpu::Buffer,
+    geometry: &GeometryRecords,
+    buffers: &TraceBuffers,
+    lines: &wgpu::Buffer,
+    wide: Option<&WideGeometry>,
+    list_buffer: Option<&wgpu::Buffer>,
+) -> wgpu::BindGroup {
+    use Binding::{Buffer, Texture};
+    let b = buffers;
+    bind_numbered(
+        ctx,
+        pipeline,
+        &[
+            Buffer(uniform),
+            Texture(&geometry.view),
+            Buffer(&b.materials),
+            Buffer(&b.lights),
+            Buffer(&b.emitters),
+            Buffer(&b.histogram),
+            Buffer(&b.headers),
+            Buffer(&b.states),
+            Buffer(&b.status),
+            Buffer(&geometry.uniform),
+            Buffer(&b.tables),
+            Buffer(&b.bin_ranges),
+            Buffer(lines),
+            Buffer(&b.phasors),
+        ]
+        .into_iter()
+        .chain(
+            wide.iter()
+                .flat_map(|w| [Buffer(&w.nodes), Buffer(&w.triangles)]),
+        )
+        .enumerate()
+        .map(|(i, b)| (i as u32, b))
+        .chain(list_buffer.map(|b| (crate::camera_lists::LISTS_BINDING, Buffer(b))))
+        .collect::<Vec<_>>(),
+    )
+}
+
 impl TraceStage {
     /// `lines` is the modulation stage's line table; with `phasor_lines` > 0 the tracer
     /// sums the phasors of its first `phasor_lines` lines instead of writing histograms.
@@ -269,28 +461,8 @@ impl TraceStage {
             bvh_records(bvh)
         };
         let wide = WideGeometry::for_stage(ctx, bvh, gpu_shaped)?;
-        let path_tracing = setup.path_traces();
         let count = records.triangle_count();
-        let bake = match traversal {
-            Traversal::Baked if gpu_shaped => {
-                return Err(GpuError::InvalidOptions(
-                    "Traversal::Baked is the CPU-adapter strategy's; the GPU strategy always \
-                     traverses its wide BVH (use Traversal::Auto or Bvh, or Strategy::CpuAdapter)"
-                        .into(),
-                ));
-            }
-            _ if gpu_shaped => false,
-            Traversal::Auto => path_tracing && records.bake_pays(),
-            Traversal::Bvh => false,
-            Traversal::Baked if count > BAKE_MAX_TRIANGLES => {
-                return Err(GpuError::InvalidOptions(format!(
-                    "Traversal::Baked: the scene has {count} triangles and at most \
-                     {BAKE_MAX_TRIANGLES} are baked into a shader; use Traversal::Auto or Bvh"
-                )));
-            }
-            Traversal::Baked => true,
-            Traversal::CameraLists => false,
-        };
+        let bake = bakes(traversal, gpu_shaped, setup.path_traces(), &records)?;
         let lists = camera_lists_for(
             ctx,
             setup,
@@ -328,132 +500,43 @@ impl TraceStage {
         let pipeline =
             pipeline_with_baked(ctx, &shaders::TRACE, baked.as_deref(), build, &constants)?;
         // Before the tile buffers exist: lavapipe's shader compile leaves its freed heap
-        // in the allocator (scene (a): peak RSS 284 -> 235 MiB).
+        // in the allocator, which would otherwise stay under them.
         crate::context::release_freed_heap();
-        let stride = setup.bins as u64 + 1;
-        let materials = storage(ctx, "materials", &setup.materials, 1);
-        let lights = storage(ctx, "lights", &setup.lights, 1);
-        let emitters = storage(ctx, "emitters", &setup.emitters, 1);
-        let tables = wgpu::util::DeviceExt::create_buffer_init(
-            &ctx.device,
-            &wgpu::util::BufferInitDescriptor {
-                label: Some("trace_tables"),
-                contents: &uniform_tables(setup, strategy),
-                usage: wgpu::BufferUsages::UNIFORM,
-            },
-        );
-        // With phasors nothing is binned: a placeholder binding.
-        let histogram_bytes = if phasor_lines > 0 {
-            8
-        } else {
-            tile as u64 * stride * 8
-        };
-        let histogram = scratch(ctx, "histogram", histogram_bytes);
-        let phasors = scratch(
+        let buffers = TraceBuffers::new(ctx, setup, strategy, tile, phasor_lines);
+        let params = initial_params(
             ctx,
-            "phasors",
-            (tile as u64 * phasor_lines as u64 * PHASOR_BYTES).max(PHASOR_BYTES),
+            setup,
+            &range,
+            scene_node_count(&geometry, wide.as_ref()),
         );
-        let headers = scratch(ctx, "headers", tile as u64 * 16);
-        let states = scratch(
-            ctx,
-            "trace_states",
-            tile as u64 * std::mem::size_of::<TraceState>() as u64,
-        );
-        let status = scratch(ctx, "trace_status", 8);
-        let bin_ranges = scratch(
-            ctx,
-            "bin_ranges",
-            tile as u64 * std::mem::size_of::<BinRange>() as u64,
-        );
-        let cam = &setup.camera;
-        let params = TraceParams {
-            cam_pos: cam.position.into(),
-            width: cam.width,
-            cam_fwd: cam.forward.into(),
-            height: cam.height,
-            cam_right: cam.right.into(),
-            spp: setup.spp,
-            cam_up: cam.up.into(),
-            sampling: if setup.center_sampling { 0 } else { 1 },
-            lens_right: cam.lens_right.into(),
-            focus_distance_m: cam.focus_distance_m,
-            lens_up: cam.lens_up.into(),
-            emitter_power: setup.emitter_power,
-            tile_start: 0,
-            tile_pixels: 0,
-            bins: setup.bins,
-            bin_width_m: setup.bin_width_m,
-            origin_mode: setup.fixed_origin_quanta.is_some() as u32,
-            fixed_origin_quanta: setup.fixed_origin_quanta.unwrap_or(0),
-            light_count: setup.lights.len() as u32,
-            node_count: scene_node_count(&geometry, wide.as_ref()),
-            seed: setup.seed,
-            sample_begin: 0,
-            sample_end: 0,
-            emitter_count: setup.emitters.len() as u32,
-            rr_start_bounce: setup.rr_start_bounce,
-            first_dispatch: 0,
-            iteration_budget: iteration_budget(ctx),
-            one: 1.0,
-            list_origin: range.start,
-            sample_first: setup.first_sample,
-            _pad: 0,
-        };
         let uniform = uniform(ctx, "trace_params", &params);
         let list_buffer = lists
             .as_ref()
             .map(|l| storage(ctx, "camera_lists", &l.texels, 1));
-        use Binding::{Buffer, Texture};
-        let group = bind_numbered(
+        let group = bind_trace(
             ctx,
             &pipeline,
-            &[
-                Buffer(&uniform),
-                Texture(&geometry.view),
-                Buffer(&materials),
-                Buffer(&lights),
-                Buffer(&emitters),
-                Buffer(&histogram),
-                Buffer(&headers),
-                Buffer(&states),
-                Buffer(&status),
-                Buffer(&geometry.uniform),
-                Buffer(&tables),
-                Buffer(&bin_ranges),
-                Buffer(lines),
-                Buffer(&phasors),
-            ]
-            .into_iter()
-            .chain(
-                wide.iter()
-                    .flat_map(|w| [Buffer(&w.nodes), Buffer(&w.triangles)]),
-            )
-            .enumerate()
-            .map(|(i, b)| (i as u32, b))
-            .chain(
-                list_buffer
-                    .iter()
-                    .map(|b| (crate::camera_lists::LISTS_BINDING, Buffer(b))),
-            )
-            .collect::<Vec<_>>(),
+            &uniform,
+            &geometry,
+            &buffers,
+            lines,
+            wide.as_ref(),
+            list_buffer.as_ref(),
         );
         let bytes = geometry.bytes
             + wide.as_ref().map_or(0, |w| w.bytes)
             + list_buffer.as_ref().map_or(0, |b| b.size())
-            + buffer_bytes(&[
-                &uniform,
-                &materials,
-                &lights,
-                &emitters,
-                &tables,
-                &histogram,
-                &headers,
-                &states,
-                &status,
-                &bin_ranges,
-                &phasors,
-            ]);
+            + buffer_bytes(&[&uniform])
+            + buffers.bytes();
+        let TraceBuffers {
+            histogram,
+            phasors,
+            headers,
+            states,
+            status,
+            bin_ranges,
+            ..
+        } = buffers;
         Ok(Self {
             pipeline,
             params,
@@ -470,6 +553,7 @@ impl TraceStage {
             baked_triangles: if bake { count as u32 } else { 0 },
             shadow_free_triangles: shadow_free.iter().filter(|&&f| f).count() as u32,
             camera_lists: lists.as_ref().map(CameraLists::mean_candidates),
+            wide_bvh_reused: wide.as_ref().is_some_and(|w| w.reused),
             spp: setup.spp,
         })
     }
@@ -495,12 +579,13 @@ impl TraceStage {
         let stride = self.params.bins as u64 + 1;
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         if self.phasor_lines == 0 {
-            enc.clear_buffer(&self.histogram, 0, Some(count as u64 * stride * 8));
+            let bytes = device_bytes::<HistogramBin>(count as u64 * stride);
+            enc.clear_buffer(&self.histogram, 0, Some(bytes));
         }
         enc.clear_buffer(
             &self.bin_ranges,
             0,
-            Some(count as u64 * std::mem::size_of::<BinRange>() as u64),
+            Some(device_bytes::<BinRange>(count as u64)),
         );
         ctx.queue.submit([enc.finish()]);
         // Absolute sample indices: this render's run of the pixel's sample sequence.
@@ -553,7 +638,7 @@ impl TraceStage {
             ctx,
             &self.states,
             0,
-            count as u64 * std::mem::size_of::<TraceState>() as u64,
+            device_bytes::<TraceState>(count as u64),
         )
     }
 }

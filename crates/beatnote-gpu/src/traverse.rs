@@ -8,7 +8,8 @@ use crate::geometry::{
     Binding, BvhRecords, GeometryRecords, baked_traversal_wgsl, bind_mixed, bvh_records,
     bvh_records_with,
 };
-use crate::kernels::{dispatch, pipeline_with_baked, read_back, wait};
+use crate::layout::device_bytes;
+use crate::passes::{dispatch, pipeline_with_baked, read_back, wait};
 use crate::shaders::Lanes;
 use crate::wide::{WideGeometry, scene_node_count};
 use crate::{GpuContext, GpuError, shaders};
@@ -87,7 +88,11 @@ pub fn closest_hits(
         .map(|(o, d)| [o.x, o.y, o.z, 3.0e38, d.x, d.y, d.z, 0.0])
         .collect();
     let ray_buf = init("rays", bytemuck::cast_slice(&ray_data), st);
-    let hits = init("hits", &vec![0u8; rays.len() * 8], st);
+    let hits = init(
+        "hits",
+        &vec![0u8; device_bytes::<[u32; 2]>(rays.len() as u64) as usize],
+        st,
+    );
     let count = init(
         "node_count",
         bytemuck::cast_slice(&[scene_node_count(&geometry, wide.as_ref()), 0, 0, 0]),
@@ -113,7 +118,7 @@ pub fn closest_hits(
     );
     dispatch(ctx, &p, &group, rays.len() as u32);
     wait(ctx)?;
-    let out: Vec<[u32; 2]> = read_back(ctx, &hits, 0, rays.len() as u64 * 8)?;
+    let out: Vec<[u32; 2]> = read_back(ctx, &hits, 0, device_bytes::<[u32; 2]>(rays.len() as u64))?;
     Ok(out
         .iter()
         .map(|h| (h[1] != u32::MAX).then(|| (f32::from_bits(h[0]), h[1])))

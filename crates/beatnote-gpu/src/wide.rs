@@ -15,7 +15,7 @@
 
 use std::time::Duration;
 
-use beatnote_bvh::SceneBvh;
+use beatnote_bvh::{GpuTriangle, SceneBvh};
 use obvhs::{
     BvhBuildParams,
     cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
@@ -25,8 +25,8 @@ use obvhs::{
 use crate::geometry::record_triangle;
 use crate::{GpuContext, GpuError};
 
-/// Entries of the shader's node-group stack. Keep in sync with `WIDE_STACK_SIZE` in
-/// shaders/shared/geometry.wgsl. (A group is pushed at most once a level: the tree's
+/// Entries of the shader's node-group stack: `WIDE_STACK_SIZE` in shaders/shared/wide.wgsl
+/// (checked by the `layout` tests). (A group is pushed at most once a level: the tree's
 /// depth bounds the stack.)
 pub const WIDE_STACK_SIZE: usize = 32;
 
@@ -113,15 +113,41 @@ fn depth(cw: &CwBvh) -> usize {
 /// The wide BVH on the device, bound by the GPU strategy's builds of the stages that
 /// traverse (after their other bindings: the CPU-adapter builds declare the two
 /// bindings but never use them, so their layouts end before).
+#[derive(Clone)]
 pub(crate) struct WideGeometry {
     pub nodes: wgpu::Buffer,
     pub triangles: wgpu::Buffer,
     node_count: u32,
     pub bytes: u64,
+    /// Taken from the device's [`WideMemo`], not built for this stage.
+    pub reused: bool,
+}
+
+/// The wide BVH a device built last, with the triangles it was built from: a render of
+/// the same triangles (the bench's sweep, a Python session, the figures, a shard after
+/// another) reuses it instead of building and uploading it again. One entry: a device
+/// holds at most one scene's wide BVH it is not rendering.
+#[derive(Default)]
+pub(crate) struct WideMemo {
+    entry: Option<(Vec<GpuTriangle>, WideGeometry)>,
+}
+
+impl WideMemo {
+    /// The kept wide BVH if it was built from exactly `triangles` (bit for bit).
+    fn get(&self, triangles: &[GpuTriangle]) -> Option<WideGeometry> {
+        let (kept, geometry) = self.entry.as_ref()?;
+        let same = bytemuck::cast_slice::<GpuTriangle, u8>(kept)
+            == bytemuck::cast_slice::<GpuTriangle, u8>(triangles);
+        same.then(|| WideGeometry {
+            reused: true,
+            ..geometry.clone()
+        })
+    }
 }
 
 impl WideGeometry {
-    /// `bvh`'s wide BVH when `used` (the GPU strategy), else None.
+    /// `bvh`'s wide BVH when `used` (the GPU strategy), else None: the device's kept one
+    /// when it was built from the same triangles ([`WideMemo`]), else built and kept.
     pub fn for_stage(
         ctx: &GpuContext,
         bvh: &SceneBvh,
@@ -130,6 +156,18 @@ impl WideGeometry {
         if !used {
             return Ok(None);
         }
+        let mut memo = ctx.wide_built.lock().expect("wide BVH memo");
+        if let Some(kept) = memo.get(&bvh.triangles) {
+            return Ok(Some(kept));
+        }
+        // Another scene: free the kept one's device memory before building this one.
+        memo.entry = None;
+        let geometry = Self::build(ctx, bvh)?;
+        memo.entry = Some((bvh.triangles.clone(), geometry.clone()));
+        Ok(Some(geometry))
+    }
+
+    fn build(ctx: &GpuContext, bvh: &SceneBvh) -> Result<Self, GpuError> {
         let wide = wide_bvh(bvh);
         if wide.depth > WIDE_STACK_SIZE {
             return Err(GpuError::TooLarge(format!(
@@ -148,14 +186,15 @@ impl WideGeometry {
                 ctx.max_binding_bytes() >> 20
             )));
         }
-        let nodes = crate::kernels::storage(ctx, "wide_nodes", &wide.nodes, 1);
-        let triangles = crate::kernels::storage(ctx, "wide_triangles", &wide.triangles, 1);
-        Ok(Some(Self {
+        let nodes = crate::passes::storage(ctx, "wide_nodes", &wide.nodes, 1);
+        let triangles = crate::passes::storage(ctx, "wide_triangles", &wide.triangles, 1);
+        Ok(Self {
             bytes: nodes.size() + triangles.size(),
             nodes,
             triangles,
             node_count: wide.nodes.len() as u32,
-        }))
+            reused: false,
+        })
     }
 }
 

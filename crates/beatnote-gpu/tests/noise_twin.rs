@@ -14,7 +14,7 @@
 use beatnote_gpu::GpuContext;
 use beatnote_gpu::noise::{SATURATED_FRAME, noisy_frames};
 use beatnote_sensor::config::{SensorConfig, Waveform};
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::noise::{NoiseModel, noisy_frame};
 
 fn gpu() -> GpuContext {

@@ -16,8 +16,8 @@ use glam::{DVec3, Vec3};
 pub use camera::{CameraBasis, CameraRay};
 
 /// Path quanta per metre (2²⁰): histogram origins are whole quanta.
-/// Keep in sync with `PATH_QUANTA_PER_M` in shaders/trace.wgsl and
-/// `beatnote_sensor::phase::PATH_QUANTUM_M`.
+/// `PATH_QUANTA_PER_M` in shaders/trace.wgsl and `beatnote_sensor::phase::PATH_QUANTUM_M`
+/// are the same number (checked by beatnote-gpu's `layout` tests and the sensor's).
 pub const PATH_QUANTA_PER_M: f32 = 1_048_576.0;
 
 /// Origin of a pixel no sample has reached yet.
@@ -32,15 +32,15 @@ pub fn origin_quanta_below(path_m: f32) -> u32 {
 /// Largest histogram origin, metres of path: a u32 of quanta holds 4096 m, and the top
 /// value is [`NO_ORIGIN`]. Paths beyond it are binned relative to it, so they land in
 /// the overflow bin (counted and reported) instead of wrapping or reading as "no
-/// return". Keep in sync with `MAX_ORIGIN_PATH_M` in shaders/trace.wgsl.
+/// return". The shader's `MAX_ORIGIN_PATH_M` (shaders/trace.wgsl) is checked against it.
 pub const MAX_ORIGIN_PATH_M: f32 = 4095.0;
 
 pub fn quanta_to_m(quanta: u32) -> f32 {
     quanta as f32 / PATH_QUANTA_PER_M
 }
 
-/// Per-pixel record of the tracer. Keep in sync with `PixelHeader` in
-/// shaders/trace.wgsl, modulate.wgsl and decode.wgsl.
+/// Per-pixel record of the tracer: `PixelHeader` in shaders/shared/pixel.wgsl, checked
+/// field by field against naga's layout by beatnote-gpu's `layout` tests.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct PixelHeader {
@@ -54,8 +54,8 @@ pub struct PixelHeader {
     pub lit_samples: u32,
 }
 
-/// A point or spot light as the tracer sees it. Keep in sync with `Light` in
-/// shaders/trace.wgsl.
+/// A point or spot light as the tracer sees it: `Light` in shaders/trace/bindings.wgsl
+/// (layout checked by beatnote-gpu's `layout` tests).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct DeltaLight {
@@ -90,7 +90,8 @@ impl DeltaLight {
     }
 }
 
-/// A surface as the tracer sees it. Keep in sync with `Material` in shaders/trace.wgsl.
+/// A surface as the tracer sees it: `Material` in shaders/shared/sampling.wgsl (layout
+/// checked by beatnote-gpu's `layout` tests).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SurfaceMaterial {
@@ -103,8 +104,8 @@ pub struct SurfaceMaterial {
     pub emission_w_m2_sr: f32,
 }
 
-/// An emissive triangle for light sampling. Keep in sync with `Emitter` in
-/// shaders/trace.wgsl.
+/// An emissive triangle for light sampling: `Emitter` in shaders/trace/bindings.wgsl
+/// (layout checked by beatnote-gpu's `layout` tests).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Emitter {
@@ -118,8 +119,8 @@ pub struct Emitter {
 }
 
 /// Per-pixel accumulator state of the tracer, kept between sample passes so that the
-/// output does not depend on how samples are batched. Keep in sync with `TraceState`
-/// in shaders/trace.wgsl.
+/// output does not depend on how samples are batched: `TraceState` in
+/// shaders/trace/bindings.wgsl (layout checked by beatnote-gpu's `layout` tests).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct TraceState {

@@ -14,7 +14,8 @@ pub fn random4(seed: [u32; 2], pixel: u32, sample: u32, dim: u32) -> [f32; 4] {
     pcg4d([pixel, sample, dim ^ seed[1], seed[0]]).map(to_unit)
 }
 
-/// Dimensions of a sample's random numbers. Keep in sync with shaders/trace.wgsl.
+/// Dimensions of a sample's random numbers, as shaders/trace.wgsl numbers them (the
+/// constants are checked by beatnote-gpu's `layout` tests, the functions by the twins).
 /// Dimension 0 (sample 0) rotates the pixel's R2 sequence.
 pub const DIM_PIXEL_ROTATION: u32 = 0;
 /// Thin-lens position (first two of four).
@@ -34,7 +35,8 @@ pub const fn dim_bsdf(vertex: u32) -> u32 {
 /// R2 low-discrepancy sequence (Roberts 2018), rotated per pixel.
 pub const R2: [f32; 2] = [0.754_877_7, 0.569_840_3];
 
-/// Sub-pixel sample position s of a pixel (twin of `sample_offset` in trace.wgsl).
+/// Sub-pixel sample position s of a pixel (twin of the offset `camera_sample` takes in
+/// shaders/trace.wgsl).
 pub fn jittered_offset(seed: [u32; 2], pixel: u32, s: u32) -> [f32; 2] {
     let r = random2(seed, pixel, 0, 0);
     let f = |x: f32| x - x.floor();

@@ -258,141 +258,228 @@ fn init_pixel(bvh: &SceneBvh, setup: &TransportSetup, pixel: u32, px: &mut Pixel
     }
 }
 
-fn trace_sample(bvh: &SceneBvh, setup: &TransportSetup, pixel: u32, s: u32, px: &mut Pixel) {
+/// Sample `s` of `pixel`'s camera ray: its sub-pixel offset (the pixel's rotated R2
+/// sequence, or the centre) and, with a thin lens, its lens position.
+fn camera_sample(setup: &TransportSetup, pixel: u32, s: u32) -> crate::CameraRay {
     let cam = &setup.camera;
-    let seed = setup.seed;
     let offset = if setup.center_sampling {
         [0.5, 0.5]
     } else {
-        let r = random2(seed, pixel, 0, DIM_PIXEL_ROTATION);
+        let r = random2(setup.seed, pixel, 0, DIM_PIXEL_ROTATION);
         let f = |x: f32| x - x.floor();
         [f(r[0] + s as f32 * R2[0]), f(r[1] + s as f32 * R2[1])]
     };
     let lens_u = if cam.thin_lens {
-        let u = random4(seed, pixel, s, DIM_LENS);
+        let u = random4(setup.seed, pixel, s, DIM_LENS);
         [u[0], u[1]]
     } else {
         [0.0, 0.0]
     };
-    let ray = cam.ray(pixel, offset, lens_u);
-    let inv_spp = 1.0 / setup.spp as f32;
+    cam.ray(pixel, offset, lens_u)
+}
+
+/// Where a path is: the optical path so far (`t0` to its first hit, `tail` past it)
+/// and its throughput `beta`, with what the estimator weights the next emitter hit by.
+struct PathState {
+    t0: f32,
+    tail: f32,
+    beta: f32,
+    prev_pdf: f32,
+    prev_specular: bool,
+    /// 1 / spp: every contribution is a sample's share of the pixel.
+    inv_spp: f32,
+}
+
+/// A path vertex as the estimator shades it: the hit, its material, its shading frame
+/// and the offset that lifts rays leaving it off the surface.
+struct Vertex {
+    hit: SurfaceHit,
+    mat: crate::SurfaceMaterial,
+    bt: Vec3,
+    bb: Vec3,
+    wo: Vec3,
+    lift: Vec3,
+}
+
+/// Next-event estimation to every point and spot light from vertex `v` (number `v` of
+/// the path).
+fn sample_delta_lights(
+    bvh: &SceneBvh,
+    setup: &TransportSetup,
+    x: &Vertex,
+    v: u32,
+    path: &PathState,
+    px: &mut Pixel,
+) {
+    let n = x.hit.normal;
+    for (l, light) in setup.lights.iter().enumerate() {
+        let to_light = light.position() - x.hit.point;
+        let dist = to_light.length();
+        let wi = to_light / dist;
+        let cos_i = n.dot(wi);
+        if cos_i <= 0.0 {
+            continue;
+        }
+        let mut fall = 1.0f32;
+        if light.is_spot() {
+            fall = light.falloff(-wi);
+            if fall <= 0.0 {
+                continue;
+            }
+        }
+        // Light 0 at a pinhole camera sees the camera ray's hit by construction.
+        let seen = v == 0 && l == 0 && setup.light0_at_camera();
+        if !seen {
+            px.state.rays += 1;
+            if bvh.occluded(x.hit.point + x.lift, wi, 0.0, dist * (1.0 - 1.0e-6)) {
+                continue;
+            }
+        }
+        let (f, _) = sampling::eval(&x.mat, x.wo, to_local(wi, x.bt, x.bb, n));
+        let mut weight = f * light.intensity_w_sr * cos_i / (dist * dist);
+        if light.is_spot() {
+            weight *= fall;
+        }
+        px.contribute(
+            path.t0,
+            path.tail,
+            dist,
+            weight * (path.beta * path.inv_spp),
+        );
+    }
+}
+
+/// Next-event estimation to one emissive triangle (picked by power, a uniform point on
+/// it), weighted by MIS against BSDF sampling.
+fn sample_emitter(
+    bvh: &SceneBvh,
+    setup: &TransportSetup,
+    x: &Vertex,
+    (pixel, s, v): (u32, u32, u32),
+    path: &PathState,
+    px: &mut Pixel,
+) {
+    let n = x.hit.normal;
+    let u = random4(setup.seed, pixel, s, dim_light(v));
+    let e = &setup.emitters[pick_emitter(&setup.emitters, u[0])];
+    let [b0, b1] = triangle_barycentrics([u[1], u[2]]);
+    let (v0, v1, v2) = (Vec3::from(e.v0), Vec3::from(e.v1), Vec3::from(e.v2));
+    let y = b0 * v0 + b1 * v1 + (1.0 - b0 - b1) * v2;
+    let to = y - x.hit.point;
+    let dist2 = to.dot(to);
+    let dist = dist2.sqrt();
+    let wi = to / dist;
+    let cos_i = n.dot(wi);
+    let cos_l = (v1 - v0).cross(v2 - v0).normalize().dot(wi).abs();
+    if cos_i > 0.0 && cos_l > 0.0 {
+        let (f, bsdf_pdf) = sampling::eval(&x.mat, x.wo, to_local(wi, x.bt, x.bb, n));
+        let t_max = dist * (1.0 - 1.0e-6) - surface_offset(y) / cos_l;
+        if f > 0.0 && t_max > 0.0 {
+            px.state.rays += 1;
+            if !bvh.occluded(x.hit.point + x.lift, wi, 0.0, t_max) {
+                let light_pdf = e.radiance_w_m2_sr / setup.emitter_power * dist2 / cos_l;
+                let w = f * cos_i * e.radiance_w_m2_sr / light_pdf
+                    * power_heuristic(light_pdf, bsdf_pdf);
+                px.contribute(path.t0, path.tail, dist, w * (path.beta * path.inv_spp));
+            }
+        }
+    }
+}
+
+/// An emitter the path hit: its radiance, MIS-weighted against the light sample of the
+/// vertex before unless that vertex was specular (or the camera).
+fn add_emission(setup: &TransportSetup, x: &Vertex, dir: Vec3, path: &PathState, px: &mut Pixel) {
+    let mut w = path.beta * x.mat.emission_w_m2_sr;
+    if !path.prev_specular {
+        let cos_l = -x.hit.normal.dot(dir);
+        let light_pdf = x.mat.emission_w_m2_sr / setup.emitter_power * (x.hit.t * x.hit.t) / cos_l;
+        w *= power_heuristic(path.prev_pdf, light_pdf);
+    }
+    px.contribute(path.t0, path.tail, 0.0, w * path.inv_spp);
+}
+
+/// Samples the BSDF at `x` for the path's next direction, with Russian roulette past
+/// `rr_start_bounce`; None ends the path.
+fn continue_path(
+    setup: &TransportSetup,
+    x: &Vertex,
+    (pixel, s, v): (u32, u32, u32),
+    path: &mut PathState,
+) -> Option<Vec3> {
+    let u = random4(setup.seed, pixel, s, dim_bsdf(v));
+    let bs = sampling::sample(&x.mat, x.wo, [u[0], u[1]])?;
+    path.beta *= bs.weight;
+    if path.beta.is_nan() || path.beta <= 0.0 {
+        return None;
+    }
+    path.prev_pdf = bs.pdf;
+    path.prev_specular = x.mat.kind == KIND_MIRROR;
+    if v + 1 >= setup.rr_start_bounce && v + 1 < setup.max_bounces {
+        let q = path.beta.min(1.0);
+        if u[2] >= q {
+            return None;
+        }
+        path.beta /= q;
+    }
+    Some(to_world(bs.wi, x.bt, x.bb, x.hit.normal).normalize())
+}
+
+/// One path of `pixel`'s sample `s`: at every vertex, emission hit, light samples, then
+/// the next direction.
+fn trace_sample(bvh: &SceneBvh, setup: &TransportSetup, pixel: u32, s: u32, px: &mut Pixel) {
+    let ray = camera_sample(setup, pixel, s);
     let has_emitters = setup.has_emitters();
     let mut origin = ray.origin;
     let mut dir = ray.dir;
-    let mut beta = 1.0f32;
-    let mut t0 = 0.0f32;
-    let mut tail = 0.0f32;
-    let mut prev_pdf = 0.0f32;
-    let mut prev_specular = true;
+    let mut path = PathState {
+        t0: 0.0,
+        tail: 0.0,
+        beta: 1.0,
+        prev_pdf: 0.0,
+        prev_specular: true,
+        inv_spp: 1.0 / setup.spp as f32,
+    };
     for v in 0..=setup.max_bounces {
         px.state.rays += 1;
         let Some(hit) = closest(bvh, origin, dir) else {
             break;
         };
         if v == 0 {
-            t0 = hit.t + ray.path_offset_m;
+            path.t0 = hit.t + ray.path_offset_m;
         } else {
-            tail += hit.t;
+            path.tail += hit.t;
         }
         let mat = setup.materials[hit.material as usize];
         let n = hit.normal;
+        let (bt, bb) = basis(n);
+        let x = Vertex {
+            wo: to_local(-dir, bt, bb, n),
+            lift: n * surface_offset(hit.point),
+            hit,
+            mat,
+            bt,
+            bb,
+        };
         if has_emitters && mat.emission_w_m2_sr > 0.0 {
-            let mut w = beta * mat.emission_w_m2_sr;
-            if !prev_specular {
-                let cos_l = -n.dot(dir);
-                let light_pdf =
-                    mat.emission_w_m2_sr / setup.emitter_power * (hit.t * hit.t) / cos_l;
-                w *= power_heuristic(prev_pdf, light_pdf);
-            }
-            px.contribute(t0, tail, 0.0, w * inv_spp);
+            add_emission(setup, &x, dir, &path, px);
         }
         if v == setup.max_bounces {
             break;
         }
-        let (bt, bb) = basis(n);
-        let wo = to_local(-dir, bt, bb, n);
-        let lift = n * surface_offset(hit.point);
         if mat.kind != KIND_MIRROR {
-            for (l, light) in setup.lights.iter().enumerate() {
-                let to_light = light.position() - hit.point;
-                let dist = to_light.length();
-                let wi = to_light / dist;
-                let cos_i = n.dot(wi);
-                if cos_i <= 0.0 {
-                    continue;
-                }
-                let mut fall = 1.0f32;
-                if light.is_spot() {
-                    fall = light.falloff(-wi);
-                    if fall <= 0.0 {
-                        continue;
-                    }
-                }
-                // Light 0 at a pinhole camera sees the camera ray's hit by construction.
-                let seen = v == 0 && l == 0 && setup.light0_at_camera();
-                if !seen {
-                    px.state.rays += 1;
-                    if bvh.occluded(hit.point + lift, wi, 0.0, dist * (1.0 - 1.0e-6)) {
-                        continue;
-                    }
-                }
-                let (f, _) = sampling::eval(&mat, wo, to_local(wi, bt, bb, n));
-                let mut weight = f * light.intensity_w_sr * cos_i / (dist * dist);
-                if light.is_spot() {
-                    weight *= fall;
-                }
-                px.contribute(t0, tail, dist, weight * (beta * inv_spp));
-            }
+            sample_delta_lights(bvh, setup, &x, v, &path, px);
             if has_emitters {
-                let u = random4(seed, pixel, s, dim_light(v));
-                let e = &setup.emitters[pick_emitter(&setup.emitters, u[0])];
-                let [b0, b1] = triangle_barycentrics([u[1], u[2]]);
-                let (v0, v1, v2) = (Vec3::from(e.v0), Vec3::from(e.v1), Vec3::from(e.v2));
-                let y = b0 * v0 + b1 * v1 + (1.0 - b0 - b1) * v2;
-                let to = y - hit.point;
-                let dist2 = to.dot(to);
-                let dist = dist2.sqrt();
-                let wi = to / dist;
-                let cos_i = n.dot(wi);
-                let cos_l = (v1 - v0).cross(v2 - v0).normalize().dot(wi).abs();
-                if cos_i > 0.0 && cos_l > 0.0 {
-                    let (f, bsdf_pdf) = sampling::eval(&mat, wo, to_local(wi, bt, bb, n));
-                    let t_max = dist * (1.0 - 1.0e-6) - surface_offset(y) / cos_l;
-                    if f > 0.0 && t_max > 0.0 {
-                        px.state.rays += 1;
-                        if !bvh.occluded(hit.point + lift, wi, 0.0, t_max) {
-                            let light_pdf =
-                                e.radiance_w_m2_sr / setup.emitter_power * dist2 / cos_l;
-                            let w = f * cos_i * e.radiance_w_m2_sr / light_pdf
-                                * power_heuristic(light_pdf, bsdf_pdf);
-                            px.contribute(t0, tail, dist, w * (beta * inv_spp));
-                        }
-                    }
-                }
+                sample_emitter(bvh, setup, &x, (pixel, s, v), &path, px);
             }
         }
         if v + 1 == setup.max_bounces && !has_emitters {
             break;
         }
-        let u = random4(seed, pixel, s, dim_bsdf(v));
-        let Some(bs) = sampling::sample(&mat, wo, [u[0], u[1]]) else {
+        let Some(next) = continue_path(setup, &x, (pixel, s, v), &mut path) else {
             break;
         };
-        beta *= bs.weight;
-        if beta.is_nan() || beta <= 0.0 {
-            break;
-        }
-        prev_pdf = bs.pdf;
-        prev_specular = mat.kind == KIND_MIRROR;
-        if v + 1 >= setup.rr_start_bounce && v + 1 < setup.max_bounces {
-            let q = beta.min(1.0);
-            if u[2] >= q {
-                break;
-            }
-            beta /= q;
-        }
-        dir = to_world(bs.wi, bt, bb, n).normalize();
-        origin = hit.point + lift;
+        dir = next;
+        origin = x.hit.point + x.lift;
     }
 }
 

@@ -16,7 +16,8 @@ use crate::SurfaceMaterial;
 pub const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
 const PI: f32 = std::f32::consts::PI;
 
-/// Material kinds as the shader sees them. Keep in sync with shaders/shared/sampling.wgsl.
+/// Material kinds as shaders/shared/sampling.wgsl numbers them (checked by beatnote-gpu's
+/// `layout` tests).
 pub const KIND_LAMBERTIAN: u32 = 0;
 pub const KIND_MIRROR: u32 = 1;
 pub const KIND_GGX: u32 = 2;

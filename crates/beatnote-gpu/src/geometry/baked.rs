@@ -5,18 +5,14 @@
 use super::{BvhRecords, RecordTriangle};
 
 /// What testing one triangle costs a baked traversal, in the units of
-/// [`BvhRecords::expected_cost`]. Calibrated on lavapipe with path-traced scenes (4
-/// bounces, `Traversal::Baked` against `Bvh`, 4 interleaved pairs each): the Cornell box
-/// (34 triangles, SAH cost 4.9) traces in 0.73× the time baked, the furnace icosphere (80,
-/// 12.8) in 0.41×, the blocks plane (98, 2.9) in 2.15× (commit f4bec09; at a17c383, with
-/// both triangle tests faster, the first two 0.66× and 0.36×). 0.1 bakes the first two
-/// (3.4 < 4.9, 8 < 12.8) and not the third (9.8 > 2.9); no scene between the break-even
-/// points was measured, so the value leans toward the BVH.
+/// [`BvhRecords::expected_cost`]: calibrated on lavapipe so that the enclosures that trace
+/// faster baked (the Cornell box, the furnace sphere) bake and the blocks plane does not,
+/// leaning toward the BVH where nothing was measured (the figures: docs/performance.md, "Measurements behind the code").
 const BAKED_COST_PER_TRIANGLE: f64 = 0.1;
 /// The most triangles a baked traversal holds: its code grows with them (every triangle is
 /// some 70 x86 instructions in a closest-hit test, 47 in a shadow test), and lavapipe
-/// compiles it for every render (measured at f4bec09, end to end minus trace: about +0.5 s
-/// at 34 triangles, +1.2 s at 80, +1.7 s at 98).
+/// compiles it for every render, so the compile outgrows the saving past about a hundred
+/// (docs/performance.md, "Measurements behind the code").
 pub const BAKE_MAX_TRIANGLES: usize = 96;
 impl BvhRecords {
     /// Testing every triangle, compiled into the shader, is expected to beat the BVH:

@@ -2,6 +2,7 @@
 //! the bind groups of the stages that read them.
 
 use super::{BvhRecords, TEXTURE_WIDTH, UNIFORM_TEXELS};
+use crate::layout::device_bytes;
 use crate::{GpuContext, GpuError};
 
 /// Where the shader reads the records from (the `BVH_IN_UNIFORM` specialisation).
@@ -76,7 +77,7 @@ impl GeometryRecords {
         let mut texels = records.texels();
         let (record_count, per_record) = (records.records.len() as u32, records.per_record);
         drop(records);
-        let mut uniform_bytes = vec![0u8; UNIFORM_TEXELS as usize * 16];
+        let mut uniform_bytes = vec![0u8; device_bytes::<[u32; 4]>(UNIFORM_TEXELS as u64) as usize];
         // In the uniform layout the texture is one row of zeros (a binding must exist).
         if layout == RecordLayout::Uniform {
             let bytes: &[u8] = bytemuck::cast_slice(&texels);
@@ -102,7 +103,7 @@ impl GeometryRecords {
         if rows as u32 > ctx.limits.max_texture_dimension_2d {
             return Err(GpuError::TooLarge(format!(
                 "the BVH ({} MiB) needs {rows} texture rows; the device allows {}",
-                (texels.len() * 16) >> 20,
+                device_bytes::<[u32; 4]>(texels.len() as u64) >> 20,
                 ctx.limits.max_texture_dimension_2d
             )));
         }

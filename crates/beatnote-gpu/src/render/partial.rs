@@ -2,14 +2,14 @@
 //! decode over given frames (tests against the CPU twins; a scene in motion decoding
 //! the frames it summed over several traces).
 
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::{PixelHeader, TransportSetup};
 
 use super::stages::{DecodeStage, check_modulate_loop, modulate_pipeline, modulation_tables};
-use crate::kernels::*;
 use crate::layout::*;
 use crate::noise::NoiseStage;
+use crate::passes::*;
 use crate::timing::PassTimer;
 use crate::trace::bin_ranges_of;
 use crate::{GpuContext, GpuError};
@@ -27,7 +27,8 @@ pub fn modulate_and_decode(
         let frames_per_pixel = sensor.frames_per_pixel() as u32;
         let histogram = storage(ctx, "histogram", &transient.histogram, 1);
         let headers = storage(ctx, "headers", &transient.headers, 1);
-        let frames = scratch(ctx, "frames", count as u64 * frames_per_pixel as u64 * 4);
+        let frame_bytes = device_bytes::<f32>(count as u64 * frames_per_pixel as u64);
+        let frames = scratch(ctx, "frames", frame_bytes);
         check_modulate_loop(ctx, sensor, transient.bins)?;
         let modulation = modulation_tables(ctx, sensor, transient.bin_width_m);
         let p = ModulateParams {
@@ -110,7 +111,12 @@ fn noise_then_decode(
         first_pixel as u64 * px,
         count as u64 * px,
     )?;
-    let f = read_back(ctx, &frames, 0, count as u64 * frames_per_pixel as u64 * 4)?;
+    let f = read_back(
+        ctx,
+        &frames,
+        0,
+        device_bytes::<f32>(count as u64 * frames_per_pixel as u64),
+    )?;
     scope.pop()?;
     Ok((out, f))
 }

@@ -2,17 +2,17 @@
 //! lines and coefficients, measurement descriptors and weights): built alike by the
 //! whole render and by the partial pipelines.
 
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::phase::PhaseKey;
 use beatnote_transport::TransportSetup;
 
-use crate::kernels::*;
 use crate::layout::*;
+use crate::passes::*;
 use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
 
-/// Most lines the modulation stage accumulates in one pass over a histogram. Keep in
-/// sync with `LINE_GROUP` in shaders/modulate.wgsl.
+/// Most lines the modulation stage accumulates in one pass over a histogram: the
+/// `LINE_GROUP` slots shaders/modulate.wgsl writes out (`LINE_GROUP > 3u` is its last).
 const MAX_LINE_GROUP: usize = 4;
 
 /// Lines per pass over the histogram for `sensor`: all of them (every measurement's), up

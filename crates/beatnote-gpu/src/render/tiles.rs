@@ -1,7 +1,8 @@
 //! Tile sizing: how many pixels one tile traces, so that its histograms (or phasors),
 //! tracer state and frames stay within the memory budget and the device's limits.
 
-use crate::kernels::WORKGROUP;
+use crate::layout::{HistogramBin, device_bytes};
+use crate::passes::WORKGROUP;
 use crate::trace::TRACE_BYTES_PER_PIXEL;
 use crate::{GpuContext, GpuError};
 
@@ -16,7 +17,7 @@ pub fn choose_tile_pixels(
     bins: u32,
     frames_per_pixel: u32,
 ) -> Result<u32, GpuError> {
-    let hist_per_pixel = (bins as u64 + 1) * 8;
+    let hist_per_pixel = device_bytes::<HistogramBin>(bins as u64 + 1);
     tile_pixels_for(ctx, total_pixels, hist_per_pixel, frames_per_pixel).ok_or_else(|| {
         GpuError::TooLarge(format!(
             "{bins} temporal bins need {hist_per_pixel} bytes of histogram per pixel; not even {WORKGROUP} pixels fit \
@@ -34,7 +35,8 @@ pub(super) fn tile_pixels_for(
     output_per_pixel: u64,
     frames_per_pixel: u32,
 ) -> Option<u32> {
-    let per_pixel = output_per_pixel + TRACE_BYTES_PER_PIXEL + frames_per_pixel as u64 * 4;
+    let per_pixel =
+        output_per_pixel + TRACE_BYTES_PER_PIXEL + device_bytes::<f32>(frames_per_pixel as u64);
     let by_binding = ctx.max_binding_bytes() / output_per_pixel;
     let by_budget = TILE_BUDGET_BYTES / per_pixel;
     let by_dispatch = ctx.limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64;

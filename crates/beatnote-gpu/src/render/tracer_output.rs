@@ -1,7 +1,7 @@
 //! What the tracer hands the modulation stage (histograms or phasors), the cost model
 //! that chooses for [`TransportOutput::Auto`], and the options it refuses.
 
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_transport::TransportSetup;
 
 use super::RenderOptions;
@@ -24,11 +24,9 @@ pub enum TransportOutput {
 
 /// The cost model of [`TransportOutput::Auto`]: per pixel the phasors cost a phase per
 /// contribution and line; the histogram a binning per contribution (pending slots,
-/// flushes to memory), a clear of every bin and a phase per used bin and line. Measured
-/// on llvmpipe with two lines (DC and the fundamental), the phasors were the cheaper at
-/// every spp tried (scene (a), 2048 bins, 16–1024 spp: trace 1.2–2.8× faster; (b), 8192
-/// bins, 4 bounces, 64 spp: 1.3×, and no 0.3 s modulation), so a binning is taken to cost
-/// two phases: phasors when contributions × (lines − 2) ≤ bins + 1, with contributions
+/// flushes to memory), a clear of every bin and a phase per used bin and line. With two
+/// lines (DC and the fundamental) the phasors were the cheaper at every spp measured on
+/// llvmpipe (docs/performance.md, "Measurements behind the code"), so a binning is taken to cost two phases: phasors when contributions × (lines − 2) ≤ bins + 1, with contributions
 /// = spp × bounces × (lights + emitters), and at most
 /// [`crate::trace::MAX_PHASOR_LINES`] lines.
 pub fn phasors_pay(setup: &TransportSetup, sensor: &SensorModel) -> bool {
