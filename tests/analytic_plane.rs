@@ -4,10 +4,10 @@
 mod common;
 
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::{RenderOptions, layout::FLAG_RETURN, render};
+use beatnote_gpu::{RenderOptions, layout::FLAG_RETURN, run_stages};
 use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::decode::{PixelHistogram, decode, frames as reference_frames};
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_transport::{TransportSetup, reference::trace_direct};
 
 const D: f64 = 2.0;
@@ -26,7 +26,7 @@ fn plane_decodes_to_its_distance_at_every_pixel() {
     let ctx = common::gpu();
     let scene = common::plane_scene(D, 64, 48, 1, PixelSampling::Center);
     let (setup, bvh, tables) = setup(&scene);
-    let out = render(
+    let out = run_stages(
         &ctx,
         &setup,
         &bvh,
@@ -74,7 +74,7 @@ fn plane_radiance_matches_the_closed_form() {
         keep_transient: true,
         ..Default::default()
     };
-    let out = render(&ctx, &setup, &bvh, &tables, &opts, &mut |_| {}).unwrap();
+    let out = run_stages(&ctx, &setup, &bvh, &tables, &opts, &mut |_| {}).unwrap();
     let tr = out.transient.unwrap();
     for pixel in 0..(16 * 12) {
         let dir = setup.camera.ray_dir_f64(pixel, [0.5, 0.5]);
@@ -120,7 +120,7 @@ fn gpu_stages_match_their_plain_rust_twins() {
         keep_frames: true,
         ..Default::default()
     };
-    let out = render(&ctx, &setup, &bvh, &tables, &opts, &mut |_| {}).unwrap();
+    let out = run_stages(&ctx, &setup, &bvh, &tables, &opts, &mut |_| {}).unwrap();
     let gpu = out.transient.unwrap();
     let cpu = trace_direct(&bvh, &setup, 0, 24 * 16);
     let table = &tables.tables[0];
@@ -199,7 +199,7 @@ fn sub_pixel_samples_decode_the_mean_phasor() {
     let (w, h, spp) = (33, 33, 256);
     let scene = common::plane_scene(D, w, h, spp, PixelSampling::Jittered);
     let (setup, bvh, tables) = setup(&scene);
-    let out = render(
+    let out = run_stages(
         &ctx,
         &setup,
         &bvh,
@@ -241,7 +241,7 @@ fn tiles_and_passes_do_not_change_a_single_bit() {
     let ctx = common::gpu();
     let scene = common::plane_scene(D, 20, 13, 7, PixelSampling::Jittered);
     let (setup, bvh, tables) = setup(&scene);
-    let whole = render(
+    let whole = run_stages(
         &ctx,
         &setup,
         &bvh,
@@ -256,7 +256,7 @@ fn tiles_and_passes_do_not_change_a_single_bit() {
             samples_per_pass: Some(pass),
             ..Default::default()
         };
-        let split = render(&ctx, &setup, &bvh, &tables, &opts, &mut |_| {}).unwrap();
+        let split = run_stages(&ctx, &setup, &bvh, &tables, &opts, &mut |_| {}).unwrap();
         assert!(split.stats.tiles >= 1);
         for (i, (a, b)) in whole.pixels.iter().zip(&split.pixels).enumerate() {
             assert_eq!(

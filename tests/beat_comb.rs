@@ -11,7 +11,7 @@ use beatnote_gpu::{RenderOptions, modulate_and_decode};
 use beatnote_scene::{Material, PixelSampling};
 use beatnote_sensor::config::{NoiseConfig, SensorConfig, Unwrap};
 use beatnote_sensor::decode::{PixelHistogram, frames};
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
 use glam::Vec3;

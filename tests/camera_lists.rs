@@ -111,7 +111,7 @@ fn the_lists_give_the_bvh_bits_with_phasors_and_with_histograms() {
                 samples_per_pass: Some(3),
                 ..Default::default()
             };
-            beatnote_gpu::render(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {}).unwrap()
+            beatnote_gpu::run_stages(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {}).unwrap()
         };
         let (lists, bvh) = (run(Traversal::CameraLists), run(Traversal::Bvh));
         assert!(lists.stats.camera_lists.is_some());
@@ -163,7 +163,7 @@ fn auto_uses_the_lists_in_direct_pinhole_renders_and_forcing_them_elsewhere_is_a
     let try_render = |scene: &Scene, options: &RenderOptions| {
         let (setup, bvh) = prepare(scene);
         let sensor = scene.sensor.model().unwrap();
-        beatnote_gpu::render(&ctx, &setup, &bvh, &sensor, options, &mut |_| {})
+        beatnote_gpu::run_stages(&ctx, &setup, &bvh, &sensor, options, &mut |_| {})
             .err()
             .map(|e| e.to_string())
     };

@@ -9,7 +9,7 @@ use beatnote_gpu::modulate_and_decode;
 use beatnote_scene::PixelSampling;
 use beatnote_sensor::config::{SensorConfig, Unwrap, Waveform};
 use beatnote_sensor::decode::{PixelHistogram, decode, frames, unwrap};
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;

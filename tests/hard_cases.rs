@@ -6,11 +6,11 @@ mod common;
 
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN};
-use beatnote_gpu::{RenderOptions, modulate_and_decode, render};
+use beatnote_gpu::{RenderOptions, modulate_and_decode, run_stages};
 use beatnote_scene::{Geometry, Lens, PixelSampling, Scene};
 use beatnote_sensor::config::{SensorConfig, Waveform};
 use beatnote_sensor::decode::{PixelHistogram, decode, frames, unwrap};
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
@@ -21,7 +21,7 @@ fn render_scene(scene: &Scene) -> Vec<DecodedPixel> {
     let ctx = common::gpu();
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
     let model = scene.sensor.model().unwrap();
-    render(
+    run_stages(
         &ctx,
         &TransportSetup::new(scene),
         &bvh,
@@ -515,7 +515,7 @@ fn long_range_planes_keep_the_relative_error_they_have_at_two_metres() {
         let bvh =
             SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
         let model = scene.sensor.model().unwrap();
-        let out = render(&ctx, &setup, &bvh, &model, &opts, &mut |_| {}).unwrap();
+        let out = run_stages(&ctx, &setup, &bvh, &model, &opts, &mut |_| {}).unwrap();
         let tr = out.transient.unwrap();
         let lambda = model.finest().wavelength_m();
         let bin = tr.bin_width_m as f64;
@@ -645,7 +645,7 @@ fn paths_beyond_the_last_origin_land_in_the_overflow_bin() {
         keep_transient: true,
         ..Default::default()
     };
-    let out = render(&common::gpu(), &setup, &bvh, &model, &opts, &mut |_| {}).unwrap();
+    let out = run_stages(&common::gpu(), &setup, &bvh, &model, &opts, &mut |_| {}).unwrap();
     let tr = out.transient.unwrap();
     let cpu = beatnote_transport::reference::trace_direct(&bvh, &setup, 0, tr.headers.len() as u32);
     let last = beatnote_transport::origin_quanta_below(beatnote_transport::MAX_ORIGIN_PATH_M);

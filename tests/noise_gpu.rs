@@ -7,7 +7,7 @@ mod common;
 use common::photon;
 
 use beatnote_gpu::layout::{FLAG_RETURN, FLAG_SATURATED};
-use beatnote_gpu::{RenderOptions, modulate_and_decode, render};
+use beatnote_gpu::{RenderOptions, modulate_and_decode, run_stages};
 use beatnote_scene::PixelSampling;
 use beatnote_sensor::config::{NoiseConfig, SensorConfig, Waveform};
 use beatnote_sensor::decode::{PixelHistogram, frames};
@@ -198,7 +198,7 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
             .unwrap();
     let quiet = scene.sensor.model().unwrap();
     let setup = TransportSetup::new(&scene);
-    let out = render(
+    let out = run_stages(
         &ctx,
         &setup,
         &bvh,
@@ -230,7 +230,7 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
         ..Default::default()
     });
     let noisy = scene.sensor.model().unwrap();
-    let a = render(
+    let a = run_stages(
         &ctx,
         &setup,
         &bvh,
@@ -244,7 +244,7 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
         tile_pixels: Some(64),
         ..Default::default()
     };
-    let b = render(&ctx, &setup, &bvh, &noisy, &opts, &mut |_| {}).unwrap();
+    let b = run_stages(&ctx, &setup, &bvh, &noisy, &opts, &mut |_| {}).unwrap();
     assert_eq!(a.pixels, b.pixels, "noise must not depend on tiling");
     assert_ne!(a.pixels, out.pixels, "the noise must change the image");
 }

@@ -9,10 +9,10 @@ use std::mem::size_of;
 use beatnote_gpu::layout::{
     DecodeParams, DecodedPixel, GpuLine, GpuMeasurement, ModulateParams, NoiseParams,
 };
-use beatnote_gpu::{RenderOptions, RenderResult, StageStats, TransportOutput, render};
+use beatnote_gpu::{RenderOptions, RenderResult, StageStats, TransportOutput, run_stages};
 use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::config::NoiseConfig;
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_transport::{TraceState, TransportSetup};
 
 const TILE: u32 = 64;
@@ -45,7 +45,7 @@ fn render_scene_with(
         transport_output,
         ..Default::default()
     };
-    let out = render(
+    let out = run_stages(
         &ctx,
         &TransportSetup::new(scene),
         &bvh,
@@ -223,7 +223,7 @@ fn frames_only_stops_at_the_frames() {
             keep_frames,
             ..Default::default()
         };
-        render(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
+        run_stages(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
     };
     let err = run(true, false).unwrap_err().to_string();
     assert!(err.contains("keep_frames"), "{err}");
@@ -236,7 +236,7 @@ fn frames_only_stops_at_the_frames() {
     // The noise-free frames: those of the same render without its noise.
     scene.sensor.noise = None;
     let clean_sensor = scene.sensor.model().unwrap();
-    let whole = render(
+    let whole = run_stages(
         &ctx,
         &setup,
         &bvh,

@@ -110,7 +110,8 @@ fn phasor_output_gives_the_same_bits_with_either_strategy() {
     let (setup, bvh) = prepare(&scene);
     let sensor = scene.sensor.model().unwrap();
     let run = |s| {
-        beatnote_gpu::render(&ctx, &setup, &bvh, &sensor, &with(s, &options), &mut |_| {}).unwrap()
+        beatnote_gpu::run_stages(&ctx, &setup, &bvh, &sensor, &with(s, &options), &mut |_| {})
+            .unwrap()
     };
     let (cpu, gpu) = (run(Strategy::CpuAdapter), run(Strategy::Gpu));
     assert!(gpu.stats.phasor_lines > 0);
@@ -152,4 +153,45 @@ fn a_ray_straight_down_a_large_flat_mesh_stays_within_the_loop_budget() {
     let mut scene = test_scenes::blocks_plane(8, 8, 1, 20_000);
     scene.film.temporal_bins = 2048;
     assert_strategies_agree("flat mesh", &scene, &[RenderOptions::default()]);
+}
+
+#[test]
+fn the_gpu_strategy_keeps_its_wide_bvh_for_the_same_triangles_only() {
+    let ctx = common::gpu();
+    let options = RenderOptions {
+        strategy: Strategy::Gpu,
+        ..Default::default()
+    };
+    let a = test_scenes::blocks_plane(16, 12, 2, 2);
+    // The blocks (the last 8 × 12 triangles) raised 1 cm: other triangles, so another
+    // wide BVH.
+    let mut b = a.clone();
+    let blocks = b.geometry.triangles.len() - 96;
+    for t in &mut b.geometry.triangles[blocks..] {
+        for v in t {
+            v.z += 0.01;
+        }
+    }
+    let first = gpu_render(&ctx, &a, options.clone());
+    let again = gpu_render(&ctx, &a, options.clone());
+    let other = gpu_render(&ctx, &b, options.clone());
+    let back = gpu_render(&ctx, &a, options.clone());
+    let reused = [&first, &again, &other, &back].map(|r| r.stats.wide_bvh_reused);
+    assert_eq!(reused, [false, true, false, false]);
+    assert!(
+        bits(&first) == bits(&again),
+        "the kept wide BVH renders other bits"
+    );
+    assert!(
+        bits(&first) == bits(&back),
+        "a rebuilt wide BVH renders other bits"
+    );
+    // The moved corner is seen: the other scene was not served the kept BVH.
+    assert!(
+        bits(&first) != bits(&other),
+        "the moved triangle was not traced"
+    );
+    // And the CPU-adapter strategy never builds one.
+    let cpu = gpu_render(&ctx, &a, RenderOptions::default());
+    assert!(!cpu.stats.wide_bvh_reused);
 }

@@ -186,7 +186,7 @@ fn baked_triangles_and_the_bvh_give_the_same_bits() {
     }
     // Forcing it past the limit is an error that says what to do.
     let (setup, bvh) = prepare(&open);
-    let err = beatnote_gpu::render(
+    let err = beatnote_gpu::run_stages(
         &base,
         &setup,
         &bvh,
@@ -212,7 +212,7 @@ fn baked_triangles_and_the_bvh_give_the_same_bits() {
 /// and one ray a lane, spot and area lights, noise on.
 #[test]
 fn specialised_stages_give_the_same_bits() {
-    use beatnote_gpu::{Strategy, TransportOutput, render};
+    use beatnote_gpu::{Strategy, TransportOutput, run_stages};
     use beatnote_sensor::config::NoiseConfig;
     let base = common::gpu();
     let whole = base.unspecialised();
@@ -256,7 +256,7 @@ fn specialised_stages_give_the_same_bits() {
     let run = |ctx: &beatnote_gpu::GpuContext, scene: &Scene, options: &RenderOptions| {
         let (setup, bvh) = prepare(scene);
         let sensor = scene.sensor.model().unwrap();
-        let out = render(ctx, &setup, &bvh, &sensor, options, &mut |_| {}).unwrap();
+        let out = run_stages(ctx, &setup, &bvh, &sensor, options, &mut |_| {}).unwrap();
         let transient = out.transient.as_ref().map(|t| {
             let mut b: Vec<u8> = bytemuck::cast_slice(&t.histogram).to_vec();
             b.extend_from_slice(bytemuck::cast_slice(&t.headers));

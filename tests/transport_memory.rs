@@ -6,7 +6,7 @@ mod common;
 mod transport_common;
 
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::{GpuError, RenderOptions, TransportOutput, render};
+use beatnote_gpu::{GpuError, RenderOptions, TransportOutput, run_stages};
 use beatnote_transport::{TransportSetup, test_scenes};
 use transport_common::*;
 
@@ -44,12 +44,12 @@ fn a_histogram_longer_than_the_binding_is_refused() {
         transport_output: TransportOutput::Histograms,
         ..Default::default()
     };
-    match render(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {}) {
+    match run_stages(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {}) {
         Err(GpuError::TooLarge(msg)) => assert!(msg.contains("temporal_bins"), "{msg}"),
         other => panic!("expected TooLarge, got {:?}", other.map(|r| r.stats.tiles)),
     }
     // Without a histogram (the phasors the cost model picks here) the bins cost nothing.
-    let out = render(
+    let out = run_stages(
         &ctx,
         &setup,
         &bvh,

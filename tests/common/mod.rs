@@ -94,7 +94,7 @@ pub fn render_with(
     let bvh =
         beatnote_bvh::SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
             .unwrap();
-    beatnote_gpu::render(
+    beatnote_gpu::run_stages(
         &gpu(),
         &beatnote_transport::TransportSetup::new(scene),
         &bvh,

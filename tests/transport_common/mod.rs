@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, render};
+use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, run_stages};
 use beatnote_scene::{Lens, Material, MaterialKind, Scene};
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::{Traced, Transient, trace};
@@ -21,7 +21,7 @@ pub fn gpu_render(ctx: &GpuContext, scene: &Scene, options: RenderOptions) -> Re
         keep_transient: true,
         ..options
     };
-    render(ctx, &setup, &bvh, &sensor, &options, &mut |_| {}).unwrap()
+    run_stages(ctx, &setup, &bvh, &sensor, &options, &mut |_| {}).unwrap()
 }
 
 pub fn cpu_trace(scene: &Scene) -> Traced {

@@ -114,10 +114,10 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
             warm.camera.width = 64;
             warm.camera.height = 64;
             warm.spp = 1;
-            beatnote_gpu::render(ctx, &warm, &bvh, &sensor, &options, &mut |_| {})
+            beatnote_gpu::run_stages(ctx, &warm, &bvh, &sensor, &options, &mut |_| {})
                 .with_context(|| format!("{} ({}): warm-up", case.name, strategy.name()))?;
             let t = Instant::now();
-            let out = beatnote_gpu::render(ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
+            let out = beatnote_gpu::run_stages(ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
                 .with_context(|| format!("{} ({})", case.name, strategy.name()))?;
             let seconds = t.elapsed().as_secs_f64();
             let st = &out.stats;

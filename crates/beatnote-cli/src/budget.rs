@@ -4,7 +4,7 @@
 //! `--max-memory-mb`. A render that cannot fit is refused with the estimate and the
 //! setting that would make it fit, instead of failing (or being OOM-killed) hours later.
 //!
-//! What is and is not tiled (see `beatnote_gpu::render`): the histograms, trace states
+//! What is and is not tiled (see `beatnote_gpu::run_stages`): the histograms, trace states
 //! and frames live per tile (`choose_tile_pixels` keeps a tile under ~96 MiB and one
 //! storage binding); the decoded image is one device buffer over the whole image (up to
 //! the shard's last pixel), so the image size is bounded by one storage binding. On the

@@ -9,7 +9,7 @@ use beatnote_gpu::RenderResult;
 use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN, FLAG_SATURATED, FLAG_UNWRAP_DISAGREE};
 use beatnote_output::{ExrImage, PreviewOptions, write_depth_preview_png, write_exr};
 use beatnote_scene::Scene;
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 
 /// Validity mask: a decoded, unsaturated return on which every measurement agrees, whose amplitude
 /// is at least `floor` times the image's largest amplitude (SPEC §6).

@@ -29,7 +29,8 @@ use anyhow::{Context, Result, bail};
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::{GpuContext, RenderOptions, RenderResult, RenderStats, Traversal};
 use beatnote_scene::Scene;
-use beatnote_sensor::frames::{Measurement, SensorModel};
+use beatnote_sensor::frames::Measurement;
+use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::{PixelHeader, TransportSetup};
 use glam::DVec3;
@@ -304,7 +305,7 @@ pub fn render(
         let bvh = SceneBvh::build(&at.geometry.triangles, &at.geometry.material_index)
             .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
         *bvh_seconds += t.elapsed().as_secs_f64();
-        beatnote_gpu::render(ctx, setup, &bvh, model, &step_options, progress)
+        beatnote_gpu::run_stages(ctx, setup, &bvh, model, &step_options, progress)
             .with_context(|| format!("rendering {}", scene.output.name))
     };
     for (i, step) in steps.iter().enumerate() {

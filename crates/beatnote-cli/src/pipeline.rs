@@ -11,7 +11,7 @@ use beatnote_bvh::SceneBvh;
 use beatnote_gpu::{GpuContext, RenderOptions, RenderResult};
 use beatnote_output::write_exr;
 use beatnote_scene::Scene;
-use beatnote_sensor::frames::SensorModel;
+use beatnote_sensor::model::SensorModel;
 use beatnote_transport::TransportSetup;
 
 pub use crate::images::{
@@ -95,7 +95,7 @@ pub fn render_in_memory(
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
         .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
     let bvh_seconds = t.elapsed().as_secs_f64();
-    let result = beatnote_gpu::render(
+    let result = beatnote_gpu::run_stages(
         ctx,
         &TransportSetup::new(scene),
         &bvh,
@@ -224,7 +224,7 @@ pub fn render_loaded<T: TransientOut>(
     faults.preflight(ctx)?;
     let result = match &bvh {
         Some(bvh) => faults
-            .run(|| beatnote_gpu::render(ctx, &setup, bvh, &sensor, &options, progress))
+            .run(|| beatnote_gpu::run_stages(ctx, &setup, bvh, &sensor, &options, progress))
             .with_context(|| format!("rendering {label}"))?,
         None => {
             let m = faults

@@ -123,7 +123,7 @@ fn describe_ladder(
     out: &mut String,
     sensor: &SensorConfig,
     measurements: &[Measurement],
-    model: &beatnote_sensor::frames::SensorModel,
+    model: &beatnote_sensor::model::SensorModel,
     ret: Option<&StatedReturn>,
 ) {
     use beatnote_sensor::config::Unwrap;

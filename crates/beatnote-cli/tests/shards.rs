@@ -289,7 +289,7 @@ fn readme_batch_examples_run_through_local_loops() {
 /// is that range of the full render's, bit for bit.
 #[test]
 fn a_pixel_range_renders_exactly_those_pixels_of_the_full_image() {
-    use beatnote_gpu::{RenderOptions, render};
+    use beatnote_gpu::{RenderOptions, run_stages};
     let ctx = gpu();
     let dir = tempfile::tempdir().unwrap();
     let mut scene =
@@ -308,7 +308,7 @@ fn a_pixel_range_renders_exactly_those_pixels_of_the_full_image() {
             pixel_range: range,
             ..Default::default()
         };
-        render(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
+        run_stages(&ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
     };
     let full = run(None, None).unwrap();
     let (a, b) = (37u32, 1001u32);

@@ -10,7 +10,7 @@
 
 use anyhow::Result;
 use beatnote_bvh::SceneBvh;
-use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, modulate_and_decode, render};
+use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, modulate_and_decode, run_stages};
 use beatnote_scene::{Material, PixelSampling, Scene};
 use beatnote_sensor::SensorConfig;
 use beatnote_sensor::config::{NoiseConfig, PhotonConfig, Waveform};
@@ -102,7 +102,7 @@ pub fn transient(ctx: &GpuContext, scene: &Scene) -> Result<(TransportSetup, Tra
         transport_output: TransportOutput::Histograms,
         ..Default::default()
     };
-    let r = render(ctx, &setup, &bvh, &sensor, &options, &mut |_| {})?;
+    let r = run_stages(ctx, &setup, &bvh, &sensor, &options, &mut |_| {})?;
     Ok((setup, r.transient.expect("kept")))
 }
 
