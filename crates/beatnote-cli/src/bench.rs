@@ -16,38 +16,8 @@ use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::SensorKind;
 use beatnote_sensor::config::{NoiseConfig, PhotonConfig};
 
+pub use crate::bench_row::{BenchRow, mark_pareto};
 use crate::pipeline::{InMemoryRender, render_in_memory};
-
-/// One run of the sweep.
-#[derive(Debug, Clone)]
-pub struct BenchRow {
-    pub setting: String,
-    pub value: String,
-    pub seconds: f64,
-    /// Stage name → seconds.
-    pub stages: Vec<(String, f64)>,
-    /// Stage name → GPU seconds (timestamp queries), for the stages timed on the device.
-    pub gpu_stages: Vec<(String, f64)>,
-    pub rmse_m: f64,
-    pub p95_m: f64,
-    /// Valid pixels among those whose centre ray hits the scene.
-    pub valid_fraction: f64,
-    pub pareto: bool,
-}
-
-impl BenchRow {
-    /// What the setting costs: the GPU seconds of the stages when the adapter times them
-    /// (the rest of a render — setup, submission, readback — hardly depends on the
-    /// setting and, on a CPU adapter, would drown the differences), else wall seconds.
-    /// The Pareto front and the plot use it.
-    pub fn cost_seconds(&self) -> f64 {
-        if self.gpu_stages.is_empty() {
-            self.seconds
-        } else {
-            self.gpu_stages.iter().map(|(_, t)| t).sum()
-        }
-    }
-}
 
 fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Result<BenchRow> {
     let start = Instant::now();
@@ -192,20 +162,6 @@ fn variants(base: &Scene, quick: bool) -> Vec<(&'static str, String, Scene)> {
     }
     v.retain(|(_, _, s)| s.sensor.validate().is_ok());
     v
-}
-
-/// Marks the runs no other run beats in both cost (see [`BenchRow::cost_seconds`]) and RMSE.
-pub fn mark_pareto(rows: &mut [BenchRow]) {
-    let snapshot: Vec<(f64, f64)> = rows.iter().map(|r| (r.cost_seconds(), r.rmse_m)).collect();
-    for (i, r) in rows.iter_mut().enumerate() {
-        r.pareto = r.rmse_m.is_finite()
-            && !snapshot.iter().enumerate().any(|(j, &(t, e))| {
-                j != i
-                    && t <= snapshot[i].0
-                    && e <= snapshot[i].1
-                    && (t < snapshot[i].0 || e < snapshot[i].1)
-            });
-    }
 }
 
 /// Runs the sweep, writes `bench.csv`, `bench.md` and `bench.png` into `dir`, returns

@@ -2,7 +2,7 @@
 //! `bench.md`): cost in seconds ([`BenchRow::cost_seconds`]: GPU seconds of the stages
 //! where the adapter times them, else wall time; log) against depth RMSE (log, upper panel) and p95 error (log,
 //! lower panel), one colour and marker shape per swept setting, the Pareto front of
-//! [`mark_pareto`](crate::bench::mark_pareto) drawn as a line through its runs in time
+//! [`mark_pareto`](crate::bench_row::mark_pareto) drawn as a line through its runs in time
 //! order, each of them ringed and named.
 
 use std::path::Path;
@@ -10,7 +10,7 @@ use std::path::Path;
 use anyhow::Result;
 use beatnote_scene::Scene;
 
-use crate::bench::BenchRow;
+use crate::bench_row::BenchRow;
 use crate::plot::{self, Axes, Legend, Marker, RGBColor, Series};
 
 /// Width of the PNG in pixels.
@@ -58,7 +58,7 @@ fn setting_styles(rows: &[BenchRow]) -> Vec<(&str, RGBColor, Marker)> {
     styles
 }
 
-/// The runs on the Pareto front (those [`mark_pareto`](crate::bench::mark_pareto)
+/// The runs on the Pareto front (those [`mark_pareto`](crate::bench_row::mark_pareto)
 /// marked), fastest first (ties: the more accurate first).
 pub fn pareto_front(rows: &[BenchRow]) -> Vec<&BenchRow> {
     let mut front: Vec<&BenchRow> = rows.iter().filter(|r| r.pareto).collect();
@@ -198,7 +198,7 @@ pub fn write(path: &Path, rows: &[BenchRow], scene: &Scene, adapter: &str) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::mark_pareto;
+    use crate::bench_row::mark_pareto;
 
     fn rows(n: usize, seed: u64) -> Vec<BenchRow> {
         // A small LCG: times and errors spread over decades, times rounded to 10 ms so that

@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod bench_plot;
+pub mod bench_row;
 pub mod budget;
 pub mod compare;
 pub mod experiments;

@@ -22,8 +22,8 @@ use beatnote_output::{NpyWriter, write_npy_f64};
 use beatnote_scene::Scene;
 use beatnote_transport::{NO_ORIGIN, quanta_to_m};
 
-/// Where a render's transient goes while it runs: opened by
-/// [`crate::pipeline::render_loaded`] once it has accepted the render, finished by its
+/// Where a render's transient goes while it runs: opened by the pipeline
+/// (`pipeline::render_loaded`) once it has accepted the render, finished by its
 /// caller. [`TransientFiles`] streams it to the two files (the CLI), [`TransientArrays`]
 /// keeps it (the Python module).
 pub trait TransientOut: Sized {
