@@ -432,8 +432,47 @@ pub fn merge_parts(
     };
     let loaded: Vec<Part> = parts.iter().map(|p| Part::read(p)).collect::<Result<_>>()?;
     let first = &loaded[0];
-    let d = |p: &Path| p.display().to_string();
-    for (path, part) in parts.iter().zip(&loaded).skip(1) {
+    check_same_render(parts, &loaded)?;
+    let mut scene = scene_of_parts(scene_path, first_path, first)?;
+    let by_index = index_shards(parts, &loaded)?;
+    check_none_missing(&by_index, first_path, first.shard.count, &scene)?;
+    let pixels = join_pixels(&loaded, &by_index, first.width * first.height);
+    let (exr_path, png_path) = merged_paths(out, first_path, &scene);
+    if let Some(dir) = exr_path.parent() {
+        scene.output.directory = dir.to_path_buf();
+    }
+    let valid = validity(&pixels, scene.sensor.amplitude_floor);
+    write_depth_outputs(
+        &scene,
+        first.width,
+        first.height,
+        &pixels,
+        &valid,
+        &exr_path,
+        &png_path,
+    )?;
+    Ok(MergeReport {
+        shards: first.shard.count,
+        valid,
+        exr_path,
+        png_path,
+        overflow_samples: pixels.iter().map(|p| p.overflow_samples as u64).sum(),
+        adapters: distinct_adapters(&loaded),
+        scene,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn display(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// Every part after the first agrees with the first on seed, spp, resolution, shard
+/// count, beatnote version and scene fingerprint; the error names both files.
+fn check_same_render(parts: &[PathBuf], loaded: &[Part]) -> Result<()> {
+    let (first_path, first) = (&parts[0], &loaded[0]);
+    let d = display;
+    for (path, part) in parts.iter().zip(loaded).skip(1) {
         let mismatch = |what: &str, a: String, b: String| {
             anyhow::anyhow!(
                 "{} has {what} {b} but {} has {what} {a}: the parts come from different renders",
@@ -481,7 +520,13 @@ pub fn merge_parts(
             );
         }
     }
+    Ok(())
+}
 
+/// The scene file as the parts were rendered from it (their seed and spp applied),
+/// checked against the first part's resolution and fingerprint.
+fn scene_of_parts(scene_path: &Path, first_path: &Path, first: &Part) -> Result<Scene> {
+    let d = display;
     let mut scene = beatnote_scene::load_scene(scene_path)?;
     scene.seed = first.seed;
     scene.camera.spp = first.spp;
@@ -506,11 +551,17 @@ pub fn merge_parts(
             first.spp
         );
     }
+    Ok(scene)
+}
 
+/// Shard index → position in `loaded`, after checking that each part covers its
+/// shard's pixels and that no shard is given twice.
+fn index_shards(parts: &[PathBuf], loaded: &[Part]) -> Result<BTreeMap<u32, usize>> {
+    let first = &loaded[0];
+    let d = display;
     let total = first.width * first.height;
-    let n = first.shard.count;
     let mut by_index: BTreeMap<u32, usize> = BTreeMap::new();
-    for (i, (path, part)) in parts.iter().zip(&loaded).enumerate() {
+    for (i, (path, part)) in parts.iter().zip(loaded).enumerate() {
         let expected = part.shard.range(total);
         if part.range != expected || part.pixels.len() != expected.len() {
             bail!(
@@ -535,41 +586,66 @@ pub fn merge_parts(
         }
         by_index.insert(part.shard.index, i);
     }
-    let missing: Vec<u32> = (0..n).filter(|i| !by_index.contains_key(i)).collect();
-    if !missing.is_empty() {
-        let dir = first_path.parent().unwrap_or(Path::new(""));
-        let names: Vec<String> = missing
-            .iter()
-            .take(4)
-            .map(|&index| d(&dir.join(Shard { index, count: n }.file_name(&scene.output.name))))
-            .collect();
-        bail!(
-            "missing {} of {n} shard(s): {} (e.g. {}{}); render them with --shard I/{n}",
-            missing.len(),
-            missing
-                .iter()
-                .map(|i| i.to_string())
-                .collect::<Vec<_>>()
-                .join(", "),
-            names.join(", "),
-            if missing.len() > names.len() {
-                ", …"
-            } else {
-                ""
-            }
-        );
-    }
+    Ok(by_index)
+}
 
+/// Every shard `0..n` is in `by_index`; else the error lists the missing ones and the
+/// files they would be (next to the first part).
+fn check_none_missing(
+    by_index: &BTreeMap<u32, usize>,
+    first_path: &Path,
+    n: u32,
+    scene: &Scene,
+) -> Result<()> {
+    let missing: Vec<u32> = (0..n).filter(|i| !by_index.contains_key(i)).collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    let dir = first_path.parent().unwrap_or(Path::new(""));
+    let names: Vec<String> = missing
+        .iter()
+        .take(4)
+        .map(|&index| display(&dir.join(Shard { index, count: n }.file_name(&scene.output.name))))
+        .collect();
+    bail!(
+        "missing {} of {n} shard(s): {} (e.g. {}{}); render them with --shard I/{n}",
+        missing.len(),
+        missing
+            .iter()
+            .map(|i| i.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        names.join(", "),
+        if missing.len() > names.len() {
+            ", …"
+        } else {
+            ""
+        }
+    );
+}
+
+/// The image's pixels: the parts' pixels in shard order.
+fn join_pixels(loaded: &[Part], by_index: &BTreeMap<u32, usize>, total: u32) -> Vec<DecodedPixel> {
     let mut pixels = Vec::with_capacity(total as usize);
     for &i in by_index.values() {
         pixels.extend_from_slice(&loaded[i].pixels);
     }
+    pixels
+}
+
+/// The adapters that rendered the parts, each once, in the order of the parts.
+fn distinct_adapters(loaded: &[Part]) -> Vec<String> {
     let mut adapters: Vec<String> = Vec::new();
-    for p in &loaded {
+    for p in loaded {
         if !adapters.contains(&p.adapter) {
             adapters.push(p.adapter.clone());
         }
     }
+    adapters
+}
+
+/// The EXR (`out`, else `<name>.exr` next to the first part) and the PNG beside it.
+fn merged_paths(out: Option<&Path>, first_path: &Path, scene: &Scene) -> (PathBuf, PathBuf) {
     let exr_path = match out {
         Some(o) => o.to_path_buf(),
         None => first_path
@@ -578,29 +654,7 @@ pub fn merge_parts(
             .join(format!("{}.exr", scene.output.name)),
     };
     let png_path = exr_path.with_extension("png");
-    if let Some(dir) = exr_path.parent() {
-        scene.output.directory = dir.to_path_buf();
-    }
-    let valid = validity(&pixels, scene.sensor.amplitude_floor);
-    write_depth_outputs(
-        &scene,
-        first.width,
-        first.height,
-        &pixels,
-        &valid,
-        &exr_path,
-        &png_path,
-    )?;
-    Ok(MergeReport {
-        shards: n,
-        valid,
-        exr_path,
-        png_path,
-        overflow_samples: pixels.iter().map(|p| p.overflow_samples as u64).sum(),
-        adapters,
-        scene,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    (exr_path, png_path)
 }
 
 #[cfg(test)]
