@@ -4,7 +4,6 @@
 //! frames with its own shot and read noise, the elements' drift advancing in time and
 //! the target vibrating. Writes one CSV per figure panel and a Markdown summary.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Result;
@@ -167,17 +166,43 @@ fn write_csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> Result<
 /// Runs every experiment; `samples` decoded samples per point (the paper used 200).
 pub fn run(dir: &Path, samples: usize) -> Result<String> {
     let mut md = String::new();
-    let um = |x: f64| x * 1e6;
-    // Fig. 9 left: precision at 3 GHz with a 10 Hz beat.
+    md += &fig9_left(dir, samples)?;
+    md += &fig9_middle(dir)?;
+    md += &fig10_left(dir, samples)?;
+    md += &fig10_middle(dir, samples)?;
+    md += &fig10_right(dir, samples)?;
+    md += &fig11(dir)?;
+    let header = format!(
+        "Prototype: {:.2e} e⁻ per frame (noise-free mean), {READ_NOISE_E} e⁻ read noise, {JITTER_RAD} rad jitter per element and frame.\n\n\
+         | panel | configuration | result |\n|---|---|---|\n",
+        dc_electrons_per_frame(&prototype(10.0, 0.0))?
+    );
+    let text = format!("{header}{md}");
+    beatnote_output::write_atomic(dir.join("experiments.md"), |w| {
+        std::io::Write::write_all(w, text.as_bytes())
+    })?;
+    Ok(text)
+}
+
+/// Micrometres.
+fn um(x: f64) -> f64 {
+    x * 1e6
+}
+
+/// Fig. 9 left: precision at 3 GHz with a 10 Hz beat. Writes its CSV, returns its row
+/// of the summary (as every panel's function below).
+fn fig9_left(dir: &Path, samples: usize) -> Result<String> {
     let series = decoded_series(&prototype(10.0, 0.0), samples, 1)?;
     let p = range_precision_m(&series);
     write_range_series(dir, "fig9_left_samples.csv", &series)?;
-    let _ = writeln!(
-        md,
-        "| Fig. 9 left | 3 GHz, 10 Hz beat, {samples} samples | range precision {:.2} µm (paper: 2.8 µm) |",
+    Ok(format!(
+        "| Fig. 9 left | 3 GHz, 10 Hz beat, {samples} samples | range precision {:.2} µm (paper: 2.8 µm) |\n",
         um(p)
-    );
-    // Fig. 9 middle: a slow, non-random wander of the electronics over 10 minutes.
+    ))
+}
+
+/// Fig. 9 middle: a slow, non-random wander of the electronics over 10 minutes.
+fn fig9_middle(dir: &Path) -> Result<String> {
     let mut cfg = prototype(10.0, 0.0);
     cfg.drift = Some(DriftConfig {
         phase_jitter_rad: JITTER_RAD,
@@ -189,12 +214,14 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
     let long = decoded_series_every(&cfg, 300, 2, Some(2.0))?;
     let pl = range_precision_m(&long);
     write_range_series(dir, "fig9_middle_drift.csv", &long)?;
-    let _ = writeln!(
-        md,
-        "| Fig. 9 middle | 10 min with a 4.3e-6 Hz, 600 s frequency wander per element | precision {:.2} µm over the window (paper: 13.9 µm) |",
+    Ok(format!(
+        "| Fig. 9 middle | 10 min with a 4.3e-6 Hz, 600 s frequency wander per element | precision {:.2} µm over the window (paper: 13.9 µm) |\n",
         um(pl)
-    );
-    // Fig. 10 left: attenuation.
+    ))
+}
+
+/// Fig. 10 left: attenuation.
+fn fig10_left(dir: &Path, samples: usize) -> Result<String> {
     let mut rows = Vec::new();
     for db in [0.0, 10.0, 20.0, 30.0, 35.0, 40.0, 45.0, 50.0] {
         rows.push(vec![
@@ -213,12 +240,14 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
         .take_while(|r| r[1] < 2.0 * rows[0][1])
         .last()
         .map_or(0.0, |r| r[0]);
-    let _ = writeln!(
-        md,
-        "| Fig. 10 left | attenuation 0–50 dB | flat (≤ 2× the 0 dB value) up to {flat} dB, {:.1} µm at 50 dB (paper: flat to ~30–45 dB) |",
+    Ok(format!(
+        "| Fig. 10 left | attenuation 0–50 dB | flat (≤ 2× the 0 dB value) up to {flat} dB, {:.1} µm at 50 dB (paper: flat to ~30–45 dB) |\n",
         um(rows.last().unwrap()[1])
-    );
-    // Fig. 10 middle: ISO 2372 vibration zones at 37 Hz (not a multiple of the frame rate).
+    ))
+}
+
+/// Fig. 10 middle: ISO 2372 vibration zones at 37 Hz (not a multiple of the frame rate).
+fn fig10_middle(dir: &Path, samples: usize) -> Result<String> {
     let mut rows = Vec::new();
     for (i, zone) in ["A", "B", "C"].iter().enumerate() {
         let mut cfg = prototype(10.0, 0.0);
@@ -241,14 +270,16 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
         "iso2372_zone_index,velocity_rms_m_s,range_precision_m",
         &rows,
     )?;
-    let _ = writeln!(
-        md,
-        "| Fig. 10 middle | ISO 2372 zones A, B, C at 37 Hz | {:.2}, {:.2}, {:.2} µm (paper: unaffected) |",
+    Ok(format!(
+        "| Fig. 10 middle | ISO 2372 zones A, B, C at 37 Hz | {:.2}, {:.2}, {:.2} µm (paper: unaffected) |\n",
         um(rows[0][2]),
         um(rows[1][2]),
         um(rows[2][2])
-    );
-    // Fig. 10 right: beat frequency.
+    ))
+}
+
+/// Fig. 10 right: beat frequency.
+fn fig10_right(dir: &Path, samples: usize) -> Result<String> {
     let mut rows = Vec::new();
     for beat in [1.0, 10.0, 100.0, 1000.0, 10000.0] {
         let mut cfg = prototype(beat, 0.0);
@@ -264,13 +295,15 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
         "beat_hz,range_precision_m",
         &rows,
     )?;
-    let _ = writeln!(
-        md,
-        "| Fig. 10 right | beat 1 Hz – 10 kHz (F = 10 × beat) | {:.2} µm at 1 Hz … {:.2} µm at 10 kHz (paper: 1 Hz works) |",
+    Ok(format!(
+        "| Fig. 10 right | beat 1 Hz – 10 kHz (F = 10 × beat) | {:.2} µm at 1 Hz … {:.2} µm at 10 kHz (paper: 1 Hz works) |\n",
         um(rows[0][1]),
         um(rows.last().unwrap()[1])
-    );
-    // Fig. 11: phase of a 3.25 mm delay.
+    ))
+}
+
+/// Fig. 11: phase of a 3.25 mm delay.
+fn fig11(dir: &Path) -> Result<String> {
     let mut rows = Vec::new();
     for f in [30e6, 3e9, 5e9, 7e9] {
         let mut cfg = if f < 1e9 {
@@ -280,13 +313,8 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
         };
         cfg.range_min_m = 0.0;
         let a = decoded_series(&cfg, 1, 6)?[0].1;
-        let shifted = {
-            let mut c = cfg.clone();
-            c.range_min_m = 0.0;
-            // Decode the same path plus 3.25 mm through a fresh pixel.
-            let _ = &mut c;
-            decode_delay(&c, 3.25e-3)?
-        };
+        // The same path plus 3.25 mm, decoded through a fresh pixel.
+        let shifted = decode_delay(&cfg, 3.25e-3)?;
         let lambda = C_M_PER_S / f;
         let deg = ((shifted - a) / lambda).rem_euclid(1.0) * 360.0;
         rows.push(vec![f, deg, 360.0 * f * 3.25e-3 / C_M_PER_S]);
@@ -297,21 +325,10 @@ pub fn run(dir: &Path, samples: usize) -> Result<String> {
         "frequency_hz,decoded_phase_deg,expected_deg",
         &rows,
     )?;
-    let _ = writeln!(
-        md,
-        "| Fig. 11 | 3.25 mm delay at 30 MHz, 3, 5, 7 GHz | {:.3}°, {:.2}°, {:.2}°, {:.2}° (paper: 27.3° at 7 GHz) |",
+    Ok(format!(
+        "| Fig. 11 | 3.25 mm delay at 30 MHz, 3, 5, 7 GHz | {:.3}°, {:.2}°, {:.2}°, {:.2}° (paper: 27.3° at 7 GHz) |\n",
         rows[0][1], rows[1][1], rows[2][1], rows[3][1]
-    );
-    let header = format!(
-        "Prototype: {:.2e} e⁻ per frame (noise-free mean), {READ_NOISE_E} e⁻ read noise, {JITTER_RAD} rad jitter per element and frame.\n\n\
-         | panel | configuration | result |\n|---|---|---|\n",
-        dc_electrons_per_frame(&prototype(10.0, 0.0))?
-    );
-    let text = format!("{header}{md}");
-    beatnote_output::write_atomic(dir.join("experiments.md"), |w| {
-        std::io::Write::write_all(w, text.as_bytes())
-    })?;
-    Ok(text)
+    ))
 }
 
 /// Decoded path of a single noise-free return at PATH_M + delay.
