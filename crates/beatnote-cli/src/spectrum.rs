@@ -7,7 +7,8 @@
 use std::fmt::Write;
 
 use beatnote_sensor::SensorConfig;
-use beatnote_sensor::frames::Measurement;
+use beatnote_sensor::config::Unwrap;
+use beatnote_sensor::frames::{Measurement, SensorModel};
 use beatnote_sensor::phase::path_per_degree_m;
 
 fn hz(x: f64) -> String {
@@ -123,45 +124,60 @@ fn describe_ladder(
     out: &mut String,
     sensor: &SensorConfig,
     measurements: &[Measurement],
-    model: &beatnote_sensor::frames::SensorModel,
+    model: &SensorModel,
     ret: Option<&StatedReturn>,
 ) {
-    use beatnote_sensor::config::Unwrap;
-    let name = |i: usize| {
-        let step = &model.steps[i];
-        if step.label.is_empty() {
-            hz(step.table.target_hz())
-        } else {
-            format!("\"{}\"", step.label)
-        }
-    };
     // What a scene in motion sees: the measurements in time order (docs/motion.md).
     if !sensor.capture.is_empty() || measurements.len() > 1 {
-        let mut order: Vec<&Measurement> = measurements.iter().collect();
-        order.sort_by(|a, b| a.frames[0].start_s.total_cmp(&b.frames[0].start_s));
-        let what = if sensor.capture.is_empty() {
-            "frequencies"
-        } else {
-            "captures"
-        };
-        let _ = writeln!(out, "{what}, one after the other:");
-        for m in order {
-            let last = &m.frames[m.frames.len() - 1];
-            let period = match (m.frame_rate_hz, m.frames.len()) {
-                (Some(r), _) => 1.0 / r,
-                (None, n) if n > 1 => m.frames[1].start_s - m.frames[0].start_s,
-                (None, _) => last.exposure_s,
-            };
-            let _ = writeln!(
-                out,
-                "    {:>22} from {:.4} s to {:.4} s ({} frames)",
-                hz(m.target_emit_hz),
-                m.frames[0].start_s,
-                last.start_s + period,
-                m.frames.len()
-            );
-        }
+        describe_schedule(out, sensor, measurements);
     }
+    describe_unambiguous_range(out, sensor, model);
+    if let Some(ret) = ret {
+        describe_margins(out, sensor, model, ret);
+    }
+}
+
+/// A ladder step's name: its label, else its target frequency.
+fn step_name(model: &SensorModel, i: usize) -> String {
+    let step = &model.steps[i];
+    if step.label.is_empty() {
+        hz(step.table.target_hz())
+    } else {
+        format!("\"{}\"", step.label)
+    }
+}
+
+/// The measurements in time order, each with when it starts and ends.
+fn describe_schedule(out: &mut String, sensor: &SensorConfig, measurements: &[Measurement]) {
+    let mut order: Vec<&Measurement> = measurements.iter().collect();
+    order.sort_by(|a, b| a.frames[0].start_s.total_cmp(&b.frames[0].start_s));
+    let what = if sensor.capture.is_empty() {
+        "frequencies"
+    } else {
+        "captures"
+    };
+    let _ = writeln!(out, "{what}, one after the other:");
+    for m in order {
+        let last = &m.frames[m.frames.len() - 1];
+        let period = match (m.frame_rate_hz, m.frames.len()) {
+            (Some(r), _) => 1.0 / r,
+            (None, n) if n > 1 => m.frames[1].start_s - m.frames[0].start_s,
+            (None, _) => last.exposure_s,
+        };
+        let _ = writeln!(
+            out,
+            "    {:>22} from {:.4} s to {:.4} s ({} frames)",
+            hz(m.target_emit_hz),
+            m.frames[0].start_s,
+            last.start_s + period,
+            m.frames.len()
+        );
+    }
+}
+
+/// The ladder's steps, how it unwraps, the paths it is unambiguous over, and the
+/// finest step's path per degree.
+fn describe_unambiguous_range(out: &mut String, sensor: &SensorConfig, model: &SensorModel) {
     let (coarse, start) = match model.synthetic_wavelength_m() {
         Some(l) => (l, model.tables[0].window_start_m),
         None => (
@@ -184,9 +200,17 @@ fn describe_ladder(
         metres((start + coarse) / 2.0),
         metres(path_per_degree_m(model.finest().target_hz()))
     );
-    let Some(ret) = ret else {
-        return;
-    };
+}
+
+/// Each step's σ at `ret`, and each step up the ladder's margin (half its wavelength
+/// against the two steps' σ) with its chance of a wrong wrap; or why there are none.
+fn describe_margins(
+    out: &mut String,
+    sensor: &SensorConfig,
+    model: &SensorModel,
+    ret: &StatedReturn,
+) {
+    let name = |i: usize| step_name(model, i);
     if sensor.unwrap == Unwrap::Synthetic {
         let _ = writeln!(
             out,
@@ -300,7 +324,7 @@ pub fn suggest_offsets(sensor: &SensorConfig) -> Option<Vec<f64>> {
         all
     });
     let mut trial = sensor.clone();
-    trial.unwrap = beatnote_sensor::config::Unwrap::BeatComb;
+    trial.unwrap = Unwrap::BeatComb;
     trial.comb_lines = Some(wanted);
     // Bins m_k in 1..=bins, by increasing largest bin; within it, lexicographically.
     for largest in 1..=bins {
