@@ -236,9 +236,12 @@ pub struct MotionRender {
     pub bvh_seconds: f64,
 }
 
-/// Renders a scene in motion (see the module's text); `options` as for a static render,
-/// except that no transient can be kept (it would differ from piece to piece).
-pub fn render(
+/// Renders a scene in motion (see the module's text): traces every piece of every
+/// exposure with the scene at that piece's instant, sums the pieces' frames, traces the
+/// truth at the middle of the schedule and decodes the sum once. `options` as for a
+/// static render, except that no transient can be kept (it would differ from piece to
+/// piece).
+pub fn render_in_motion(
     ctx: &GpuContext,
     scene: &Scene,
     sensor: &SensorModel,
@@ -246,13 +249,7 @@ pub fn render(
     progress: &mut dyn FnMut(f64),
 ) -> Result<MotionRender> {
     let start = Instant::now();
-    if options.keep_transient || options.transient_sink.is_some() {
-        bail!(
-            "{}: the scene moves, so each frame sees other path lengths; a transient \
-             (--save-transient) is only written for a static scene",
-            scene.output.name
-        );
-    }
+    refuse_transient(scene, options)?;
     let recorded = scene
         .sensor
         .recorded_measurements(0)
@@ -261,100 +258,39 @@ pub fn render(
     let steps = plan(&recorded, pieces, scene.camera.spp);
     let per_pixel = sensor.frames_per_pixel();
     let mut stats = RenderStats::default();
-    let mut bvh_seconds = 0.0;
-    let mut sum: Vec<f64> = Vec::new();
-    let mut lit = Vec::new();
-    let mut overflow = Vec::new();
     // The truth and the decode's camera: the scene at the middle of the schedule (one
     // sample: the truth is the pixel-centre ray's first hit).
     let mid = scene.at_time(mid_time_s(&recorded));
     let mut mid_setup = TransportSetup::new(&mid);
     mid_setup.spp = 1;
-    // Baked triangles are constants of the trace shader, and a piece's triangles differ
-    // from the last piece's whenever anything moves (a moving camera re-anchors the
-    // device frame, so every vertex changes): every piece would compile a shader of its
-    // own. Path-traced pieces take the BVH (direct light never bakes, and keeps its
-    // camera lists).
-    let traversal = match options.traversal {
-        Traversal::Auto if mid_setup.path_traces() => Traversal::Bvh,
-        chosen => chosen,
+    let mut tracer = PieceTracer {
+        ctx,
+        name: &scene.output.name,
+        options: piece_options(options, &mid_setup),
+        bvh_seconds: 0.0,
     };
-    // A static render counts each pixel's lit and overflowing contributions over its
-    // samples once; the pieces trace every sample `repeats` times (once per frame, or
-    // once per piece with fewer samples than pieces), so their sums are divided back
-    // (rounded up: a pixel lit once stays lit).
-    let traced_samples: u64 = steps.iter().map(|s| s.samples as u64).sum();
-    let repeats = (traced_samples / scene.camera.spp.max(1) as u64).max(1) as u32;
-    let step_options = RenderOptions {
-        traversal,
-        keep_frames: true,
-        keep_headers: true,
-        // Each piece's frames are summed and decoded once, below.
-        frames_only: true,
-        keep_transient: false,
-        transient_sink: None,
-        ..options.clone()
-    };
-    let trace = |at: &Scene,
-                 setup: &TransportSetup,
-                 model: &SensorModel,
-                 bvh_seconds: &mut f64,
-                 progress: &mut dyn FnMut(f64)| {
-        let t = Instant::now();
-        let bvh = SceneBvh::build(&at.geometry.triangles, &at.geometry.material_index)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
-        *bvh_seconds += t.elapsed().as_secs_f64();
-        beatnote_gpu::render(ctx, setup, &bvh, model, &step_options, progress)
-            .with_context(|| format!("rendering {}", scene.output.name))
-    };
+    let mut sums = PieceSums::default();
+    let traces = steps.len() as f64 + 1.0;
     for (i, step) in steps.iter().enumerate() {
-        let at = scene.at_time(step.time_s());
-        let mut setup = TransportSetup::new(&at);
-        setup.first_sample = step.first_sample;
-        setup.spp = step.samples;
-        let model = step_model(sensor, &recorded, step);
-        let r = trace(&at, &setup, &model, &mut bvh_seconds, &mut |f| {
-            progress((i as f64 + f) / (steps.len() as f64 + 1.0))
+        let r = tracer.trace_piece(scene, sensor, &recorded, step, &mut |f| {
+            progress((i as f64 + f) / traces)
         })?;
-        let frames = r.frames.as_ref().expect("kept");
-        let headers = r.headers.as_ref().expect("kept");
-        if sum.is_empty() {
-            sum = vec![0.0; headers.len() * per_pixel];
-            lit = vec![0u32; headers.len()];
-            overflow = vec![0u32; headers.len()];
-        }
-        // One frame a pixel: this piece's.
-        let at = sensor.frame_offset(step.capture) + step.frame;
-        for (record, &f) in sum.chunks_exact_mut(per_pixel).zip(frames) {
-            record[at] += f as f64;
-        }
-        for (j, h) in headers.iter().enumerate() {
-            lit[j] = lit[j].saturating_add(h.lit_samples);
-            overflow[j] = overflow[j].saturating_add(h.overflow_samples);
-        }
+        sums.add(sensor, step, &r, per_pixel);
         stats.absorb(&r.stats);
     }
-    let truth = trace(
+    let truth = tracer.trace(
         &mid,
         &mid_setup,
         // Only its headers are read: the one frame this trace makes is not.
         &step_model(sensor, &recorded, &steps[0]),
-        &mut bvh_seconds,
-        &mut |f| progress((steps.len() as f64 + f) / (steps.len() as f64 + 1.0)),
+        &mut |f| progress((steps.len() as f64 + f) / traces),
     )?;
     stats.absorb(&truth.stats);
-    let headers: Vec<PixelHeader> = truth
-        .headers
-        .expect("kept")
-        .iter()
-        .zip(lit.iter().zip(&overflow))
-        .map(|(h, (&lit, &overflow))| PixelHeader {
-            lit_samples: lit.div_ceil(repeats),
-            overflow_samples: overflow.div_ceil(repeats),
-            ..*h
-        })
-        .collect();
-    let frames: Vec<f32> = sum.iter().map(|&f| f as f32).collect();
+    let headers = sums.headers(
+        truth.headers.as_ref().expect("kept"),
+        repeats(&steps, scene.camera.spp),
+    );
+    let frames: Vec<f32> = sums.frames.iter().map(|&f| f as f32).collect();
     let first_pixel = options.pixel_range.as_ref().map_or(0, |r| r.start);
     let t = Instant::now();
     let (pixels, frames) = beatnote_gpu::decode_frames(
@@ -386,8 +322,146 @@ pub fn render(
             frames_per_pixel: per_pixel,
             stats,
         },
-        bvh_seconds,
+        bvh_seconds: tracer.bvh_seconds,
     })
+}
+
+/// A transient cannot be kept in motion: each frame sees other path lengths.
+fn refuse_transient(scene: &Scene, options: &RenderOptions) -> Result<()> {
+    if options.keep_transient || options.transient_sink.is_some() {
+        bail!(
+            "{}: the scene moves, so each frame sees other path lengths; a transient \
+             (--save-transient) is only written for a static scene",
+            scene.output.name
+        );
+    }
+    Ok(())
+}
+
+/// The options every piece is traced with: the caller's, keeping the frames and
+/// headers and stopping at the frames (each piece's frames are summed and decoded
+/// once), without a transient, and through the BVH where the caller left the choice
+/// to the renderer and the scene is path traced.
+fn piece_options(options: &RenderOptions, mid_setup: &TransportSetup) -> RenderOptions {
+    // Baked triangles are constants of the trace shader, and a piece's triangles differ
+    // from the last piece's whenever anything moves (a moving camera re-anchors the
+    // device frame, so every vertex changes): every piece would compile a shader of its
+    // own. Path-traced pieces take the BVH (direct light never bakes, and keeps its
+    // camera lists).
+    let traversal = match options.traversal {
+        Traversal::Auto if mid_setup.path_traces() => Traversal::Bvh,
+        chosen => chosen,
+    };
+    RenderOptions {
+        traversal,
+        keep_frames: true,
+        keep_headers: true,
+        // Each piece's frames are summed and decoded once, by the caller.
+        frames_only: true,
+        keep_transient: false,
+        transient_sink: None,
+        ..options.clone()
+    }
+}
+
+/// How many times the pieces trace each of a pixel's samples: once per frame, or once
+/// per piece with fewer samples than pieces.
+fn repeats(steps: &[MotionStep], spp: u32) -> u32 {
+    let traced_samples: u64 = steps.iter().map(|s| s.samples as u64).sum();
+    (traced_samples / spp.max(1) as u64).max(1) as u32
+}
+
+/// Traces the scene at one instant (its own BVH) with the pieces' options, adding up
+/// the BVH build times.
+struct PieceTracer<'a> {
+    ctx: &'a GpuContext,
+    /// The scene's output name, for the errors.
+    name: &'a str,
+    options: RenderOptions,
+    bvh_seconds: f64,
+}
+
+impl PieceTracer<'_> {
+    fn trace(
+        &mut self,
+        at: &Scene,
+        setup: &TransportSetup,
+        model: &SensorModel,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<RenderResult> {
+        let t = Instant::now();
+        let bvh = SceneBvh::build(&at.geometry.triangles, &at.geometry.material_index)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", self.name))?;
+        self.bvh_seconds += t.elapsed().as_secs_f64();
+        beatnote_gpu::render(self.ctx, setup, &bvh, model, &self.options, progress)
+            .with_context(|| format!("rendering {}", self.name))
+    }
+
+    /// One piece: the scene at the piece's middle, its run of samples, the sensor as the
+    /// piece records it ([`step_model`]).
+    fn trace_piece(
+        &mut self,
+        scene: &Scene,
+        sensor: &SensorModel,
+        recorded: &[Measurement],
+        step: &MotionStep,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<RenderResult> {
+        let at = scene.at_time(step.time_s());
+        let mut setup = TransportSetup::new(&at);
+        setup.first_sample = step.first_sample;
+        setup.spp = step.samples;
+        let model = step_model(sensor, recorded, step);
+        self.trace(&at, &setup, &model, progress)
+    }
+}
+
+/// What the pieces add up to: every pixel's full record of frames (f64), and its lit
+/// and overflowing samples over all pieces. Empty until the first piece.
+#[derive(Default)]
+struct PieceSums {
+    frames: Vec<f64>,
+    lit: Vec<u32>,
+    overflow: Vec<u32>,
+}
+
+impl PieceSums {
+    /// Adds one piece's trace: its one frame a pixel goes to that frame's place in the
+    /// record ([`SensorModel::frame_offset`]).
+    fn add(&mut self, sensor: &SensorModel, step: &MotionStep, r: &RenderResult, per_pixel: usize) {
+        let frames = r.frames.as_ref().expect("kept");
+        let headers = r.headers.as_ref().expect("kept");
+        if self.frames.is_empty() {
+            self.frames = vec![0.0; headers.len() * per_pixel];
+            self.lit = vec![0u32; headers.len()];
+            self.overflow = vec![0u32; headers.len()];
+        }
+        // One frame a pixel: this piece's.
+        let at = sensor.frame_offset(step.capture) + step.frame;
+        for (record, &f) in self.frames.chunks_exact_mut(per_pixel).zip(frames) {
+            record[at] += f as f64;
+        }
+        for (j, h) in headers.iter().enumerate() {
+            self.lit[j] = self.lit[j].saturating_add(h.lit_samples);
+            self.overflow[j] = self.overflow[j].saturating_add(h.overflow_samples);
+        }
+    }
+
+    /// The headers the decode reads: the truth trace's, with the pieces' lit and
+    /// overflowing samples. A static render counts each pixel's lit and overflowing
+    /// contributions over its samples once; the pieces trace every sample `repeats`
+    /// times, so their sums are divided back (rounded up: a pixel lit once stays lit).
+    fn headers(&self, truth: &[PixelHeader], repeats: u32) -> Vec<PixelHeader> {
+        truth
+            .iter()
+            .zip(self.lit.iter().zip(&self.overflow))
+            .map(|(h, (&lit, &overflow))| PixelHeader {
+                lit_samples: lit.div_ceil(repeats),
+                overflow_samples: overflow.div_ceil(repeats),
+                ..*h
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]

@@ -83,7 +83,7 @@ pub fn render_in_memory(
 ) -> Result<InMemoryRender> {
     let sensor = sensor_model(scene)?;
     if scene.motion.is_some() {
-        let m = crate::motion::render(ctx, scene, &sensor, options, &mut |_| {})?;
+        let m = crate::motion::render_in_motion(ctx, scene, &sensor, options, &mut |_| {})?;
         let valid = validity(&m.result.pixels, scene.sensor.amplitude_floor);
         return Ok(InMemoryRender {
             result: m.result,
@@ -228,7 +228,7 @@ pub fn render_loaded<T: TransientOut>(
             .with_context(|| format!("rendering {label}"))?,
         None => {
             let m = faults
-                .run(|| crate::motion::render(ctx, &scene, &sensor, &options, progress))
+                .run(|| crate::motion::render_in_motion(ctx, &scene, &sensor, &options, progress))
                 .with_context(|| format!("rendering {label}"))?;
             bvh_seconds += m.bvh_seconds;
             m.result
