@@ -1,13 +1,13 @@
-//! `beatnote render SCENE` and friends.
+//! `beatnote render SCENE` and friends: the command line parsed, and handed to
+//! [`beatnote_cli::commands`].
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Result;
-use beatnote_cli::pipeline::{RenderRequest, render_scene};
-use beatnote_gpu::GpuContext;
+use beatnote_cli::commands;
+use beatnote_cli::pipeline::RenderRequest;
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
 #[command(
@@ -150,131 +150,35 @@ enum Command {
     },
 }
 
+/// Calls the subcommand's function in [`beatnote_cli::commands`].
 fn run(cli: Cli) -> Result<()> {
+    let adapter = cli.adapter.as_deref();
     match cli.command {
-        Command::Init { dir } => {
-            for path in beatnote_cli::init::init(&dir)? {
-                println!("wrote {}", path.display());
-            }
-            println!(
-                "render it: beatnote render {}",
-                dir.join("scene.toml").display()
-            );
-            Ok(())
-        }
-        Command::Adapters => {
-            beatnote_gpu::context::backends().map_err(|e| anyhow::anyhow!(e))?;
-            let adapters = beatnote_gpu::list_adapters();
-            if adapters.is_empty() {
-                anyhow::bail!("{}", beatnote_gpu::context::NO_ADAPTER_FIX);
-            }
-            let best = (adapters.iter().enumerate())
-                .min_by_key(|(i, a)| (beatnote_gpu::context::best_adapter_rank(a), *i))
-                .map(|(i, _)| i);
-            for (i, a) in adapters.iter().enumerate() {
-                println!(
-                    "{i}: {} ({:?}, {:?}, driver {}){}",
-                    a.name,
-                    a.backend,
-                    a.device_type,
-                    a.driver_info,
-                    if Some(i) == best { "  [default]" } else { "" }
-                );
-            }
-            Ok(())
-        }
+        Command::Init { dir } => commands::init(&dir),
+        Command::Adapters => commands::list_adapters(),
         Command::Compare(args) => beatnote_cli::compare::run(&args),
-        Command::Merge { scene, parts, out } => {
-            let report = beatnote_cli::shard::merge_parts(&scene, &parts, out.as_deref())?;
-            for w in report.warnings() {
-                eprintln!("warning: {w}");
-            }
-            println!("{}: {}", scene.display(), report.summary());
-            Ok(())
-        }
+        Command::Merge { scene, parts, out } => commands::merge(&scene, &parts, out.as_deref()),
         Command::Bench {
             scene,
             out,
             quick,
             target_rmse: None,
             ..
-        } => {
-            let ctx = GpuContext::new(cli.adapter.as_deref())?;
-            let loaded = beatnote_scene::load_scene(&scene)?;
-            print!("{}", beatnote_cli::bench::run(&ctx, &loaded, &out, quick)?);
-            Ok(())
-        }
+        } => commands::bench_sweep(adapter, &scene, &out, quick),
         Command::Bench {
             scene,
             out,
             target_rmse: Some(target),
             max_spp,
             ..
-        } => {
-            let ctx = GpuContext::new(cli.adapter.as_deref())?;
-            let loaded = beatnote_scene::load_scene(&scene)?;
-            let exe = std::env::current_exe()?;
-            let renders = out.join("equal_accuracy_renders");
-            let process = beatnote_cli::bench::ProcessRun {
-                exe: &exe,
-                scene_path: &scene,
-                out_dir: &renders,
-            };
-            let found = beatnote_cli::bench::equal_accuracy(
-                &ctx,
-                &loaded,
-                target,
-                max_spp,
-                Some(process),
-                3,
-            )?;
-            let md = found.markdown(&ctx.describe());
-            beatnote_output::write_atomic(out.join("equal_accuracy.md"), |w| {
-                std::io::Write::write_all(w, md.as_bytes())
-            })?;
-            print!("{md}");
-            Ok(())
-        }
-        Command::Experiments { out, samples } => {
-            print!("{}", beatnote_cli::experiments::run(&out, samples)?);
-            Ok(())
-        }
+        } => commands::bench_equal_accuracy(adapter, &scene, &out, target, max_spp),
+        Command::Experiments { out, samples } => commands::experiments(&out, samples),
         Command::Spectrum {
             scene,
             albedo,
             distance_m,
             suggest_offsets,
-        } => {
-            let loaded = beatnote_scene::load_scene(&scene)?;
-            if suggest_offsets {
-                match beatnote_cli::spectrum::suggest_offsets(&loaded.sensor) {
-                    Some(offsets) => {
-                        println!(
-                            "demod offsets that resolve the comb at {} Hz × {} frames (whole DFT bins):",
-                            loaded.sensor.frame_rate_hz.unwrap_or(0.0),
-                            loaded.sensor.frames.unwrap_or(4)
-                        );
-                        for (k, (e, d)) in loaded.sensor.emit.iter().zip(&offsets).enumerate() {
-                            println!(
-                                "  [[sensor.demod]] {k}: frequency_hz = {} (emit {} + {d} Hz)",
-                                e.frequency_hz + d,
-                                e.frequency_hz
-                            );
-                        }
-                    }
-                    None => anyhow::bail!("{}", beatnote_cli::spectrum::NO_OFFSETS_FIX),
-                }
-                return Ok(());
-            }
-            let ret = beatnote_cli::spectrum::stated_return(&loaded, albedo, distance_m)
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
-            print!(
-                "{}",
-                beatnote_cli::spectrum::report(&loaded.sensor, ret.as_ref())
-                    .map_err(|e| anyhow::anyhow!("{e}"))?
-            );
-            Ok(())
-        }
+        } => commands::spectrum(&scene, albedo, distance_m, suggest_offsets),
         Command::Render {
             scene,
             out,
@@ -287,13 +191,6 @@ fn run(cli: Cli) -> Result<()> {
             max_memory_mb,
             tracer_output,
         } => {
-            let ctx = GpuContext::new(cli.adapter.as_deref())?;
-            let bar = ProgressBar::new(1000);
-            bar.set_style(
-                ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent}% eta {eta}")
-                    .expect("valid template")
-                    .progress_chars("=> "),
-            );
             let request = RenderRequest {
                 out_dir: out,
                 spp,
@@ -305,18 +202,7 @@ fn run(cli: Cli) -> Result<()> {
                 max_memory_mb,
                 tracer_output: tracer_output.into(),
             };
-            let report = render_scene(&ctx, &scene, &request, &mut |f| {
-                // Ctrl-C stops here, between GPU dispatches (faults.rs).
-                beatnote_cli::faults::check_interrupt();
-                bar.set_position((f * 1000.0) as u64)
-            })?;
-            bar.finish_and_clear();
-            for w in report.warnings() {
-                eprintln!("warning: {w}");
-            }
-            println!("{}: {}", scene.display(), report.summary(&ctx.describe()));
-            print!("{}", report.stage_table());
-            Ok(())
+            commands::render(adapter, &scene, &request)
         }
     }
 }
