@@ -227,7 +227,7 @@ fn _beatnote(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<render::Context>()?;
     m.add_class::<Render>()?;
     m.add_class::<Comparison>()?;
-    m.add_function(wrap_pyfunction!(render::render, m)?)?;
+    m.add_function(wrap_pyfunction!(render::render_for_python, m)?)?;
     m.add_function(wrap_pyfunction!(spectrum, m)?)?;
     m.add_function(wrap_pyfunction!(suggest_offsets, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;

@@ -106,13 +106,14 @@ const POLL: Duration = Duration::from_millis(50);
 /// stops the render after the current GPU dispatch (KeyboardInterrupt). `progress` is
 /// called with the fraction done (first at once, then at most every 50 ms, and at the
 /// end); an exception it raises stops the render and propagates.
+// `beatnote.render` in Python; the Rust name says which of the workspace's renders it is.
 #[pyfunction]
-#[pyo3(signature = (
+#[pyo3(name = "render", signature = (
     scene, *, spp = None, seed = None, save_frames = false, save_transient = false,
     context = None, tile_pixels = None, progress = None
 ))]
 #[allow(clippy::too_many_arguments)]
-pub fn render(
+pub fn render_for_python(
     py: Python<'_>,
     scene: &Bound<'_, PyAny>,
     spp: Option<Bound<'_, PyAny>>,

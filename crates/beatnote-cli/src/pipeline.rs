@@ -1,6 +1,22 @@
-//! Scene file → GPU render → decoded image → files. The CLI's `render` command and the
-//! end-to-end tests go through [`render_scene`]; the Python module renders its edited
-//! scenes through the same [`render_loaded`] and writes them with [`write_report`].
+//! Scene file → GPU render → decoded image → files.
+//!
+//! # Which function to call
+//!
+//! - [`render_scene`]: what `beatnote render SCENE` does, file to files: loads the scene,
+//!   applies the request's `--spp`, `--seed` and `--out`, then [`render_loaded`] and
+//!   [`write_report`] (and finishes the transient's files). The CLI and the end-to-end
+//!   tests call it.
+//! - [`render_loaded`]: the same render of a scene already loaded (and possibly
+//!   edited), in memory, with the options a [`RenderRequest`] holds: the memory budget
+//!   check, the shard and transient checks, then the BVH and GPU render under the fault
+//!   watch. [`write_report`] writes its files when asked. The Python module's
+//!   `beatnote.render` is this pair.
+//! - [`render_in_memory`]: a scene and [`RenderOptions`] as given (any traversal, output
+//!   or transient setting), no budget check and no fault watch: the bench, the figures
+//!   and the tests that set GPU options the command line does not. It is not a use of
+//!   [`render_loaded`], whose budget check would refuse renders these callers make, whose
+//!   fault watch would take over the caller's device's error handlers, and whose request
+//!   holds fewer options.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -92,8 +108,7 @@ pub fn render_in_memory(
         });
     }
     let t = Instant::now();
-    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
+    let bvh = build_bvh(scene, &scene.output.name)?;
     let bvh_seconds = t.elapsed().as_secs_f64();
     let result = beatnote_gpu::render(
         ctx,
@@ -110,6 +125,12 @@ pub fn render_in_memory(
         valid,
         bvh_seconds,
     })
+}
+
+/// The BVH of a static scene; errors start with `label`.
+fn build_bvh(scene: &Scene, label: &str) -> Result<SceneBvh> {
+    SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+        .map_err(|e| anyhow::anyhow!("{label}: {e}"))
 }
 
 /// The scene's sensor as frame tables (validated when the scene was loaded).
@@ -168,25 +189,11 @@ pub fn render_loaded<T: TransientOut>(
         .as_ref()
         .map_or_else(|| scene.output.name.clone(), |p| p.display().to_string());
     // Refuse what cannot fit before anything large is allocated (see budget.rs).
-    let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
-    crate::budget::check_render(
-        ctx,
-        &scene,
-        request.tile_pixels,
-        request
-            .shard
-            .filter(|_| pixels <= u32::MAX as u64)
-            .map(|s| s.range(pixels as u32)),
-        request.save_frames,
-        request.max_memory_mb,
-    )?;
+    check_budget(ctx, &scene, request)?;
     // A scene in motion builds a BVH per instant it is traced at (motion.rs).
     let t = Instant::now();
     let bvh = match scene.motion {
-        None => Some(
-            SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-                .map_err(|e| anyhow::anyhow!("{label}: {e}"))?,
-        ),
+        None => Some(build_bvh(&scene, &label)?),
         Some(_) => None,
     };
     let mut bvh_seconds = t.elapsed().as_secs_f64();
@@ -194,20 +201,7 @@ pub fn render_loaded<T: TransientOut>(
     let setup = TransportSetup::new(&scene);
     let sensor = sensor_model(&scene)?;
     let total = scene.camera.width_px * scene.camera.height_px;
-    if let Some(shard) = request.shard {
-        anyhow::ensure!(
-            shard.count <= total,
-            "--shard {shard}: {label} has only {total} pixels; use at most {total} shards"
-        );
-        anyhow::ensure!(
-            !request.save_frames,
-            "--save-frames is not supported with --shard (render the frames unsharded)"
-        );
-        anyhow::ensure!(
-            !request.save_transient,
-            "--save-transient is not supported with --shard (render the transient unsharded)"
-        );
-    }
+    check_shard(request, total, &label)?;
     let transient = (request.save_transient)
         .then(|| T::open(&scene))
         .transpose()?;
@@ -253,6 +247,43 @@ pub fn render_loaded<T: TransientOut>(
         seconds: start.elapsed().as_secs_f64(),
     };
     Ok((report, transient))
+}
+
+/// The memory budget check of [`crate::budget`] for this request (its tile size, the
+/// shard's pixels, the frames kept, the memory cap).
+fn check_budget(ctx: &GpuContext, scene: &Scene, request: &RenderRequest) -> Result<()> {
+    let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
+    crate::budget::check_render(
+        ctx,
+        scene,
+        request.tile_pixels,
+        request
+            .shard
+            .filter(|_| pixels <= u32::MAX as u64)
+            .map(|s| s.range(pixels as u32)),
+        request.save_frames,
+        request.max_memory_mb,
+    )?;
+    Ok(())
+}
+
+/// A shard request fits the image (`total` pixels) and keeps neither frames nor transient.
+fn check_shard(request: &RenderRequest, total: u32, label: &str) -> Result<()> {
+    if let Some(shard) = request.shard {
+        anyhow::ensure!(
+            shard.count <= total,
+            "--shard {shard}: {label} has only {total} pixels; use at most {total} shards"
+        );
+        anyhow::ensure!(
+            !request.save_frames,
+            "--save-frames is not supported with --shard (render the frames unsharded)"
+        );
+        anyhow::ensure!(
+            !request.save_transient,
+            "--save-transient is not supported with --shard (render the transient unsharded)"
+        );
+    }
+    Ok(())
 }
 
 /// Writes a finished render's files into its scene's output directory: for a shard, the
