@@ -72,6 +72,8 @@ pub struct RenderReport {
     /// Pixels that pass every validity test (return seen, amplitude above the floor);
     /// empty for a shard, whose validity is decided at the merge, against the whole image.
     pub valid: Vec<bool>,
+    /// The depth EXR and PNG preview of the scene's `[output]`, set by [`write_report`]
+    /// (empty before; a shard writes [`Self::part_path`] instead).
     pub exr_path: PathBuf,
     pub png_path: PathBuf,
     /// With [`Self::shard`]: the part file written.
@@ -233,13 +235,13 @@ pub fn render_loaded<T: TransientOut>(
         None => validity(&result.pixels, scene.sensor.amplitude_floor),
     };
     let report = RenderReport {
-        exr_path: scene.output.depth_exr(),
-        png_path: scene.output.preview_png(),
         scene,
         sensor,
         result,
         shard: request.shard,
         valid,
+        exr_path: PathBuf::new(),
+        png_path: PathBuf::new(),
         part_path: None,
         bvh_seconds,
         duplicates_removed,
