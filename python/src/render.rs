@@ -381,10 +381,7 @@ impl Render {
         d.set_item("phasor_lines", s.phasor_lines)?;
         d.set_item("baked_triangles", s.baked_triangles)?;
         d.set_item("overflow_samples", s.overflow_samples)?;
-        d.set_item(
-            "valid_pixels",
-            self.report.valid.iter().filter(|&&v| v).count(),
-        )?;
+        d.set_item("valid_pixels", self.report.valid_pixels())?;
         d.set_item("adapter", &self.adapter)?;
         Ok(d)
     }
@@ -445,7 +442,7 @@ impl Render {
             self.report.result.width,
             self.report.result.height,
             self.report.scene.camera.spp,
-            self.report.valid.iter().filter(|&&v| v).count(),
+            self.report.valid_pixels(),
             self.report.valid.len()
         )
     }

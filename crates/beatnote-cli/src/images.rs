@@ -11,6 +11,11 @@ use beatnote_output::{ExrImage, PreviewOptions, write_depth_preview_png, write_e
 use beatnote_scene::Scene;
 use beatnote_sensor::frames::SensorModel;
 
+/// How many pixels a validity mask ([`validity`]) passes.
+pub fn count_valid(valid: &[bool]) -> usize {
+    valid.iter().filter(|&&v| v).count()
+}
+
 /// Validity mask: a decoded, unsaturated return on which every measurement agrees, whose amplitude
 /// is at least `floor` times the image's largest amplitude (SPEC §6).
 pub fn validity(pixels: &[DecodedPixel], floor: f64) -> Vec<bool> {

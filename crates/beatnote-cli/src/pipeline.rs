@@ -31,7 +31,7 @@ use beatnote_sensor::frames::SensorModel;
 use beatnote_transport::TransportSetup;
 
 pub use crate::images::{
-    depth_image, depth_image_of, frame_plane, frames_exr_path, frames_image, validity,
+    count_valid, depth_image, depth_image_of, frame_plane, frames_exr_path, frames_image, validity,
     write_depth_outputs,
 };
 use crate::shard::{Part, Shard, scene_fingerprint};
@@ -356,6 +356,11 @@ pub struct StageRow<'a> {
 }
 
 impl RenderReport {
+    /// How many pixels pass every validity test (0 for a shard: see [`Self::valid`]).
+    pub fn valid_pixels(&self) -> usize {
+        count_valid(&self.valid)
+    }
+
     /// The stages that ran, in order: `bvh`, the GPU's, `write`.
     pub fn stage_rows(&self) -> Vec<StageRow<'_>> {
         let host = |name, host_seconds| StageRow {
@@ -385,7 +390,7 @@ impl RenderReport {
         let stages: Vec<String> = (self.stage_rows().iter())
             .map(|r| format!("{} {:.3}s", r.name, r.host_seconds))
             .collect();
-        let valid = self.valid.iter().filter(|&&v| v).count();
+        let valid = self.valid_pixels();
         let (shard, wrote) = match (&self.part_path, self.result.pixels.len()) {
             (Some(part), n) => (
                 format!(" (this shard: {n} px)"),

@@ -43,7 +43,7 @@ use anyhow::{Context, Result, bail};
 use beatnote_gpu::layout::DecodedPixel;
 use beatnote_scene::Scene;
 
-use crate::images::{validity, write_depth_outputs};
+use crate::images::{count_valid, validity, write_depth_outputs};
 
 /// First bytes of every part file.
 pub const PART_MAGIC: &[u8; 8] = b"BEATPART";
@@ -378,7 +378,7 @@ pub struct MergeReport {
 impl MergeReport {
     pub fn summary(&self) -> String {
         let cam = &self.scene.camera;
-        let valid = self.valid.iter().filter(|&&v| v).count();
+        let valid = count_valid(&self.valid);
         format!(
             "merged {} part(s): {}x{} px × {} spp, seed {}, in {:.2}s; {valid}/{} px valid; wrote {} and {}",
             self.shards,
