@@ -60,39 +60,41 @@ struct Arrived<H> {
     origin_m: Vec<f64>,
 }
 
-/// Shared by the render's sink and the [`TransientOut`] that finishes it.
-struct Shared<H>(Arc<Mutex<Arrived<H>>>);
+/// What has arrived, shared by the render's sink and the [`TransientOut`] that
+/// finishes it.
+type Shared<H> = Arc<Mutex<Arrived<H>>>;
 
-impl<H: Histograms> Shared<H> {
-    fn new(scene: &Scene, histograms: H) -> Self {
+impl<H: Histograms> Arrived<H> {
+    /// Nothing yet: `histograms` empty, every origin NaN.
+    fn shared(scene: &Scene, histograms: H) -> Shared<H> {
         let (height, width, _) = shape(scene);
-        Self(Arc::new(Mutex::new(Arrived {
+        Arc::new(Mutex::new(Arrived {
             histograms,
             origin_m: vec![f64::NAN; width * height],
-        })))
+        }))
     }
+}
 
-    fn lock(&self) -> Result<MutexGuard<'_, Arrived<H>>> {
-        self.0
+fn lock<H>(state: &Shared<H>) -> Result<MutexGuard<'_, Arrived<H>>> {
+    state
+        .lock()
+        .map_err(|_| anyhow::anyhow!("transient writer poisoned"))
+}
+
+/// A sink that hands each tile's histogram on and records its pixels' origins.
+fn sink<H: Histograms>(state: &Shared<H>) -> TransientSink {
+    let state = Arc::clone(state);
+    TransientSink::new(move |tile, _steady| {
+        let mut s = state
             .lock()
-            .map_err(|_| anyhow::anyhow!("transient writer poisoned"))
-    }
-
-    /// A sink that hands each tile's histogram on and records its pixels' origins.
-    fn sink(&self) -> TransientSink {
-        let state = Arc::clone(&self.0);
-        TransientSink::new(move |tile, _steady| {
-            let mut s = state
-                .lock()
-                .map_err(|_| "transient writer poisoned".to_string())?;
-            for (i, h) in tile.headers.iter().enumerate() {
-                if h.origin_quanta != NO_ORIGIN {
-                    s.origin_m[tile.first_pixel as usize + i] = quanta_to_m(h.origin_quanta) as f64;
-                }
+            .map_err(|_| "transient writer poisoned".to_string())?;
+        for (i, h) in tile.headers.iter().enumerate() {
+            if h.origin_quanta != NO_ORIGIN {
+                s.origin_m[tile.first_pixel as usize + i] = quanta_to_m(h.origin_quanta) as f64;
             }
-            s.histograms.append(bytemuck::cast_slice(&tile.histogram))
-        })
-    }
+        }
+        s.histograms.append(bytemuck::cast_slice(&tile.histogram))
+    })
 }
 
 /// The arrays' shapes for `scene`: (height, width, bins + 1).
@@ -126,7 +128,7 @@ impl TransientOut for TransientFiles {
         let (writer, origin_path) = create_histogram_file(scene)?;
         let (height, width, _) = shape(scene);
         Ok(Self {
-            state: Shared::new(scene, Some(writer)),
+            state: Arrived::shared(scene, Some(writer)),
             origin_path,
             width,
             height,
@@ -134,14 +136,14 @@ impl TransientOut for TransientFiles {
     }
 
     fn sink(&self) -> TransientSink {
-        self.state.sink()
+        sink(&self.state)
     }
 }
 
 impl TransientFiles {
     /// Commits both files (the histogram must be complete).
     pub fn finish(self) -> Result<()> {
-        let mut s = self.state.lock()?;
+        let mut s = lock(&self.state)?;
         let shape = [self.height, self.width];
         commit(s.histograms.take(), &self.origin_path, shape, &s.origin_m)
     }
@@ -192,13 +194,13 @@ impl TransientOut for TransientArrays {
     fn open(scene: &Scene) -> Result<Self> {
         let (height, width, bins) = shape(scene);
         Ok(Self {
-            state: Shared::new(scene, Vec::with_capacity(height * width * bins * 2)),
+            state: Arrived::shared(scene, Vec::with_capacity(height * width * bins * 2)),
             shape: (height, width, bins),
         })
     }
 
     fn sink(&self) -> TransientSink {
-        self.state.sink()
+        sink(&self.state)
     }
 }
 
@@ -206,7 +208,7 @@ impl TransientArrays {
     /// The arrays; an error if the render did not deliver every pixel.
     pub fn finish(self) -> Result<TransientData> {
         let (height, width, bins) = self.shape;
-        let mut s = self.state.lock()?;
+        let mut s = lock(&self.state)?;
         let histogram = std::mem::take(&mut s.histograms);
         anyhow::ensure!(
             histogram.len() == height * width * bins * 2,
