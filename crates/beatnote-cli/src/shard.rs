@@ -210,6 +210,31 @@ fn pixel_from_words(w: [u32; 8]) -> DecodedPixel {
     }
 }
 
+/// Reads a part file's fields front to back; running out is the file being truncated.
+struct Reader<'a>(&'a [u8]);
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        if self.0.len() < n {
+            return Err("the file is truncated (an interrupted copy?)".into());
+        }
+        let (a, rest) = self.0.split_at(n);
+        self.0 = rest;
+        Ok(a)
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    fn string(&mut self) -> Result<String, String> {
+        let n = self.u32()? as usize;
+        String::from_utf8(self.take(n)?.to_vec())
+            .map_err(|_| "a header string is not UTF-8 (a corrupt file?)".to_string())
+    }
+}
+
 impl Part {
     /// The file's bytes (format above).
     pub fn to_bytes(&self) -> Vec<u8> {
@@ -248,28 +273,6 @@ impl Part {
 
     /// Parses a part file's bytes; the error says what is wrong (not the path).
     pub fn from_bytes(b: &[u8]) -> Result<Part, String> {
-        struct Reader<'a>(&'a [u8]);
-        impl<'a> Reader<'a> {
-            fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
-                if self.0.len() < n {
-                    return Err("the file is truncated (an interrupted copy?)".into());
-                }
-                let (a, rest) = self.0.split_at(n);
-                self.0 = rest;
-                Ok(a)
-            }
-            fn u32(&mut self) -> Result<u32, String> {
-                Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
-            }
-            fn u64(&mut self) -> Result<u64, String> {
-                Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
-            }
-            fn string(&mut self) -> Result<String, String> {
-                let n = self.u32()? as usize;
-                String::from_utf8(self.take(n)?.to_vec())
-                    .map_err(|_| "a header string is not UTF-8 (a corrupt file?)".to_string())
-            }
-        }
         if b.len() < PART_MAGIC.len() || &b[..PART_MAGIC.len()] != PART_MAGIC {
             return Err(
                 "not a beatnote part file (they are written by `beatnote render --shard I/N`)"
