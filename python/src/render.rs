@@ -106,13 +106,14 @@ const POLL: Duration = Duration::from_millis(50);
 /// stops the render after the current GPU dispatch (KeyboardInterrupt). `progress` is
 /// called with the fraction done (first at once, then at most every 50 ms, and at the
 /// end); an exception it raises stops the render and propagates.
+// `beatnote.render` in Python; the Rust name says which of the workspace's renders it is.
 #[pyfunction]
-#[pyo3(signature = (
+#[pyo3(name = "render", signature = (
     scene, *, spp = None, seed = None, save_frames = false, save_transient = false,
     context = None, tile_pixels = None, progress = None
 ))]
 #[allow(clippy::too_many_arguments)]
-pub fn render(
+pub fn render_for_python(
     py: Python<'_>,
     scene: &Bound<'_, PyAny>,
     spp: Option<Bound<'_, PyAny>>,
@@ -380,10 +381,7 @@ impl Render {
         d.set_item("phasor_lines", s.phasor_lines)?;
         d.set_item("baked_triangles", s.baked_triangles)?;
         d.set_item("overflow_samples", s.overflow_samples)?;
-        d.set_item(
-            "valid_pixels",
-            self.report.valid.iter().filter(|&&v| v).count(),
-        )?;
+        d.set_item("valid_pixels", self.report.valid_pixels())?;
         d.set_item("adapter", &self.adapter)?;
         Ok(d)
     }
@@ -444,7 +442,7 @@ impl Render {
             self.report.result.width,
             self.report.result.height,
             self.report.scene.camera.spp,
-            self.report.valid.iter().filter(|&&v| v).count(),
+            self.report.valid_pixels(),
             self.report.valid.len()
         )
     }

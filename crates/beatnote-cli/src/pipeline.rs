@@ -1,6 +1,22 @@
-//! Scene file → GPU render → decoded image → files. The CLI's `render` command and the
-//! end-to-end tests go through [`render_scene`]; the Python module renders its edited
-//! scenes through the same [`render_loaded`] and writes them with [`write_report`].
+//! Scene file → GPU render → decoded image → files.
+//!
+//! # Which function to call
+//!
+//! - [`render_scene`]: what `beatnote render SCENE` does, file to files: loads the scene,
+//!   applies the request's `--spp`, `--seed` and `--out`, then [`render_loaded`] and
+//!   [`write_report`] (and finishes the transient's files). The CLI and the end-to-end
+//!   tests call it.
+//! - [`render_loaded`]: the same render of a scene already loaded (and possibly
+//!   edited), in memory, with the options a [`RenderRequest`] holds: the memory budget
+//!   check, the shard and transient checks, then the BVH and GPU render under the fault
+//!   watch. [`write_report`] writes its files when asked. The Python module's
+//!   `beatnote.render` is this pair.
+//! - [`render_in_memory`]: a scene and [`RenderOptions`] as given (any traversal, output
+//!   or transient setting), no budget check and no fault watch: the bench, the figures
+//!   and the tests that set GPU options the command line does not. It is not a use of
+//!   [`render_loaded`], whose budget check would refuse renders these callers make, whose
+//!   fault watch would take over the caller's device's error handlers, and whose request
+//!   holds fewer options.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -15,7 +31,7 @@ use beatnote_sensor::model::SensorModel;
 use beatnote_transport::TransportSetup;
 
 pub use crate::images::{
-    depth_image, depth_image_of, frame_plane, frames_exr_path, frames_image, validity,
+    count_valid, depth_image, depth_image_of, frame_plane, frames_exr_path, frames_image, validity,
     write_depth_outputs,
 };
 use crate::shard::{Part, Shard, scene_fingerprint};
@@ -56,6 +72,8 @@ pub struct RenderReport {
     /// Pixels that pass every validity test (return seen, amplitude above the floor);
     /// empty for a shard, whose validity is decided at the merge, against the whole image.
     pub valid: Vec<bool>,
+    /// The depth EXR and PNG preview of the scene's `[output]`, set by [`write_report`]
+    /// (empty before; a shard writes [`Self::part_path`] instead).
     pub exr_path: PathBuf,
     pub png_path: PathBuf,
     /// With [`Self::shard`]: the part file written.
@@ -83,7 +101,7 @@ pub fn render_in_memory(
 ) -> Result<InMemoryRender> {
     let sensor = sensor_model(scene)?;
     if scene.motion.is_some() {
-        let m = crate::motion::render(ctx, scene, &sensor, options, &mut |_| {})?;
+        let m = crate::motion::render_in_motion(ctx, scene, &sensor, options, &mut |_| {})?;
         let valid = validity(&m.result.pixels, scene.sensor.amplitude_floor);
         return Ok(InMemoryRender {
             result: m.result,
@@ -92,8 +110,7 @@ pub fn render_in_memory(
         });
     }
     let t = Instant::now();
-    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene.output.name))?;
+    let bvh = build_bvh(scene, &scene.output.name)?;
     let bvh_seconds = t.elapsed().as_secs_f64();
     let result = beatnote_gpu::run_stages(
         ctx,
@@ -110,6 +127,12 @@ pub fn render_in_memory(
         valid,
         bvh_seconds,
     })
+}
+
+/// The BVH of a static scene; errors start with `label`.
+fn build_bvh(scene: &Scene, label: &str) -> Result<SceneBvh> {
+    SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+        .map_err(|e| anyhow::anyhow!("{label}: {e}"))
 }
 
 /// The scene's sensor as frame tables (validated when the scene was loaded).
@@ -168,25 +191,11 @@ pub fn render_loaded<T: TransientOut>(
         .as_ref()
         .map_or_else(|| scene.output.name.clone(), |p| p.display().to_string());
     // Refuse what cannot fit before anything large is allocated (see budget.rs).
-    let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
-    crate::budget::check_render(
-        ctx,
-        &scene,
-        request.tile_pixels,
-        request
-            .shard
-            .filter(|_| pixels <= u32::MAX as u64)
-            .map(|s| s.range(pixels as u32)),
-        request.save_frames,
-        request.max_memory_mb,
-    )?;
+    check_budget(ctx, &scene, request)?;
     // A scene in motion builds a BVH per instant it is traced at (motion.rs).
     let t = Instant::now();
     let bvh = match scene.motion {
-        None => Some(
-            SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
-                .map_err(|e| anyhow::anyhow!("{label}: {e}"))?,
-        ),
+        None => Some(build_bvh(&scene, &label)?),
         Some(_) => None,
     };
     let mut bvh_seconds = t.elapsed().as_secs_f64();
@@ -194,20 +203,7 @@ pub fn render_loaded<T: TransientOut>(
     let setup = TransportSetup::new(&scene);
     let sensor = sensor_model(&scene)?;
     let total = scene.camera.width_px * scene.camera.height_px;
-    if let Some(shard) = request.shard {
-        anyhow::ensure!(
-            shard.count <= total,
-            "--shard {shard}: {label} has only {total} pixels; use at most {total} shards"
-        );
-        anyhow::ensure!(
-            !request.save_frames,
-            "--save-frames is not supported with --shard (render the frames unsharded)"
-        );
-        anyhow::ensure!(
-            !request.save_transient,
-            "--save-transient is not supported with --shard (render the transient unsharded)"
-        );
-    }
+    check_shard(request, total, &label)?;
     let transient = (request.save_transient)
         .then(|| T::open(&scene))
         .transpose()?;
@@ -228,7 +224,7 @@ pub fn render_loaded<T: TransientOut>(
             .with_context(|| format!("rendering {label}"))?,
         None => {
             let m = faults
-                .run(|| crate::motion::render(ctx, &scene, &sensor, &options, progress))
+                .run(|| crate::motion::render_in_motion(ctx, &scene, &sensor, &options, progress))
                 .with_context(|| format!("rendering {label}"))?;
             bvh_seconds += m.bvh_seconds;
             m.result
@@ -239,13 +235,13 @@ pub fn render_loaded<T: TransientOut>(
         None => validity(&result.pixels, scene.sensor.amplitude_floor),
     };
     let report = RenderReport {
-        exr_path: scene.output.depth_exr(),
-        png_path: scene.output.preview_png(),
         scene,
         sensor,
         result,
         shard: request.shard,
         valid,
+        exr_path: PathBuf::new(),
+        png_path: PathBuf::new(),
         part_path: None,
         bvh_seconds,
         duplicates_removed,
@@ -253,6 +249,43 @@ pub fn render_loaded<T: TransientOut>(
         seconds: start.elapsed().as_secs_f64(),
     };
     Ok((report, transient))
+}
+
+/// The memory budget check of [`crate::budget`] for this request (its tile size, the
+/// shard's pixels, the frames kept, the memory cap).
+fn check_budget(ctx: &GpuContext, scene: &Scene, request: &RenderRequest) -> Result<()> {
+    let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
+    crate::budget::check_render(
+        ctx,
+        scene,
+        request.tile_pixels,
+        request
+            .shard
+            .filter(|_| pixels <= u32::MAX as u64)
+            .map(|s| s.range(pixels as u32)),
+        request.save_frames,
+        request.max_memory_mb,
+    )?;
+    Ok(())
+}
+
+/// A shard request fits the image (`total` pixels) and keeps neither frames nor transient.
+fn check_shard(request: &RenderRequest, total: u32, label: &str) -> Result<()> {
+    if let Some(shard) = request.shard {
+        anyhow::ensure!(
+            shard.count <= total,
+            "--shard {shard}: {label} has only {total} pixels; use at most {total} shards"
+        );
+        anyhow::ensure!(
+            !request.save_frames,
+            "--save-frames is not supported with --shard (render the frames unsharded)"
+        );
+        anyhow::ensure!(
+            !request.save_transient,
+            "--save-transient is not supported with --shard (render the transient unsharded)"
+        );
+    }
+    Ok(())
 }
 
 /// Writes a finished render's files into its scene's output directory: for a shard, the
@@ -323,6 +356,11 @@ pub struct StageRow<'a> {
 }
 
 impl RenderReport {
+    /// How many pixels pass every validity test (0 for a shard: see [`Self::valid`]).
+    pub fn valid_pixels(&self) -> usize {
+        count_valid(&self.valid)
+    }
+
     /// The stages that ran, in order: `bvh`, the GPU's, `write`.
     pub fn stage_rows(&self) -> Vec<StageRow<'_>> {
         let host = |name, host_seconds| StageRow {
@@ -352,7 +390,7 @@ impl RenderReport {
         let stages: Vec<String> = (self.stage_rows().iter())
             .map(|r| format!("{} {:.3}s", r.name, r.host_seconds))
             .collect();
-        let valid = self.valid.iter().filter(|&&v| v).count();
+        let valid = self.valid_pixels();
         let (shard, wrote) = match (&self.part_path, self.result.pixels.len()) {
             (Some(part), n) => (
                 format!(" (this shard: {n} px)"),
