@@ -14,13 +14,11 @@ use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, modulate_and_deco
 use beatnote_scene::{Material, PixelSampling, Scene};
 use beatnote_sensor::SensorConfig;
 use beatnote_sensor::config::{NoiseConfig, PhotonConfig, Waveform};
-use beatnote_sensor::phase::cycles_f64;
+use beatnote_sensor::phase::{C_M_PER_S, cycles_f64};
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
 use beatnote_transport::test_scenes;
 use glam::Vec3;
-
-const C: f64 = 299_792_458.0;
 
 /// The frequencies of the sweep: 10 MHz to 10 GHz, four a decade.
 pub fn sweep_hz() -> Vec<f64> {
@@ -141,7 +139,7 @@ pub fn bias_at(
 ) -> Result<BiasPoint> {
     let model = sensor(frequency_hz, false).model()?;
     let (pixels, _) = modulate_and_decode(ctx, setup, tr, &model)?;
-    let lambda = C / frequency_hz;
+    let lambda = C_M_PER_S / frequency_hz;
     let noisy = sensor(frequency_hz, true).model()?;
     let cam = &setup.camera;
     let (mut sum, mut sigma2, mut n) = (0.0, 0.0, 0usize);

@@ -27,6 +27,7 @@ use anyhow::{Context, Result};
 use beatnote_gpu::GpuContext;
 use beatnote_output::{PreviewOptions, write_depth_preview_png, write_exr};
 use beatnote_scene::Scene;
+use beatnote_sensor::phase::C_M_PER_S;
 
 use crate::chart::ChartSidecar;
 use crate::key::KeySidecar;
@@ -36,8 +37,6 @@ use plot::{
     Axes, ColourBar, ColourMap, Legend, Marker, RGBColor, Raster, Row, Series, SeriesLabelPosition,
     Tile,
 };
-
-const C: f64 = 299_792_458.0;
 
 /// What to make and where.
 #[derive(Debug, Clone)]
@@ -299,7 +298,7 @@ fn shoot(ctx: &GpuContext, opts: &FigureOptions, camera: Camera) -> Result<Shot>
         .and_then(|s| s.to_str())
         .unwrap_or("render");
     write_exr(opts.work.join(format!("{stem}.exr")), &r.image)?;
-    let window = 0.5 * C / camera.frequency_hz;
+    let window = 0.5 * C_M_PER_S / camera.frequency_hz;
     Ok(Shot {
         camera,
         error: depth_error(&r, window),

@@ -7,14 +7,13 @@
 use anyhow::Result;
 use beatnote_gpu::GpuContext;
 use beatnote_scene::{Motion, MotionPath, Scene, Trajectory};
+use beatnote_sensor::phase::C_M_PER_S;
 use glam::DVec3;
 
 use super::measure::{DepthError, depth_error};
 use super::plot::{self, ColourBar, ColourMap, Row, Tile};
 use super::{FigureOptions, error_values, fmt_len, percentile};
 use crate::render::{self, Rendered};
-
-const C: f64 = 299_792_458.0;
 
 /// (scene file under scenes/, label, modulation frequency).
 pub const CAMERAS: [(&str, &str, f64); 2] = [
@@ -81,7 +80,7 @@ pub fn motion_figure(
             let (w, h) = (base.camera.width_px, base.camera.height_px);
             render::set_resolution(&mut base, w.div_ceil(2), h.div_ceil(2));
         }
-        let window = 0.5 * C / hz;
+        let window = 0.5 * C_M_PER_S / hz;
         let mut renders = Vec::new();
         let mut still_sigma = f64::NAN;
         for (motion, v) in MOTIONS {

@@ -18,12 +18,11 @@ use beatnote_gpu::{GpuContext, RenderOptions};
 use beatnote_scene::{Material, PixelSampling, Scene};
 use beatnote_sensor::SensorConfig;
 use beatnote_sensor::config::Waveform;
+use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::test_scenes;
 use glam::Vec3;
 
 use super::plot::{self, Axes, Legend, Marker, RGBColor, Series, SeriesLabelPosition};
-
-const C: f64 = 299_792_458.0;
 
 /// One camera of Table 1: the decoded phase at each path change, and the slope.
 #[derive(Debug, Clone)]
@@ -78,7 +77,7 @@ fn plane_at(depth_m: f64, sensor: &SensorConfig) -> Scene {
 pub fn phase_slopes(ctx: &GpuContext) -> Result<Vec<PhaseSlope>> {
     let mut out = Vec::new();
     for (label, f, sensor, paper) in table1_cameras() {
-        let closed = C / (360.0 * f);
+        let closed = C_M_PER_S / (360.0 * f);
         let base_m = 0.5;
         let mut points = Vec::new();
         let mut previous: Option<f64> = None;
@@ -196,7 +195,7 @@ pub fn fig12_single_closed_form_m() -> f64 {
     let (beat, exposure) = (2.0 * std::f64::consts::PI * 40.0, 1.0 / 160.0);
     let sinc = |x: f64| x.sin() / x;
     let eps = k[1] / k[0] * (sinc(3.0 * beat * exposure / 2.0) / sinc(beat * exposure / 2.0)).abs();
-    eps / (2.0 * std::f64::consts::PI) * (C / 2e9) / 2.0 / 2f64.sqrt()
+    eps / (2.0 * std::f64::consts::PI) * (C_M_PER_S / 2e9) / 2.0 / 2f64.sqrt()
 }
 
 /// Fig. 12 at each harmonic order in `orders`.
