@@ -109,7 +109,7 @@ fn scene(case: &Case) -> Scene {
 }
 
 fn render(scene: &Scene) -> Rendered {
-    render::render(&common::gpu(), scene).unwrap_or_else(|e| panic!("{e:#}"))
+    render::render_channels(&common::gpu(), scene).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 /// What a golden holds: the compared channels, the validity mask and the attributes.

@@ -40,8 +40,9 @@ pub fn load(path: &Path) -> Result<Scene> {
     beatnote_scene::load_scene(path).with_context(|| format!("loading {}", path.display()))
 }
 
-/// Renders `scene` as `beatnote render` does, without writing any file.
-pub fn render(ctx: &GpuContext, scene: &Scene) -> Result<Rendered> {
+/// Renders `scene` as `beatnote render` does, into the EXR's channels in memory (no
+/// file is written).
+pub fn render_channels(ctx: &GpuContext, scene: &Scene) -> Result<Rendered> {
     let start = Instant::now();
     let r = render_in_memory(ctx, scene, &RenderOptions::default())?;
     Ok(Rendered {

@@ -22,7 +22,7 @@ fn the_comb_bust_has_no_wrapped_pixel_where_one_line_wraps() {
     ensure(&dir).unwrap();
     let ctx = gpu();
     let comb = render::load(&dir.join("bust/bust_comb.toml")).unwrap();
-    let r = render::render(&ctx, &comb).unwrap();
+    let r = render::render_channels(&ctx, &comb).unwrap();
     // A wrong wrap at any step moves the depth by at least half the finest line's
     // wavelength (10 cm of range); depth_error counts errors past a quarter of that.
     let e = depth_error(&r, 0.5 * C / 1.5e9);
@@ -36,6 +36,9 @@ fn the_comb_bust_has_no_wrapped_pixel_where_one_line_wraps() {
     single.sensor.unwrap = beatnote_sensor::config::Unwrap::CoarseToFine;
     single.sensor.comb_lines = None;
     single.sensor.range_min_m = 1.168;
-    let one = depth_error(&render::render(&ctx, &single).unwrap(), 0.5 * C / 1.9e9);
+    let one = depth_error(
+        &render::render_channels(&ctx, &single).unwrap(),
+        0.5 * C / 1.9e9,
+    );
     assert!(one.wrapped_fraction > 0.1, "{one:?}");
 }

@@ -121,7 +121,7 @@ fn measurements_are_exact_without_noise() {
     let ctx = gpu();
     let chart: ChartSidecar = json("chart/chart.json");
     let scene = noise_free("chart/chart_10ghz.toml");
-    let r = render::render(&ctx, &scene).unwrap();
+    let r = render::render_channels(&ctx, &scene).unwrap();
     let heights = chart_heights(&scene, &chart, &r);
     assert_eq!(heights.len(), chart.elements.len());
     for e in &heights {
@@ -146,7 +146,7 @@ fn measurements_are_exact_without_noise() {
 
     let key: KeySidecar = json("key/key.json");
     let scene = noise_free("key/key_10ghz.toml");
-    let r = render::render(&ctx, &scene).unwrap();
+    let r = render::render_channels(&ctx, &scene).unwrap();
     let p = key_profile(&scene, &key, &r, KEY_SECTION_X_M);
     assert!(
         (p.x_key_m - KEY_SECTION_X_M).abs() < 0.3e-3,

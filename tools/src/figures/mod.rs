@@ -292,7 +292,7 @@ fn shoot(ctx: &GpuContext, opts: &FigureOptions, camera: Camera) -> Result<Shot>
         let (w, h) = (scene.camera.width_px, scene.camera.height_px);
         render::set_resolution(&mut scene, w.div_ceil(2), h.div_ceil(2));
     }
-    let r = render::render(ctx, &scene)?;
+    let r = render::render_channels(ctx, &scene)?;
     let stem = Path::new(camera.scene)
         .file_stem()
         .and_then(|s| s.to_str())

@@ -85,7 +85,7 @@ pub fn motion_figure(
         let mut still_sigma = f64::NAN;
         for (motion, v) in MOTIONS {
             let scene = moving(base.clone(), v);
-            let r = render::render(ctx, &scene)?;
+            let r = render::render_channels(ctx, &scene)?;
             let error = depth_error(&r, window);
             if v == [0.0; 3] {
                 still_sigma = error.robust_sigma_m;
