@@ -147,6 +147,8 @@ pub(crate) fn panels(rows: &[BenchRow], title: &str) -> Vec<(Axes, Vec<Series>)>
                 x_log: true,
                 y_log: true,
                 legend: Legend::Right(LEGEND_WIDTH),
+                x_ticks: plot::Ticks::Plain,
+                y_ticks: plot::Ticks::Plain,
             },
             series,
         )

@@ -20,6 +20,9 @@ use beatnote_transport::reference::Transient;
 use beatnote_transport::test_scenes;
 use glam::Vec3;
 
+use super::paper::series;
+use super::plot::{self, Axes, Legend, Marker, RGBColor, Series, SeriesLabelPosition, Ticks};
+
 /// The frequencies of the sweep: 10 MHz to 10 GHz, four a decade.
 pub fn sweep_hz() -> Vec<f64> {
     (0..=12).map(|i| 1e7 * 10f64.powf(i as f64 / 4.0)).collect()
@@ -227,38 +230,10 @@ pub fn bandlimit_figure(
     out: &std::path::Path,
     scenes: &[Bandlimit],
 ) -> Result<Vec<std::path::PathBuf>> {
-    use super::plot::{self, Axes, Legend, Marker, RGBColor, SeriesLabelPosition};
-    let colours = [RGBColor(30, 90, 220), RGBColor(230, 120, 0)];
-    use super::paper::series;
-    let mut csv = String::from("scene,frequency_hz,bias_m,shot_sigma_m\n");
     let mut sweep = Vec::new();
     let mut bounces = Vec::new();
-    for (b, &colour) in scenes.iter().zip(&colours) {
-        for p in &b.points {
-            csv += &format!("{},{},{},{}\n", b.name, p.frequency_hz, p.bias_m, p.sigma_m);
-        }
-        let mm = |f: &dyn Fn(&BiasPoint) -> f64| -> Vec<(f64, f64)> {
-            b.points
-                .iter()
-                .map(|p| (p.frequency_hz, (f(p) * 1e3).max(1e-2)))
-                .collect()
-        };
-        sweep.push(series(
-            &format!("{}: multipath bias", b.name),
-            colour,
-            mm(&|p| p.bias_m),
-            true,
-            Some(Marker::Circle),
-        ));
-        let mut sigma = series(
-            &format!("{}: shot-noise σ", b.name),
-            colour,
-            mm(&|p| p.sigma_m),
-            true,
-            None,
-        );
-        sigma.faint = true;
-        sweep.push(sigma);
+    for (b, &colour) in scenes.iter().zip(&COLOURS) {
+        sweep.extend(sweep_series(b, colour));
         bounces.push(series(
             b.name,
             colour,
@@ -270,6 +245,7 @@ pub fn bandlimit_figure(
             Some(Marker::Circle),
         ));
     }
+    let csv = bandlimit_csv(scenes);
     let csv_path = out.join("fig_bandlimit.csv");
     crate::write_atomic(&csv_path, csv.as_bytes())?;
     let top = scenes
@@ -287,13 +263,18 @@ pub fn bandlimit_figure(
             (
                 Axes {
                     title: "The global frequency bandlimit: multipath depth bias against modulation frequency".into(),
-                    x_label: "modulation frequency (Hz)".into(),
-                    y_label: "mean |depth bias| (mm)".into(),
+                    x_label: "modulation frequency".into(),
+                    y_label: "mean |depth bias|".into(),
                     x: (1e7, 1e10),
                     y: (1e-2, 1e3),
                     x_log: true,
                     y_log: true,
                     legend: Legend::Inside(SeriesLabelPosition::LowerLeft),
+                    x_ticks: Ticks::si("Hz"),
+                    y_ticks: Ticks::Si {
+                        unit: "m",
+                        per_value: 1e-3,
+                    },
                 },
                 sweep,
             ),
@@ -306,7 +287,10 @@ pub fn bandlimit_figure(
                     y: (0.0, top.max(1e-3)),
                     x_log: false,
                     y_log: false,
-                    legend: Legend::Inside(SeriesLabelPosition::LowerRight),
+                    // Between the converged lines, clear of both.
+                    legend: Legend::Inside(SeriesLabelPosition::MiddleRight),
+                    x_ticks: Ticks::Plain,
+                    y_ticks: Ticks::Plain,
                 },
                 bounces,
             ),
@@ -316,4 +300,45 @@ pub fn bandlimit_figure(
          Bias: decoded minus first-hit range, modulo the unambiguous range; σ: shot noise at the figures' photon budget.",
     )?;
     Ok(vec![csv_path, png])
+}
+
+/// One colour a scene in `fig_bandlimit.png`.
+const COLOURS: [RGBColor; 2] = [RGBColor(30, 90, 220), RGBColor(230, 120, 0)];
+
+/// `fig_bandlimit.csv`: every scene's bias and σ at every frequency.
+fn bandlimit_csv(scenes: &[Bandlimit]) -> String {
+    let mut csv = String::from("scene,frequency_hz,bias_m,shot_sigma_m\n");
+    for b in scenes {
+        for p in &b.points {
+            csv += &format!("{},{},{},{}\n", b.name, p.frequency_hz, p.bias_m, p.sigma_m);
+        }
+    }
+    csv
+}
+
+/// A scene's bias (with markers) and its shot-noise σ (faint) against frequency, in mm,
+/// floored at the axis's 10 µm.
+fn sweep_series(b: &Bandlimit, colour: RGBColor) -> [Series; 2] {
+    let mm = |f: &dyn Fn(&BiasPoint) -> f64| -> Vec<(f64, f64)> {
+        b.points
+            .iter()
+            .map(|p| (p.frequency_hz, (f(p) * 1e3).max(1e-2)))
+            .collect()
+    };
+    let bias = series(
+        &format!("{}: multipath bias", b.name),
+        colour,
+        mm(&|p| p.bias_m),
+        true,
+        Some(Marker::Circle),
+    );
+    let mut sigma = series(
+        &format!("{}: shot-noise σ", b.name),
+        colour,
+        mm(&|p| p.sigma_m),
+        true,
+        None,
+    );
+    sigma.faint = true;
+    [bias, sigma]
 }

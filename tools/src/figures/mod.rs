@@ -14,6 +14,7 @@
 pub mod bandlimit;
 pub mod experiments;
 pub mod measure;
+mod measurements;
 pub mod motion;
 pub mod paper;
 /// The drawing helpers, shared with `beatnote bench` (its error-against-time plot).
@@ -35,7 +36,7 @@ use crate::render::{self, Rendered};
 use measure::{DepthError, ElementHeight, KeyProfile, depth_error};
 use plot::{
     Axes, ColourBar, ColourMap, Legend, Marker, RGBColor, Raster, Row, Series, SeriesLabelPosition,
-    Tile,
+    Ticks, Tile,
 };
 
 /// What to make and where.
@@ -158,6 +159,7 @@ pub struct KeyResult {
 }
 
 /// Everything the figures measured.
+#[derive(Default)]
 pub struct FigureReport {
     pub files: Vec<PathBuf>,
     pub key: Vec<(Camera, KeyResult)>,
@@ -190,50 +192,76 @@ pub fn make_figures(
     for dir in [&opts.out, &opts.work] {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let mut report = FigureReport {
-        files: Vec::new(),
-        key: Vec::new(),
-        chart: Vec::new(),
-        bust: Vec::new(),
-        slopes: Vec::new(),
-        cyclic: Vec::new(),
-        bandlimits: Vec::new(),
-        motion: Vec::new(),
-        renders: Vec::new(),
-        measurements: String::new(),
-        seconds: 0.0,
-    };
-    let mut take = |cams: &[Camera], report: &mut FigureReport| -> Result<Vec<Shot>> {
-        cams.iter()
-            .map(|&camera| {
-                let shot = shoot(ctx, opts, camera)?;
-                let c = &shot.scene.camera;
-                log(&format!(
-                    "{}: {}x{} in {:.2} s, depth error σ {:.4} mm (rms {:.4} mm)",
-                    camera.scene,
-                    c.width_px,
-                    c.height_px,
-                    shot.render.seconds,
-                    shot.error.robust_sigma_m * 1e3,
-                    shot.error.rms_m * 1e3
-                ));
-                report.renders.push((
-                    camera.scene.to_string(),
-                    c.width_px,
-                    c.height_px,
-                    shot.render.seconds,
-                ));
-                Ok(shot)
-            })
-            .collect()
-    };
-
-    let key_shots = take(&FIG5, &mut report)?;
+    let mut report = FigureReport::default();
+    let key_shots = shoot_all(ctx, opts, &FIG5, &mut report, log)?;
     fig5(opts, &key_shots, &mut report)?;
-    let chart_shots = take(&FIG6, &mut report)?;
+    let chart_shots = shoot_all(ctx, opts, &FIG6, &mut report, log)?;
     fig6(opts, &chart_shots, &mut report)?;
-    let bust_shots = take(&FIG7, &mut report)?;
+    let bust_shots = shoot_all(ctx, opts, &FIG7, &mut report, log)?;
     fig7(opts, &bust_shots, &mut report)?;
+    paper_step(ctx, opts, &mut report, log)?;
+    let (width, spp) = if opts.quick { (16, 64) } else { (32, 256) };
+    report.bandlimits = vec![
+        bandlimit::bandlimit(ctx, "30 cm corner", bandlimit::corner_scene, width, spp)?,
+        bandlimit::bandlimit(ctx, "Cornell box", bandlimit::cornell_scene, width, spp)?,
+    ];
+    report
+        .files
+        .extend(bandlimit::bandlimit_figure(&opts.out, &report.bandlimits)?);
+    motion_step(ctx, opts, &mut report, log)?;
+
+    report.measurements = measurements::measurements_text(&report, opts.quick);
+    let md = opts.out.join("measurements.md");
+    crate::write_atomic(&md, report.measurements.as_bytes())?;
+    report.files.push(md);
+    let samples = if opts.quick { 40 } else { 200 };
+    report.files.push(experiments::experiments_figure(
+        &opts.out, &opts.work, samples,
+    )?);
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// [`shoot`]s every camera, logging and recording each render.
+fn shoot_all(
+    ctx: &GpuContext,
+    opts: &FigureOptions,
+    cams: &[Camera],
+    report: &mut FigureReport,
+    log: &mut dyn FnMut(&str),
+) -> Result<Vec<Shot>> {
+    cams.iter()
+        .map(|&camera| {
+            let shot = shoot(ctx, opts, camera)?;
+            let c = &shot.scene.camera;
+            log(&format!(
+                "{}: {}x{} in {:.2} s, depth error σ {:.4} mm (rms {:.4} mm)",
+                camera.scene,
+                c.width_px,
+                c.height_px,
+                shot.render.seconds,
+                shot.error.robust_sigma_m * 1e3,
+                shot.error.rms_m * 1e3
+            ));
+            report.renders.push((
+                camera.scene.to_string(),
+                c.width_px,
+                c.height_px,
+                shot.render.seconds,
+            ));
+            Ok(shot)
+        })
+        .collect()
+}
+
+/// Table 1 / Fig. 2 and Fig. 12: measures the phase slopes and the cyclic errors and
+/// plots them.
+fn paper_step(
+    ctx: &GpuContext,
+    opts: &FigureOptions,
+    report: &mut FigureReport,
+    log: &mut dyn FnMut(&str),
+) -> Result<()> {
     report.slopes = paper::phase_slopes(ctx)?;
     report.cyclic = paper::cyclic_errors(ctx, &paper::FIG12_ORDERS)?;
     for s in &report.slopes {
@@ -250,14 +278,16 @@ pub fn make_figures(
         &report.slopes,
         &report.cyclic,
     )?);
-    let (width, spp) = if opts.quick { (16, 64) } else { (32, 256) };
-    report.bandlimits = vec![
-        bandlimit::bandlimit(ctx, "30 cm corner", bandlimit::corner_scene, width, spp)?,
-        bandlimit::bandlimit(ctx, "Cornell box", bandlimit::cornell_scene, width, spp)?,
-    ];
-    report
-        .files
-        .extend(bandlimit::bandlimit_figure(&opts.out, &report.bandlimits)?);
+    Ok(())
+}
+
+/// The key in motion: renders and plots it, logging each camera × motion.
+fn motion_step(
+    ctx: &GpuContext,
+    opts: &FigureOptions,
+    report: &mut FigureReport,
+    log: &mut dyn FnMut(&str),
+) -> Result<()> {
     let (moving, path) = motion::motion_figure(ctx, opts)?;
     for m in &moving {
         log(&format!(
@@ -272,17 +302,7 @@ pub fn make_figures(
     }
     report.motion = moving;
     report.files.push(path);
-
-    report.measurements = measurements_text(&report, opts.quick);
-    let md = opts.out.join("measurements.md");
-    crate::write_atomic(&md, report.measurements.as_bytes())?;
-    report.files.push(md);
-    let samples = if opts.quick { 40 } else { 200 };
-    report.files.push(experiments::experiments_figure(
-        &opts.out, &opts.work, samples,
-    )?);
-    report.seconds = start.elapsed().as_secs_f64();
-    Ok(report)
+    Ok(())
 }
 
 /// Renders one camera's scene file, writes its EXR and preview into the work directory.
@@ -414,6 +434,7 @@ const SERIES_COLOURS: [RGBColor; 4] = [
     RGBColor(170, 0, 170),
 ];
 
+/// Fig. 5: the key's depth maps and its cross-section.
 fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Result<()> {
     let key: KeySidecar = read_json(&opts.scenes.join("key").join("key.json"))?;
     let truth = &shots[shots.len() - 1];
@@ -422,24 +443,7 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
     for shot in shots {
         preview(opts, shot, range)?;
         let profile = measure::key_profile(&shot.scene, &key, &shot.render, KEY_SECTION_X_M);
-        let r = &shot.render;
-        let mut raster = depth_raster(r, range);
-        // Mark the section's column where it runs over the background.
-        let v = r.channel("valid");
-        for y in 0..r.height() {
-            let i = y * r.width() + profile.column;
-            if v[i] <= 0.5 {
-                raster.rgb[i * 3..i * 3 + 3].copy_from_slice(&[255, 255, 255]);
-            }
-        }
-        tiles.push(Tile {
-            image: raster.scaled(display_scale(r.width(), 256)),
-            title: format!(
-                "{}\nσ(Z − Z_true) = {}",
-                shot.camera.label,
-                fmt_len(shot.error.robust_sigma_m)
-            ),
-        });
+        tiles.push(key_tile(shot, &profile, range));
         report.key.push((
             shot.camera,
             KeyResult {
@@ -448,6 +452,40 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
             },
         ));
     }
+    report.files.push(fig5_depth(opts, shots, tiles, range)?);
+    report.files.push(fig5_cross_section(opts, &report.key)?);
+    Ok(())
+}
+
+/// One camera's depth map of the key, the section's column marked white where it runs
+/// over the background.
+fn key_tile(shot: &Shot, profile: &KeyProfile, range: (f64, f64)) -> Tile {
+    let r = &shot.render;
+    let mut raster = depth_raster(r, range);
+    let v = r.channel("valid");
+    for y in 0..r.height() {
+        let i = y * r.width() + profile.column;
+        if v[i] <= 0.5 {
+            raster.rgb[i * 3..i * 3 + 3].copy_from_slice(&[255, 255, 255]);
+        }
+    }
+    Tile {
+        image: raster.scaled(display_scale(r.width(), 256)),
+        title: format!(
+            "{}\nσ(Z − Z_true) = {}",
+            shot.camera.label,
+            fmt_len(shot.error.robust_sigma_m)
+        ),
+    }
+}
+
+/// `fig5_key_depth.png`: the four depth maps in two rows over one colour bar.
+fn fig5_depth(
+    opts: &FigureOptions,
+    shots: &[Shot],
+    mut tiles: Vec<Tile>,
+    range: (f64, f64),
+) -> Result<PathBuf> {
     let (w, h) = (shots[0].render.width(), shots[0].render.height());
     let second = tiles.split_off(2);
     let rows = vec![
@@ -474,68 +512,23 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
             KEY_SECTION_X_M * 1e3
         ),
     )?;
-    report.files.push(path);
+    Ok(path)
+}
 
-    // Cross-section: one panel per camera.
-    let mut panels = Vec::new();
-    let (y0, y1) = (-1.2, 1.0);
-    for (i, (cam, k)) in report.key.iter().enumerate() {
-        let p = &k.profile;
-        let pts = |vals: &[f64]| -> Vec<(f64, f64)> {
-            p.y_key_m
-                .iter()
-                .zip(vals)
-                .map(|(&y, &v)| {
-                    (
-                        y * 1e3,
-                        if v.is_finite() {
-                            (v * 1e3).clamp(y0, y1)
-                        } else {
-                            f64::NAN
-                        },
-                    )
-                })
-                .collect()
-        };
-        let (rms, n) = p.rms();
-        panels.push((
-            Axes {
-                title: format!("{}: rms error {} over {n} px", cam.label, fmt_len(rms)),
-                x_label: "across the blade, from its bottom edge (mm)".into(),
-                y_label: "surface height (mm)".into(),
-                x: (-0.5, 9.5),
-                y: (y0, y1),
-                x_log: false,
-                y_log: false,
-                legend: Legend::Inside(SeriesLabelPosition::UpperRight),
-            },
-            vec![
-                Series {
-                    label: "ground truth".into(),
-                    colour: RGBColor(0, 0, 0),
-                    points: pts(&p.truth_m),
-                    line: true,
-                    marker: None,
-                    point_labels: Vec::new(),
-                    faint: false,
-                },
-                Series {
-                    label: "decoded".into(),
-                    colour: SERIES_COLOURS[i % SERIES_COLOURS.len()],
-                    points: pts(&p.decoded_m),
-                    line: true,
-                    marker: Some(Marker::Circle),
-                    point_labels: Vec::new(),
-                    faint: false,
-                },
-            ],
-        ));
-    }
+/// The surface heights of Fig. 5's cross-section.
+const SECTION_HEIGHTS_MM: (f64, f64) = (-1.2, 1.0);
+
+/// `fig5_key_cross_section.png`: one panel per camera.
+fn fig5_cross_section(opts: &FigureOptions, key: &[(Camera, KeyResult)]) -> Result<PathBuf> {
+    let panels: Vec<_> = key
+        .iter()
+        .enumerate()
+        .map(|(i, (cam, k))| {
+            cross_section_panel(cam, &k.profile, SERIES_COLOURS[i % SERIES_COLOURS.len()])
+        })
+        .collect();
     let path = opts.out.join("fig5_key_cross_section.png");
-    let x_mm = report
-        .key
-        .first()
-        .map_or(0.0, |(_, k)| k.profile.x_key_m * 1e3);
+    let x_mm = key.first().map_or(0.0, |(_, k)| k.profile.x_key_m * 1e3);
     plot::plots(
         &path,
         760,
@@ -545,11 +538,67 @@ fn fig5(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
             "Fig. 5, cross-section: image column {} ({x_mm:.2} mm from the shoulder) across the blade and its\n\
              grooves 0.50, 0.35 and 0.25 mm deep; height relative to the front face, 0.24 mm per pixel.\n\
              Decoded values beyond the axis are drawn at its edge.",
-            report.key.first().map_or(0, |(_, k)| k.profile.column)
+            key.first().map_or(0, |(_, k)| k.profile.column)
         ),
     )?;
-    report.files.push(path);
-    Ok(())
+    Ok(path)
+}
+
+/// One camera's cross-section: the true and the decoded surface height across the
+/// blade, in mm, decoded values clamped to the axis.
+fn cross_section_panel(cam: &Camera, p: &KeyProfile, colour: RGBColor) -> (Axes, Vec<Series>) {
+    let (y0, y1) = SECTION_HEIGHTS_MM;
+    let pts = |vals: &[f64]| -> Vec<(f64, f64)> {
+        p.y_key_m
+            .iter()
+            .zip(vals)
+            .map(|(&y, &v)| {
+                (
+                    y * 1e3,
+                    if v.is_finite() {
+                        (v * 1e3).clamp(y0, y1)
+                    } else {
+                        f64::NAN
+                    },
+                )
+            })
+            .collect()
+    };
+    let (rms, n) = p.rms();
+    (
+        Axes {
+            title: format!("{}: rms error {} over {n} px", cam.label, fmt_len(rms)),
+            x_label: "across the blade, from its bottom edge (mm)".into(),
+            y_label: "surface height (mm)".into(),
+            x: (-0.5, 9.5),
+            y: (y0, y1),
+            x_log: false,
+            y_log: false,
+            legend: Legend::Inside(SeriesLabelPosition::UpperRight),
+            x_ticks: Ticks::Plain,
+            y_ticks: Ticks::Plain,
+        },
+        vec![
+            Series {
+                label: "ground truth".into(),
+                colour: RGBColor(0, 0, 0),
+                points: pts(&p.truth_m),
+                line: true,
+                marker: None,
+                point_labels: Vec::new(),
+                faint: false,
+            },
+            Series {
+                label: "decoded".into(),
+                colour,
+                points: pts(&p.decoded_m),
+                line: true,
+                marker: Some(Marker::Circle),
+                point_labels: Vec::new(),
+                faint: false,
+            },
+        ],
+    )
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
@@ -558,6 +607,7 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
+/// Fig. 6: the chart's depth maps and every element's height error.
 fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Result<()> {
     let chart: ChartSidecar = read_json(&opts.scenes.join("chart").join("chart.json"))?;
     let range = truth_range(&shots[shots.len() - 1], 1e-3);
@@ -578,6 +628,27 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         }
         report.chart.push((shot.camera, shot.error, heights));
     }
+    report.files.push(fig6_depth(opts, shots, tiles, range)?);
+    let pixel = {
+        let cam = measure::Pinhole::new(&shots[0].scene);
+        cam.pixel_size_at(cam.planar_depth(glam::DVec3::new(0.0, 0.0, chart.plate_front_z_m)))
+    };
+    report
+        .files
+        .push(fig6_height_error(opts, &report.chart, pixel)?);
+    let path = opts.out.join("fig6_chart_heights.csv");
+    crate::write_atomic(&path, chart_csv(&report.chart).as_bytes())?;
+    report.files.push(path);
+    Ok(())
+}
+
+/// `fig6_chart_depth.png`: the depth maps at 1 GHz and above over one colour bar.
+fn fig6_depth(
+    opts: &FigureOptions,
+    shots: &[Shot],
+    tiles: Vec<Tile>,
+    range: (f64, f64),
+) -> Result<PathBuf> {
     let (w, h) = (shots[0].render.width(), shots[0].render.height());
     let path = opts.out.join("fig6_chart_depth.png");
     plot::composite(
@@ -599,16 +670,15 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
              columns: heights 50 µm – 2 mm (left to right)."
         ),
     )?;
-    report.files.push(path);
+    Ok(path)
+}
 
-    // Height error against feature size.
-    let (ylo, yhi) = (0.01, 1000.0);
-    let mut series = Vec::new();
+/// `fig6_chart_heights.csv`: every element's measurement, every camera.
+fn chart_csv(chart: &[(Camera, DepthError, Vec<ElementHeight>)]) -> String {
     let mut csv = String::from(
         "frequency_hz,element,size_um,height_um,top_pixels,ring_pixels,measured_um,error_percent\n",
     );
-    for (i, (cam, _, heights)) in report.chart.iter().enumerate() {
-        let colour = SERIES_COLOURS[i % SERIES_COLOURS.len()];
+    for (cam, _, heights) in chart {
         for e in heights {
             let _ = writeln!(
                 csv,
@@ -623,6 +693,25 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
                 e.error_percent
             );
         }
+    }
+    csv
+}
+
+/// The |height error| (%) axis of Fig. 6: errors beyond it are drawn at its edges.
+const HEIGHT_ERRORS_PERCENT: (f64, f64) = (0.01, 1000.0);
+
+/// `fig6_chart_height_error.png`: |height error| against element size (µm), a faint
+/// dot per element and a line through the median per size for each camera, and the
+/// pixel footprint (`pixel_m`) as a vertical line.
+fn fig6_height_error(
+    opts: &FigureOptions,
+    chart: &[(Camera, DepthError, Vec<ElementHeight>)],
+    pixel_m: f64,
+) -> Result<PathBuf> {
+    let (ylo, yhi) = HEIGHT_ERRORS_PERCENT;
+    let mut series = Vec::new();
+    for (i, (cam, _, heights)) in chart.iter().enumerate() {
+        let colour = SERIES_COLOURS[i % SERIES_COLOURS.len()];
         series.push(Series {
             label: String::new(),
             colour,
@@ -648,14 +737,10 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
             faint: false,
         });
     }
-    let pixel = {
-        let cam = measure::Pinhole::new(&shots[0].scene);
-        cam.pixel_size_at(cam.planar_depth(glam::DVec3::new(0.0, 0.0, chart.plate_front_z_m)))
-    };
     series.push(Series {
-        label: format!("pixel footprint ({:.0} µm)", pixel * 1e6),
+        label: format!("pixel footprint ({:.0} µm)", pixel_m * 1e6),
         colour: RGBColor(120, 120, 120),
-        points: vec![(pixel * 1e6, ylo), (pixel * 1e6, yhi)],
+        points: vec![(pixel_m * 1e6, ylo), (pixel_m * 1e6, yhi)],
         line: true,
         marker: None,
         point_labels: Vec::new(),
@@ -669,13 +754,18 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
         &[(
             Axes {
                 title: "Fig. 6: height error of each chart element".into(),
-                x_label: "element size (µm)".into(),
+                x_label: "element size".into(),
                 y_label: "|height error| (%)".into(),
                 x: (30.0, 20000.0),
                 y: (ylo, yhi),
                 x_log: true,
                 y_log: true,
                 legend: Legend::Inside(SeriesLabelPosition::LowerLeft),
+                x_ticks: Ticks::Si {
+                    unit: "m",
+                    per_value: 1e-6,
+                },
+                y_ticks: Ticks::Plain,
             },
             series,
         )],
@@ -683,11 +773,7 @@ fn fig6(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
          Dots: each of the 6 heights (50 µm – 2 mm) of a size. An element no pixel centre lands on is read at\n\
          the pixel nearest its centre, which shows the plate: about 100 % (plus noise).",
     )?;
-    report.files.push(path);
-    let path = opts.out.join("fig6_chart_heights.csv");
-    crate::write_atomic(&path, csv.as_bytes())?;
-    report.files.push(path);
-    Ok(())
+    Ok(path)
 }
 
 /// Median |error %| over the elements of each size, sizes ascending.
@@ -779,204 +865,4 @@ fn fig7(opts: &FigureOptions, shots: &[Shot], report: &mut FigureReport) -> Resu
     )?;
     report.files.push(path);
     Ok(())
-}
-
-fn measurements_text(r: &FigureReport, quick: bool) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# Measured in the figures\n\n\
-         Made by `cargo run --release -p beatnote-tools -- figures{}`. Noise: Poisson shot noise \
-         at the photon budget the scene files share (seeded: the same numbers on every run). \
-         σ is the robust standard deviation (1.4826 × MAD) of Z − Z_truth over the valid \
-         pixels; rms includes every valid pixel.\n",
-        if quick { " --quick" } else { "" }
-    );
-    let _ = writeln!(
-        s,
-        "## Fig. 5: key\n\n| camera | σ (whole key) | rms (whole key) | rms along the cross-section |\n|---|---|---|---|"
-    );
-    for (cam, k) in &r.key {
-        let (rms, n) = k.profile.rms();
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} ({n} px) |",
-            cam.label,
-            fmt_len(k.shot_error.robust_sigma_m),
-            fmt_len(k.shot_error.rms_m),
-            fmt_len(rms)
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\n## Fig. 6: chart\n\nMedian |height error| over the six heights of each size (%; \
-         all elements in `fig6_chart_heights.csv`):\n"
-    );
-    if let Some((_, _, first)) = r.chart.first() {
-        let sizes: Vec<f64> = per_size_median(first).iter().map(|p| p.0).collect();
-        let _ = write!(s, "| camera | σ |");
-        for sz in &sizes {
-            let _ = write!(s, " {} µm |", sz * 1e6);
-        }
-        let _ = write!(s, "\n|---|---|");
-        for _ in &sizes {
-            let _ = write!(s, "---|");
-        }
-        let _ = writeln!(s);
-        for (cam, e, heights) in &r.chart {
-            let _ = write!(s, "| {} | {} |", cam.label, fmt_len(e.robust_sigma_m));
-            for (_, m) in per_size_median(heights) {
-                let _ = write!(s, " {m:.1} |");
-            }
-            let _ = writeln!(s);
-        }
-    }
-    let _ = writeln!(
-        s,
-        "\n## Fig. 7: bust\n\n| camera | σ | rms | wrapped pixels | rms without them |\n|---|---|---|---|---|"
-    );
-    for (cam, e) in &r.bust {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {:.2} % | {} |",
-            cam.label,
-            fmt_len(e.robust_sigma_m),
-            fmt_len(e.rms_m),
-            100.0 * e.wrapped_fraction,
-            fmt_len(e.rms_unwrapped_m)
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\n## Table 1 / Fig. 2: path per degree of phase\n\nA plane 0.5 m away stepped through \
-         ten 1° path changes, its centre pixel decoded on the GPU; the slope of the decoded \
-         phase, inverted.\n\n| camera | measured | c/(360 f) | paper | measured / paper |\n|---|---|---|---|---|"
-    );
-    for sl in &r.slopes {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {:.4} |",
-            sl.label,
-            fmt_len(sl.measured_m_per_degree),
-            fmt_len(sl.closed_m_per_degree),
-            fmt_len(sl.paper_m_per_degree),
-            sl.measured_m_per_degree / sl.paper_m_per_degree
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\nThe measured slopes agree with c/(360 f) and with the paper's Table 1, which rounds \
-         to three significant figures."
-    );
-    let k = paper::kappas();
-    let _ = writeln!(
-        s,
-        "\n## Fig. 12: cyclic error, one MZ a side against two\n\n2 GHz in all, 16 frames at \
-         160 Hz (the all-plus beat at F/4), a plane 1 m away tilted across 13 cm of path (most \
-         of a wavelength), noise-free; rms of the depth error with its mean removed. κ₁ = {:.4}, κ₂ = {:.3e}, \
-         κ₃ = {:.2e} (paper: κ₁ ≈ 0.19, κ₂ ≈ 4e-4). Closed form for one MZ once H ≥ 3 (the 3rd \
-         harmonic's beat aliased onto the target's, both filtered by the exposure): {}.\n\n\
-         | H kept | one MZ (2 GHz) | two MZ (1.2 + 0.8 GHz) |\n|---|---|---|",
-        k[0],
-        k[1],
-        k[2],
-        fmt_len(paper::fig12_single_closed_form_m())
-    );
-    for c in &r.cyclic {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} |",
-            c.harmonics,
-            fmt_len(c.single_m),
-            fmt_len(c.double_m)
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\nAs the paper says, the 2-element cascade adheres more closely to the sinusoid: with \
-         one MZ the 3rd harmonic's beat (3·40 Hz) aliases onto the target beat of a 4-bucket-like \
-         schedule, and the measured error matches the closed form; with two, only products of \
-         two higher harmonics do, and the error stays at the f32 floor of H = 1 (0.1 µm)."
-    );
-    let _ = writeln!(
-        s,
-        "\n## The global frequency bandlimit\n\nMean |decoded − first-hit range| over the \
-         pixels (every sample through the pixel centre: one surface point each), noise-free, \
-         after {} bounces (converged: the bias at 30 MHz against bounces below); beside it the \
-         shot-noise σ of the same pixels at the figures' photon budget (4-bucket sine, 25 ms \
-         frames).\n\n| scene | 30 MHz | 100 MHz | 1 GHz | 10 GHz | bias < 1 % of 30 MHz from | bias < σ from |\n|---|---|---|---|---|---|---|",
-        bandlimit::BOUNCES
-    );
-    let hz = |f: Option<f64>| {
-        f.map_or("above 10 GHz".to_string(), |f| {
-            format!("{:.0} MHz", f / 1e6)
-        })
-    };
-    for b in &r.bandlimits {
-        let at = |f: f64| {
-            b.points
-                .iter()
-                .min_by(|x, y| {
-                    (x.frequency_hz / f)
-                        .ln()
-                        .abs()
-                        .total_cmp(&(y.frequency_hz / f).ln().abs())
-                })
-                .map_or(f64::NAN, |p| p.bias_m)
-        };
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {} | {} |",
-            b.name,
-            fmt_len(at(30e6)),
-            fmt_len(at(1e8)),
-            fmt_len(at(1e9)),
-            fmt_len(at(1e10)),
-            hz(b.below_one_percent_hz),
-            hz(b.below_sigma_hz)
-        );
-    }
-    for b in &r.bandlimits {
-        let _ = writeln!(
-            s,
-            "\n{} at 30 MHz against bounces: {}.",
-            b.name,
-            b.convergence
-                .iter()
-                .map(|(n, e)| format!("{n}: {}", fmt_len(*e)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\nThe paper argues that for tabletop scenes global illumination stops biasing depth \
-         somewhere between 600 MHz and 6 GHz; the frequencies above are where these two scenes \
-         cross 1 % of their 30 MHz bias and their shot-noise σ."
-    );
-    let _ = writeln!(
-        s,
-        "\n## The key in motion\n\nFour frames of 25 ms (a 100 ms capture); error against the \
-         key's depth at mid-capture over valid pixels; flying: valid pixels off by more than \
-         5 σ of the still key (docs/motion.md).\n\n\
-         | camera | motion | traces | rms | median | σ (robust) | flying |\n|---|---|---|---|---|---|---|"
-    );
-    for m in &r.motion {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {} | {:.2} % |",
-            m.camera,
-            m.motion,
-            m.traces,
-            fmt_len(m.error.rms_m),
-            fmt_len(m.error.median_m),
-            fmt_len(m.error.robust_sigma_m),
-            100.0 * m.flying_fraction
-        );
-    }
-    let _ = writeln!(s, "\n## Renders\n\n| scene file | pixels |\n|---|---|");
-    for (scene, w, h, _) in &r.renders {
-        let _ = writeln!(s, "| `scenes/{scene}` | {w}×{h} |");
-    }
-    s
 }

@@ -22,7 +22,7 @@ use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::test_scenes;
 use glam::Vec3;
 
-use super::plot::{self, Axes, Legend, Marker, RGBColor, Series, SeriesLabelPosition};
+use super::plot::{self, Axes, Legend, Marker, RGBColor, Series, SeriesLabelPosition, Ticks};
 
 /// One camera of Table 1: the decoded phase at each path change, and the slope.
 #[derive(Debug, Clone)]
@@ -249,18 +249,60 @@ pub fn paper_figures(
     slopes: &[PhaseSlope],
     cyclic: &[CyclicError],
 ) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    // Fig. 2: phase change against path change, log–log: one line of slope 1 a frequency.
-    let mut panel = Vec::new();
+    let mut files = fig2_phase_vs_path(out, slopes)?;
+    files.extend(fig12_cyclic_error(out, cyclic)?);
+    Ok(files)
+}
+
+/// Fig. 2: phase change against path change, log–log: one line of slope 1 a frequency
+/// (the closed form) through each camera's measured points. The CSV, then the PNG.
+fn fig2_phase_vs_path(out: &Path, slopes: &[PhaseSlope]) -> Result<Vec<PathBuf>> {
+    let csv_path = out.join("fig2_phase_vs_path.csv");
+    crate::write_atomic(&csv_path, fig2_csv(slopes).as_bytes())?;
+    let png = out.join("fig2_phase_vs_path.png");
+    plot::plots(
+        &png,
+        900,
+        520,
+        &[(
+            Axes {
+                title: "Fig. 2 / Table 1: decoded phase change against path change (lines: 360° f ΔL / c)".into(),
+                x_label: "path change ΔL".into(),
+                y_label: "phase change (degrees)".into(),
+                x: (1e-3, 1e3),
+                y: (1e-2, 20.0),
+                x_log: true,
+                y_log: true,
+                legend: Legend::Inside(SeriesLabelPosition::UpperLeft),
+                x_ticks: Ticks::Si {
+                    unit: "m",
+                    per_value: 1e-3,
+                },
+                y_ticks: Ticks::Plain,
+            },
+            fig2_series(slopes),
+        )],
+        &format!(
+            "A plane 0.5 m away stepped by 1° of each camera's phase, its centre pixel decoded on the GPU.\n\
+             Path per degree z₁° measured (paper): {}",
+            slopes
+                .iter()
+                .map(|s| format!("{} {} ({})", s.label, super::fmt_len(s.measured_m_per_degree), super::fmt_len(s.paper_m_per_degree)))
+                .collect::<Vec<_>>()
+                .chunks(2)
+                .map(|c| c.join(", "))
+                .collect::<Vec<_>>()
+                .join(",\n")
+        ),
+    )?;
+    Ok(vec![csv_path, png])
+}
+
+/// Every camera's decoded phase at every path change, beside the closed form.
+fn fig2_csv(slopes: &[PhaseSlope]) -> String {
     let mut csv =
         String::from("label,frequency_hz,path_change_m,phase_change_deg,closed_form_deg\n");
-    for (s, &colour) in slopes.iter().zip(&COLOURS) {
-        let measured: Vec<(f64, f64)> = s
-            .points
-            .iter()
-            .skip(1)
-            .map(|&(l, p)| (l * 1e3, p.abs()))
-            .collect();
+    for s in slopes {
         for &(l, p) in &s.points {
             csv += &format!(
                 "{},{},{l},{},{}\n",
@@ -270,6 +312,21 @@ pub fn paper_figures(
                 l / s.closed_m_per_degree
             );
         }
+    }
+    csv
+}
+
+/// Each camera's measured points (path in mm, the first at 0 left out) and its closed
+/// form as an unlabelled line in the same colour.
+fn fig2_series(slopes: &[PhaseSlope]) -> Vec<Series> {
+    let mut panel = Vec::new();
+    for (s, &colour) in slopes.iter().zip(&COLOURS) {
+        let measured: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .skip(1)
+            .map(|&(l, p)| (l * 1e3, p.abs()))
+            .collect();
         // The closed form across the visible degrees (plotters does not clip lines to
         // log axes): ΔL = z₁° · degrees, in mm.
         let closed: Vec<(f64, f64)> = [1e-2, 20.0]
@@ -285,43 +342,12 @@ pub fn paper_figures(
         ));
         panel.push(series("", colour, closed, true, None));
     }
-    let csv_path = out.join("fig2_phase_vs_path.csv");
-    crate::write_atomic(&csv_path, csv.as_bytes())?;
-    files.push(csv_path);
-    let fig2 = out.join("fig2_phase_vs_path.png");
-    plot::plots(
-        &fig2,
-        900,
-        520,
-        &[(
-            Axes {
-                title: "Fig. 2 / Table 1: decoded phase change against path change (lines: 360° f ΔL / c)".into(),
-                x_label: "path change ΔL (mm)".into(),
-                y_label: "phase change (degrees)".into(),
-                x: (1e-3, 1e3),
-                y: (1e-2, 20.0),
-                x_log: true,
-                y_log: true,
-                legend: Legend::Inside(SeriesLabelPosition::UpperLeft),
-            },
-            panel,
-        )],
-        &format!(
-            "A plane 0.5 m away stepped by 1° of each camera's phase, its centre pixel decoded on the GPU.\n\
-             Path per degree z₁° measured (paper): {}",
-            slopes
-                .iter()
-                .map(|s| format!("{} {} ({})", s.label, super::fmt_len(s.measured_m_per_degree), super::fmt_len(s.paper_m_per_degree)))
-                .collect::<Vec<_>>()
-                .chunks(2)
-                .map(|c| c.join(", "))
-                .collect::<Vec<_>>()
-                .join(",\n")
-        ),
-    )?;
-    files.push(fig2);
+    panel
+}
 
-    // Fig. 12: cyclic error against H, log y.
+/// Fig. 12: the cyclic error of each cascade against H, log y (µm, floored at 1 nm).
+/// The CSV, then the PNG.
+fn fig12_cyclic_error(out: &Path, cyclic: &[CyclicError]) -> Result<Vec<PathBuf>> {
     let floor = 1e-9;
     let pts = |f: &dyn Fn(&CyclicError) -> f64| -> Vec<(f64, f64)> {
         cyclic
@@ -335,11 +361,10 @@ pub fn paper_figures(
     }
     let csv_path = out.join("fig12_cyclic_error.csv");
     crate::write_atomic(&csv_path, csv.as_bytes())?;
-    files.push(csv_path);
     let k = kappas();
-    let fig12 = out.join("fig12_cyclic_error.png");
+    let png = out.join("fig12_cyclic_error.png");
     plot::plots(
-        &fig12,
+        &png,
         900,
         480,
         &[(
@@ -347,12 +372,17 @@ pub fn paper_figures(
                 title: "Fig. 12: cyclic depth error against the harmonic order kept, 2 GHz in all"
                     .into(),
                 x_label: "harmonic order H kept in every element".into(),
-                y_label: "cyclic depth error, rms (µm)".into(),
+                y_label: "cyclic depth error, rms".into(),
                 x: (0.5, 7.5),
                 y: (1e-4, 1e3),
                 x_log: false,
                 y_log: true,
                 legend: Legend::Inside(SeriesLabelPosition::UpperLeft),
+                x_ticks: Ticks::Plain,
+                y_ticks: Ticks::Si {
+                    unit: "m",
+                    per_value: 1e-6,
+                },
             },
             vec![
                 series(
@@ -378,6 +408,5 @@ pub fn paper_figures(
             k[0], k[1], k[2]
         ),
     )?;
-    files.push(fig12);
-    Ok(files)
+    Ok(vec![csv_path, png])
 }
