@@ -80,81 +80,9 @@ pub fn motion_figure(
             let (w, h) = (base.camera.width_px, base.camera.height_px);
             render::set_resolution(&mut base, w.div_ceil(2), h.div_ceil(2));
         }
-        let window = 0.5 * C_M_PER_S / hz;
-        let mut renders = Vec::new();
-        let mut still_sigma = f64::NAN;
-        for (motion, v) in MOTIONS {
-            let scene = moving(base.clone(), v);
-            let r = render::render_channels(ctx, &scene)?;
-            let error = depth_error(&r, window);
-            if v == [0.0; 3] {
-                still_sigma = error.robust_sigma_m;
-            }
-            shots.push(MotionShot {
-                camera: label,
-                motion,
-                flying_fraction: flying(&r, 5.0 * still_sigma),
-                traces: r.traces,
-                seconds: r.seconds,
-                error,
-            });
-            renders.push((motion, r));
-        }
-        let truth: Vec<f64> = renders[0]
-            .1
-            .channel("Z_truth")
-            .iter()
-            .filter(|&&z| z > 0.0)
-            .map(|&z| f64::from(z))
-            .collect();
-        // The key's depth (and where it is at mid-capture) plus the camera's noise.
-        let pad = (2.5 * still_sigma).max(2e-4) + 2.5e-4;
-        let range = (
-            percentile(&truth, 1.0) - pad,
-            percentile(&truth, 99.0) + pad,
-        );
-        let e_range = (5.0 * still_sigma * 1e3).ceil().max(1.0) * 1e-3 * 0.5;
-        let k = super::display_scale(renders[0].1.width(), 160);
+        let (renders, still_sigma) = render_motions(ctx, &base, label, hz, &mut shots)?;
         let mine = &shots[shots.len() - MOTIONS.len()..];
-        rows.push(Row {
-            tiles: renders
-                .iter()
-                .map(|(motion, r)| Tile {
-                    image: super::depth_raster(r, range).scaled(k),
-                    title: format!("{label}\n{motion}"),
-                })
-                .collect(),
-            bar: Some(ColourBar {
-                lo: range.0,
-                hi: range.1,
-                map: ColourMap::Turbo,
-                scale: 1e3,
-                decimals: 1,
-                label: "decoded planar depth Z (mm)".into(),
-            }),
-        });
-        rows.push(Row {
-            tiles: renders
-                .iter()
-                .zip(mine)
-                .map(|((_, r), s)| Tile {
-                    image: super::error_raster(r, e_range).scaled(k),
-                    title: format!(
-                        "rms {}, {:.2} % flying",
-                        fmt_len(s.error.rms_m),
-                        100.0 * s.flying_fraction
-                    ),
-                })
-                .collect(),
-            bar: Some(ColourBar {
-                lo: -e_range,
-                hi: e_range,
-                map: ColourMap::Diverging,
-                scale: 1e3,
-                decimals: 2,
-                label: "Z − Z_true at mid-capture (mm)".into(),
-            }),
-        });
+        rows.extend(camera_rows(label, &renders, mine, still_sigma));
     }
     let path = opts.out.join("fig_motion_key.png");
     let receding = |camera: &str| {
@@ -178,4 +106,101 @@ pub fn motion_figure(
         ),
     )?;
     Ok((shots, path))
+}
+
+/// Renders `base` (camera `label` at `hz`) under every motion, pushing each one's
+/// numbers onto `shots`; returns the renders and the still key's σ.
+fn render_motions(
+    ctx: &GpuContext,
+    base: &Scene,
+    label: &'static str,
+    hz: f64,
+    shots: &mut Vec<MotionShot>,
+) -> Result<(Vec<(&'static str, Rendered)>, f64)> {
+    let window = 0.5 * C_M_PER_S / hz;
+    let mut renders = Vec::new();
+    let mut still_sigma = f64::NAN;
+    for (motion, v) in MOTIONS {
+        let scene = moving(base.clone(), v);
+        let r = render::render_channels(ctx, &scene)?;
+        let error = depth_error(&r, window);
+        if v == [0.0; 3] {
+            still_sigma = error.robust_sigma_m;
+        }
+        shots.push(MotionShot {
+            camera: label,
+            motion,
+            flying_fraction: flying(&r, 5.0 * still_sigma),
+            traces: r.traces,
+            seconds: r.seconds,
+            error,
+        });
+        renders.push((motion, r));
+    }
+    Ok((renders, still_sigma))
+}
+
+/// One camera's two rows: the depth maps over a depth bar around the key (padded by its
+/// noise), and the error maps, titled with `shots`' numbers, over a ±2.5 σ error bar.
+fn camera_rows(
+    label: &str,
+    renders: &[(&str, Rendered)],
+    shots: &[MotionShot],
+    still_sigma: f64,
+) -> [Row; 2] {
+    let truth: Vec<f64> = renders[0]
+        .1
+        .channel("Z_truth")
+        .iter()
+        .filter(|&&z| z > 0.0)
+        .map(|&z| f64::from(z))
+        .collect();
+    // The key's depth (and where it is at mid-capture) plus the camera's noise.
+    let pad = (2.5 * still_sigma).max(2e-4) + 2.5e-4;
+    let range = (
+        percentile(&truth, 1.0) - pad,
+        percentile(&truth, 99.0) + pad,
+    );
+    let e_range = (5.0 * still_sigma * 1e3).ceil().max(1.0) * 1e-3 * 0.5;
+    let k = super::display_scale(renders[0].1.width(), 160);
+    let depth = Row {
+        tiles: renders
+            .iter()
+            .map(|(motion, r)| Tile {
+                image: super::depth_raster(r, range).scaled(k),
+                title: format!("{label}\n{motion}"),
+            })
+            .collect(),
+        bar: Some(ColourBar {
+            lo: range.0,
+            hi: range.1,
+            map: ColourMap::Turbo,
+            scale: 1e3,
+            decimals: 1,
+            label: "decoded planar depth Z (mm)".into(),
+        }),
+    };
+    let error = Row {
+        tiles: renders
+            .iter()
+            .zip(shots)
+            .map(|((_, r), s)| Tile {
+                image: super::error_raster(r, e_range).scaled(k),
+                title: format!(
+                    "rms {}, {:.2} % flying",
+                    fmt_len(s.error.rms_m),
+                    100.0 * s.flying_fraction
+                ),
+            })
+            .collect(),
+        bar: Some(ColourBar {
+            lo: -e_range,
+            hi: e_range,
+            map: ColourMap::Diverging,
+            scale: 1e3,
+            decimals: 2,
+            label: "Z − Z_true at mid-capture (mm)".into(),
+        }),
+    };
+    [depth, error]
 }
