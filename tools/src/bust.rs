@@ -404,6 +404,25 @@ pub fn generate(p: &BustParams) -> Result<Bust> {
 
 /// `cull = false` evaluates the field at every grid point (the tests compare both).
 pub fn generate_with(p: &BustParams, cull: bool) -> Result<Bust> {
+    check_params(p)?;
+    let f = |q: V| p.sdf(q);
+    let grid = sample_field(p, &f, cull);
+    let evaluated = grid.values.iter().filter(|v| v.is_finite()).count();
+    let mut mesh = Mesh::new("bust");
+    let (cell_vertex, crossing_cells) = surface_vertices(&grid, &f, &mut mesh);
+    let skipped = surface_quads(&grid, &cell_vertex, &crossing_cells, &mut mesh);
+    Ok(Bust {
+        mesh,
+        stats: BustStats {
+            grid_points: grid.values.len(),
+            evaluated_points: evaluated,
+            skipped_degenerate: skipped,
+        },
+    })
+}
+
+/// The parameters' ranges: cell sizes, strands, detail depths.
+fn check_params(p: &BustParams) -> Result<()> {
     ensure!(
         p.fine_cell_mm >= 0.25 && p.coarse_cell_mm >= p.fine_cell_mm && p.coarse_cell_mm <= 50.0,
         "cell sizes must satisfy 0.25 ≤ fine ≤ coarse ≤ 50 mm"
@@ -415,6 +434,12 @@ pub fn generate_with(p: &BustParams, cull: bool) -> Result<Bust> {
             && (0.0..=40.0).contains(&p.fold_depth_mm),
         "detail depths out of range (hair, wrinkles ≤ 5 mm, folds ≤ 40 mm)"
     );
+    Ok(())
+}
+
+/// The grid, fine around the head and neck, with `f` sampled over it (see
+/// [`Grid::fill`]).
+fn sample_field(p: &BustParams, f: &impl Fn(V) -> f64, cull: bool) -> Grid {
     let (fine, coarse) = (p.fine_cell_mm * MM, p.coarse_cell_mm * MM);
     let mut grid = Grid {
         xs: axis(-0.26, 0.26, -0.1, 0.1, fine, coarse),
@@ -425,42 +450,47 @@ pub fn generate_with(p: &BustParams, cull: bool) -> Result<Bust> {
     };
     let (nx, ny, nz) = (grid.xs.len(), grid.ys.len(), grid.zs.len());
     grid.values = vec![f32::NAN; nx * ny * nz];
-    let f = |q: V| p.sdf(q);
-    grid.fill(&f, [0, 0, 0, nx - 1, ny - 1, nz - 1], cull);
-    let evaluated = grid.values.iter().filter(|v| v.is_finite()).count();
+    grid.fill(f, [0, 0, 0, nx - 1, ny - 1, nz - 1], cull);
+    grid
+}
 
-    // One vertex per cell the surface crosses: the mean of its edge crossings, then one
-    // Newton step onto the displaced surface, kept inside the cell.
-    const CORNERS: [[usize; 3]; 8] = [
-        [0, 0, 0],
-        [1, 0, 0],
-        [0, 1, 0],
-        [1, 1, 0],
-        [0, 0, 1],
-        [1, 0, 1],
-        [0, 1, 1],
-        [1, 1, 1],
-    ];
-    const EDGES: [[usize; 2]; 12] = [
-        [0, 1],
-        [2, 3],
-        [4, 5],
-        [6, 7],
-        [0, 2],
-        [1, 3],
-        [4, 6],
-        [5, 7],
-        [0, 4],
-        [1, 5],
-        [2, 6],
-        [3, 7],
-    ];
-    let mut mesh = Mesh::new("bust");
+/// A cell's corners, offsets from its lowest one.
+const CORNERS: [[usize; 3]; 8] = [
+    [0, 0, 0],
+    [1, 0, 0],
+    [0, 1, 0],
+    [1, 1, 0],
+    [0, 0, 1],
+    [1, 0, 1],
+    [0, 1, 1],
+    [1, 1, 1],
+];
+/// A cell's edges, pairs of [`CORNERS`].
+const EDGES: [[usize; 2]; 12] = [
+    [0, 1],
+    [2, 3],
+    [4, 5],
+    [6, 7],
+    [0, 2],
+    [1, 3],
+    [4, 6],
+    [5, 7],
+    [0, 4],
+    [1, 5],
+    [2, 6],
+    [3, 7],
+];
+
+/// One vertex per cell the surface crosses, pushed onto `mesh`: the vertex of each
+/// cell (keyed by its lowest corner's [`Grid::idx`]) and the crossed cells in order.
+fn surface_vertices(
+    grid: &Grid,
+    f: &impl Fn(V) -> f64,
+    mesh: &mut Mesh,
+) -> (HashMap<usize, u32>, Vec<(usize, usize, usize)>) {
     let mut cell_vertex: HashMap<usize, u32> = HashMap::new();
-    let cell_id = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
-    let leaves = std::mem::take(&mut grid.leaves);
     let mut crossing_cells = Vec::new();
-    for b in &leaves {
+    for b in &grid.leaves {
         for k in b[2]..b[5] {
             for j in b[1]..b[4] {
                 for i in b[0]..b[3] {
@@ -470,64 +500,83 @@ pub fn generate_with(p: &BustParams, cull: bool) -> Result<Bust> {
                         continue;
                     }
                     crossing_cells.push((i, j, k));
-                    let mut acc = [0.0; 3];
-                    let mut n = 0.0;
-                    for [a, b2] in EDGES {
-                        let (va, vb) = (vals[a] as f64, vals[b2] as f64);
-                        if (va < 0.0) != (vb < 0.0) {
-                            let t = va / (va - vb);
-                            let pa =
-                                grid.point(i + CORNERS[a][0], j + CORNERS[a][1], k + CORNERS[a][2]);
-                            let pb = grid.point(
-                                i + CORNERS[b2][0],
-                                j + CORNERS[b2][1],
-                                k + CORNERS[b2][2],
-                            );
-                            for ax in 0..3 {
-                                acc[ax] += pa[ax] + t * (pb[ax] - pa[ax]);
-                            }
-                            n += 1.0;
-                        }
-                    }
-                    let mut q = acc.map(|a| a / n);
-                    let lo = grid.point(i, j, k);
-                    let hi = grid.point(i + 1, j + 1, k + 1);
-                    let h = (hi[0] - lo[0]).min(hi[1] - lo[1]).min(hi[2] - lo[2]);
-                    let e = 0.1 * h;
-                    let fq = f(q);
-                    let g = [
-                        (f([q[0] + e, q[1], q[2]]) - f([q[0] - e, q[1], q[2]])) / (2.0 * e),
-                        (f([q[0], q[1] + e, q[2]]) - f([q[0], q[1] - e, q[2]])) / (2.0 * e),
-                        (f([q[0], q[1], q[2] + e]) - f([q[0], q[1], q[2] - e])) / (2.0 * e),
-                    ];
-                    let g2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
-                    if g2 > 1e-12 {
-                        // Accepted only where it brings the point closer to the surface
-                        // (not at the base's sharp rim, where the gradient jumps).
-                        let s = fq / g2;
-                        let step = (s * s * g2).sqrt();
-                        let s = if step > 0.5 * h {
-                            s * 0.5 * h / step
-                        } else {
-                            s
-                        };
-                        let moved: V =
-                            std::array::from_fn(|ax| (q[ax] - s * g[ax]).clamp(lo[ax], hi[ax]));
-                        if f(moved).abs() < fq.abs() {
-                            q = moved;
-                        }
-                    }
-                    cell_vertex.insert(cell_id(i, j, k), mesh.positions.len() as u32);
+                    let q = cell_vertex_position(grid, f, (i, j, k), &vals);
+                    cell_vertex.insert(grid.idx(i, j, k), mesh.positions.len() as u32);
                     mesh.positions.push(q);
                 }
             }
         }
     }
+    (cell_vertex, crossing_cells)
+}
 
-    // One quad per grid edge the surface crosses, around the edge, facing outwards.
+/// A crossed cell's vertex: the mean of its edge crossings (`vals` at its
+/// [`CORNERS`]), then one Newton step onto the displaced surface, kept inside the cell.
+fn cell_vertex_position(
+    grid: &Grid,
+    f: &impl Fn(V) -> f64,
+    (i, j, k): (usize, usize, usize),
+    vals: &[f32; 8],
+) -> V {
+    let corner = |c: usize| grid.point(i + CORNERS[c][0], j + CORNERS[c][1], k + CORNERS[c][2]);
+    let mut acc = [0.0; 3];
+    let mut n = 0.0;
+    for [a, b2] in EDGES {
+        let (va, vb) = (vals[a] as f64, vals[b2] as f64);
+        if (va < 0.0) != (vb < 0.0) {
+            let t = va / (va - vb);
+            let (pa, pb) = (corner(a), corner(b2));
+            for ax in 0..3 {
+                acc[ax] += pa[ax] + t * (pb[ax] - pa[ax]);
+            }
+            n += 1.0;
+        }
+    }
+    let q = acc.map(|a| a / n);
+    newton_step(f, q, grid.point(i, j, k), grid.point(i + 1, j + 1, k + 1))
+}
+
+/// One Newton step of `q` onto `f`'s zero set, at most half the cell's shortest side and
+/// clamped to the cell `[lo, hi]`; accepted only where it brings the point closer to the
+/// surface (not at the base's sharp rim, where the gradient jumps).
+fn newton_step(f: &impl Fn(V) -> f64, q: V, lo: V, hi: V) -> V {
+    let h = (hi[0] - lo[0]).min(hi[1] - lo[1]).min(hi[2] - lo[2]);
+    let e = 0.1 * h;
+    let fq = f(q);
+    let g = [
+        (f([q[0] + e, q[1], q[2]]) - f([q[0] - e, q[1], q[2]])) / (2.0 * e),
+        (f([q[0], q[1] + e, q[2]]) - f([q[0], q[1] - e, q[2]])) / (2.0 * e),
+        (f([q[0], q[1], q[2] + e]) - f([q[0], q[1], q[2] - e])) / (2.0 * e),
+    ];
+    let g2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+    if g2 > 1e-12 {
+        let s = fq / g2;
+        let step = (s * s * g2).sqrt();
+        let s = if step > 0.5 * h {
+            s * 0.5 * h / step
+        } else {
+            s
+        };
+        let moved: V = std::array::from_fn(|ax| (q[ax] - s * g[ax]).clamp(lo[ax], hi[ax]));
+        if f(moved).abs() < fq.abs() {
+            return moved;
+        }
+    }
+    q
+}
+
+/// One quad per grid edge the surface crosses, around the edge, facing outwards, split
+/// into two triangles along its shorter diagonal; returns how many degenerate triangles
+/// were left out.
+fn surface_quads(
+    grid: &Grid,
+    cell_vertex: &HashMap<usize, u32>,
+    crossing_cells: &[(usize, usize, usize)],
+    mesh: &mut Mesh,
+) -> usize {
     let mut skipped = 0;
     let value = |i: usize, j: usize, k: usize| grid.values[grid.idx(i, j, k)];
-    for &(i, j, k) in &crossing_cells {
+    for &(i, j, k) in crossing_cells {
         let v0 = value(i, j, k);
         for axis in 0..3 {
             let (i1, j1, k1) = match axis {
@@ -546,38 +595,36 @@ pub fn generate_with(p: &BustParams, cull: bool) -> Result<Bust> {
                 2 if i > 0 && j > 0 => [(i - 1, j - 1, k), (i, j - 1, k), (i, j, k), (i - 1, j, k)],
                 _ => continue,
             };
-            let mut q = [0u32; 4];
-            for (slot, &(a, b, c)) in q.iter_mut().zip(&cells) {
-                *slot = cell_vertex[&cell_id(a, b, c)];
-            }
+            let mut q = cells.map(|(a, b, c)| cell_vertex[&grid.idx(a, b, c)]);
             if v0 >= 0.0 {
                 q.reverse();
             }
-            let pos = |n: u32| mesh.positions[n as usize];
-            let d02 = len(sub(pos(q[0]), pos(q[2])));
-            let d13 = len(sub(pos(q[1]), pos(q[3])));
-            let tris = if d02 <= d13 {
-                [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
-            } else {
-                [[q[0], q[1], q[3]], [q[1], q[2], q[3]]]
-            };
-            for t in tris {
-                let [a, b, c] = t.map(pos);
-                let cr = crate::mesh::cross(sub(b, a), sub(c, a));
-                if len(cr) > 1e-14 {
-                    mesh.triangles.push(t);
-                } else {
-                    skipped += 1;
-                }
-            }
+            skipped += push_quad(mesh, q);
         }
     }
-    Ok(Bust {
-        mesh,
-        stats: BustStats {
-            grid_points: nx * ny * nz,
-            evaluated_points: evaluated,
-            skipped_degenerate: skipped,
-        },
-    })
+    skipped
+}
+
+/// The quad `q` as two triangles along its shorter diagonal; returns how many were
+/// degenerate (left out).
+fn push_quad(mesh: &mut Mesh, q: [u32; 4]) -> usize {
+    let pos = |n: u32| mesh.positions[n as usize];
+    let d02 = len(sub(pos(q[0]), pos(q[2])));
+    let d13 = len(sub(pos(q[1]), pos(q[3])));
+    let tris = if d02 <= d13 {
+        [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+    } else {
+        [[q[0], q[1], q[3]], [q[1], q[2], q[3]]]
+    };
+    let mut skipped = 0;
+    for t in tris {
+        let [a, b, c] = t.map(pos);
+        let cr = crate::mesh::cross(sub(b, a), sub(c, a));
+        if len(cr) > 1e-14 {
+            mesh.triangles.push(t);
+        } else {
+            skipped += 1;
+        }
+    }
+    skipped
 }
