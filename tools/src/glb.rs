@@ -124,68 +124,13 @@ pub fn glb_bytes(
     generator: &str,
     extras: &serde_json::Value,
 ) -> Result<Vec<u8>> {
-    let mut bin: Vec<u8> = Vec::new();
-    let mut accessors = Vec::new();
-    let mut views = Vec::new();
+    let mut buffer = BinBuffer::default();
     let mut meshes = Vec::new();
     let mut nodes = Vec::new();
     for (index, part) in parts.iter().enumerate() {
-        if part.positions.is_empty() || part.triangles.is_empty() {
-            bail!("part `{}` is empty", part.name);
-        }
-        let positions = part.positions_f32();
-        if positions.iter().flatten().any(|c| !c.is_finite()) {
-            bail!("part `{}` has a non-finite position", part.name);
-        }
-        let nv = positions.len() as u32;
-        if let Some(bad) = part.triangles.iter().flatten().find(|&&i| i >= nv) {
-            bail!(
-                "part `{}`: index {bad} out of range ({nv} vertices)",
-                part.name
-            );
-        }
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        let offset = bin.len() as u32;
-        for p in &positions {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-                bin.extend_from_slice(&p[a].to_le_bytes());
-            }
-        }
-        views.push(BufferView {
-            buffer: 0,
-            byte_offset: offset,
-            byte_length: bin.len() as u32 - offset,
-            target: ARRAY_BUFFER,
-        });
-        accessors.push(Accessor {
-            buffer_view: views.len() as u32 - 1,
-            component_type: FLOAT,
-            count: nv,
-            kind: "VEC3",
-            min: Some(lo),
-            max: Some(hi),
-        });
-        let offset = bin.len() as u32;
-        for i in part.triangles.iter().flatten() {
-            bin.extend_from_slice(&i.to_le_bytes());
-        }
-        views.push(BufferView {
-            buffer: 0,
-            byte_offset: offset,
-            byte_length: bin.len() as u32 - offset,
-            target: ELEMENT_ARRAY_BUFFER,
-        });
-        accessors.push(Accessor {
-            buffer_view: views.len() as u32 - 1,
-            component_type: UNSIGNED_INT,
-            count: 3 * part.triangles.len() as u32,
-            kind: "SCALAR",
-            min: None,
-            max: None,
-        });
+        let positions = checked_positions(part)?;
+        buffer.push_positions(&positions);
+        buffer.push_indices(&part.triangles);
         meshes.push(MeshJ {
             name: &part.name,
             primitives: vec![Primitive {
@@ -222,13 +167,98 @@ pub fn glb_bytes(
                 roughness_factor: 1.0,
             },
         }],
-        accessors,
-        buffer_views: views,
+        accessors: buffer.accessors,
+        buffer_views: buffer.views,
         buffers: vec![Buffer {
-            byte_length: bin.len() as u32,
+            byte_length: buffer.bin.len() as u32,
         }],
     };
-    let mut json = serde_json::to_vec(&root)?;
+    Ok(container(serde_json::to_vec(&root)?, buffer.bin))
+}
+
+/// A part's positions as written (f32), after checking that it has vertices and
+/// triangles, every position is finite and every index names a vertex.
+fn checked_positions(part: &Mesh) -> Result<Vec<[f32; 3]>> {
+    if part.positions.is_empty() || part.triangles.is_empty() {
+        bail!("part `{}` is empty", part.name);
+    }
+    let positions = part.positions_f32();
+    if positions.iter().flatten().any(|c| !c.is_finite()) {
+        bail!("part `{}` has a non-finite position", part.name);
+    }
+    let nv = positions.len() as u32;
+    if let Some(bad) = part.triangles.iter().flatten().find(|&&i| i >= nv) {
+        bail!(
+            "part `{}`: index {bad} out of range ({nv} vertices)",
+            part.name
+        );
+    }
+    Ok(positions)
+}
+
+/// The binary chunk as it fills, with a view and an accessor for each array in it.
+#[derive(Default)]
+struct BinBuffer {
+    bin: Vec<u8>,
+    views: Vec<BufferView>,
+    accessors: Vec<Accessor>,
+}
+
+impl BinBuffer {
+    /// Appends `positions` (FLOAT VEC3, with their exact min and max).
+    fn push_positions(&mut self, positions: &[[f32; 3]]) {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        let offset = self.bin.len() as u32;
+        for p in positions {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+                self.bin.extend_from_slice(&p[a].to_le_bytes());
+            }
+        }
+        self.push_view(offset, ARRAY_BUFFER);
+        self.accessors.push(Accessor {
+            buffer_view: self.views.len() as u32 - 1,
+            component_type: FLOAT,
+            count: positions.len() as u32,
+            kind: "VEC3",
+            min: Some(lo),
+            max: Some(hi),
+        });
+    }
+
+    /// Appends the triangles' indices (UNSIGNED_INT SCALAR).
+    fn push_indices(&mut self, triangles: &[[u32; 3]]) {
+        let offset = self.bin.len() as u32;
+        for i in triangles.iter().flatten() {
+            self.bin.extend_from_slice(&i.to_le_bytes());
+        }
+        self.push_view(offset, ELEMENT_ARRAY_BUFFER);
+        self.accessors.push(Accessor {
+            buffer_view: self.views.len() as u32 - 1,
+            component_type: UNSIGNED_INT,
+            count: 3 * triangles.len() as u32,
+            kind: "SCALAR",
+            min: None,
+            max: None,
+        });
+    }
+
+    /// A view of the bytes from `offset` to the end.
+    fn push_view(&mut self, offset: u32, target: u32) {
+        self.views.push(BufferView {
+            buffer: 0,
+            byte_offset: offset,
+            byte_length: self.bin.len() as u32 - offset,
+            target,
+        });
+    }
+}
+
+/// The .glb container: the header, the JSON chunk (padded with spaces) and the binary
+/// chunk (padded with zeros).
+fn container(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
     while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
@@ -245,7 +275,7 @@ pub fn glb_bytes(
         out.extend_from_slice(&word.to_le_bytes());
     }
     out.extend_from_slice(&bin);
-    Ok(out)
+    out
 }
 
 /// `asset.extras` of a .glb file (`Null` when absent).
