@@ -16,6 +16,8 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
 use crate::mesh::Mesh;
 
+type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
+
 /// Builds the solid. `loops` are closed polylines (any orientation, last point not
 /// repeated) that together bound every region where `classify` changes value;
 /// `classify(p)` is `Some(top_z)` (> `z_bottom`) where there is material above `p`.
@@ -25,7 +27,21 @@ pub fn terraced_solid(
     z_bottom: f64,
     classify: impl Fn([f64; 2]) -> Option<f64>,
 ) -> Result<Mesh> {
-    let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
+    let cdt = plan_triangulation(loops)?;
+    let top = face_tops(&cdt, z_bottom, classify)?;
+    let mut solid = Lifted {
+        cdt: &cdt,
+        mesh: Mesh::new(name),
+        ids: HashMap::new(),
+    };
+    solid.tops_and_bottoms(&top, z_bottom);
+    solid.walls(&top, z_bottom);
+    Ok(solid.mesh)
+}
+
+/// The constrained Delaunay triangulation of every loop's points and edges.
+fn plan_triangulation(loops: &[Vec<[f64; 2]>]) -> Result<Cdt> {
+    let mut cdt = Cdt::new();
     let mut inserted = 0usize;
     for lp in loops {
         if lp.len() < 3 {
@@ -54,8 +70,15 @@ pub fn terraced_solid(
             cdt.num_vertices()
         );
     }
+    Ok(cdt)
+}
 
-    // Material top of every inner face (indexed by face handle), from its centroid.
+/// Material top of every inner face (indexed by face handle), from its centroid.
+fn face_tops(
+    cdt: &Cdt,
+    z_bottom: f64,
+    classify: impl Fn([f64; 2]) -> Option<f64>,
+) -> Result<HashMap<usize, f64>> {
     let mut top: HashMap<usize, f64> = HashMap::new();
     for face in cdt.inner_faces() {
         let [a, b, c] = face.positions();
@@ -67,65 +90,79 @@ pub fn terraced_solid(
             top.insert(face.fix().index(), z);
         }
     }
+    Ok(top)
+}
 
-    let mut mesh = Mesh::new(name);
-    let mut ids: HashMap<(usize, u64), u32> = HashMap::new();
-    let mut vertex = |mesh: &mut Mesh, h: FixedVertexHandle, z: f64| -> u32 {
-        *ids.entry((h.index(), z.to_bits())).or_insert_with(|| {
+/// The solid as it is built on the plan's vertices: one mesh vertex per plan vertex
+/// and height.
+struct Lifted<'a> {
+    cdt: &'a Cdt,
+    mesh: Mesh,
+    ids: HashMap<(usize, u64), u32>,
+}
+
+impl Lifted<'_> {
+    /// The mesh vertex above plan vertex `h` at height `z`, added on first use.
+    fn vertex(&mut self, h: FixedVertexHandle, z: f64) -> u32 {
+        let (cdt, mesh) = (self.cdt, &mut self.mesh);
+        *self.ids.entry((h.index(), z.to_bits())).or_insert_with(|| {
             let p = cdt.vertex(h).position();
             mesh.positions.push([p.x, p.y, z]);
             mesh.positions.len() as u32 - 1
         })
-    };
-
-    for face in cdt.inner_faces() {
-        let Some(&z) = top.get(&face.fix().index()) else {
-            continue;
-        };
-        let [a, b, c] = face.vertices().map(|v| v.fix());
-        let [pa, pb, pc] = face.positions();
-        let ccw = (pb.x - pa.x) * (pc.y - pa.y) - (pb.y - pa.y) * (pc.x - pa.x) > 0.0;
-        let (b, c) = if ccw { (b, c) } else { (c, b) };
-        let t = [
-            vertex(&mut mesh, a, z),
-            vertex(&mut mesh, b, z),
-            vertex(&mut mesh, c, z),
-        ];
-        mesh.triangles.push(t);
-        let u = [
-            vertex(&mut mesh, a, z_bottom),
-            vertex(&mut mesh, c, z_bottom),
-            vertex(&mut mesh, b, z_bottom),
-        ];
-        mesh.triangles.push(u);
     }
 
-    let height =
-        |face: spade::handles::FaceHandle<'_, spade::handles::PossiblyOuterTag, _, _, _, _>| {
-            face.as_inner()
-                .and_then(|f| top.get(&f.fix().index()).copied())
-        };
-    for edge in cdt.undirected_edges() {
-        let d = edge.as_directed();
-        let left = height(d.face());
-        let right = height(d.rev().face());
-        let (l, r) = (left.unwrap_or(z_bottom), right.unwrap_or(z_bottom));
-        if l == r {
-            continue;
+    /// Every material face's top (facing up) and bottom (facing down).
+    fn tops_and_bottoms(&mut self, top: &HashMap<usize, f64>, z_bottom: f64) {
+        let cdt = self.cdt;
+        for face in cdt.inner_faces() {
+            let Some(&z) = top.get(&face.fix().index()) else {
+                continue;
+            };
+            let [a, b, c] = face.vertices().map(|v| v.fix());
+            let [pa, pb, pc] = face.positions();
+            let ccw = (pb.x - pa.x) * (pc.y - pa.y) - (pb.y - pa.y) * (pc.x - pa.x) > 0.0;
+            let (b, c) = if ccw { (b, c) } else { (c, b) };
+            let t = [self.vertex(a, z), self.vertex(b, z), self.vertex(c, z)];
+            self.mesh.triangles.push(t);
+            let u = [
+                self.vertex(a, z_bottom),
+                self.vertex(c, z_bottom),
+                self.vertex(b, z_bottom),
+            ];
+            self.mesh.triangles.push(u);
         }
-        // Wall from `lo` to `hi`, facing the lower side; (a, b) runs with the higher side
-        // on its left, so the outward normal (dy, −dx) points to the right.
-        let (a, b, lo, hi) = if l > r {
-            (d.from().fix(), d.to().fix(), r, l)
-        } else {
-            (d.to().fix(), d.from().fix(), l, r)
-        };
-        let (a_lo, b_lo) = (vertex(&mut mesh, a, lo), vertex(&mut mesh, b, lo));
-        let (a_hi, b_hi) = (vertex(&mut mesh, a, hi), vertex(&mut mesh, b, hi));
-        mesh.triangles.push([a_lo, b_lo, b_hi]);
-        mesh.triangles.push([a_lo, b_hi, a_hi]);
     }
-    Ok(mesh)
+
+    /// The vertical wall along every edge whose two sides differ in height.
+    fn walls(&mut self, top: &HashMap<usize, f64>, z_bottom: f64) {
+        let height =
+            |face: spade::handles::FaceHandle<'_, spade::handles::PossiblyOuterTag, _, _, _, _>| {
+                face.as_inner()
+                    .and_then(|f| top.get(&f.fix().index()).copied())
+            };
+        let cdt = self.cdt;
+        for edge in cdt.undirected_edges() {
+            let d = edge.as_directed();
+            let left = height(d.face());
+            let right = height(d.rev().face());
+            let (l, r) = (left.unwrap_or(z_bottom), right.unwrap_or(z_bottom));
+            if l == r {
+                continue;
+            }
+            // Wall from `lo` to `hi`, facing the lower side; (a, b) runs with the higher
+            // side on its left, so the outward normal (dy, −dx) points to the right.
+            let (a, b, lo, hi) = if l > r {
+                (d.from().fix(), d.to().fix(), r, l)
+            } else {
+                (d.to().fix(), d.from().fix(), l, r)
+            };
+            let (a_lo, b_lo) = (self.vertex(a, lo), self.vertex(b, lo));
+            let (a_hi, b_hi) = (self.vertex(a, hi), self.vertex(b, hi));
+            self.mesh.triangles.push([a_lo, b_lo, b_hi]);
+            self.mesh.triangles.push([a_lo, b_hi, a_hi]);
+        }
+    }
 }
 
 /// Even-odd point-in-polygon test (the point is assumed off the boundary).
