@@ -153,6 +153,14 @@ impl KeyParams {
     }
 
     fn check(&self) -> Result<()> {
+        self.check_blade()?;
+        self.check_cuts()?;
+        self.check_grooves()?;
+        self.check_bow()
+    }
+
+    /// The blade's size, the cuts' profile and the tip.
+    fn check_blade(&self) -> Result<()> {
         let (l, w, t) = (self.blade_length_mm, self.blade_width_mm, self.thickness_mm);
         ensure!(
             l > 0.0 && w > 0.0 && t > 0.0,
@@ -171,6 +179,13 @@ impl KeyParams {
             self.tip_height_mm > 1.0 && self.tip_height_mm < w,
             "tip height must be in (1 mm, blade width)"
         );
+        Ok(())
+    }
+
+    /// Every cut: not negative, clear of the shoulder, of its neighbours, of the grooves
+    /// and of the tip ramp.
+    fn check_cuts(&self) -> Result<()> {
+        let (l, w) = (self.blade_length_mm, self.blade_width_mm);
         let groove_top = self
             .grooves
             .iter()
@@ -195,6 +210,13 @@ impl KeyParams {
             previous_end < l - self.tip_ramp_mm - 0.01,
             "the last cut runs into the tip ramp"
         );
+        Ok(())
+    }
+
+    /// Every groove: its size, clear of the bottom edge, of its neighbours and of the
+    /// tip, and its x range inside the blade.
+    fn check_grooves(&self) -> Result<()> {
+        let t = self.thickness_mm;
         let mut grooves = self.grooves.clone();
         grooves.sort_by(|a, b| a.y_mm.total_cmp(&b.y_mm));
         for (i, g) in grooves.iter().enumerate() {
@@ -233,6 +255,12 @@ impl KeyParams {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// The bow around the shoulder and the hole inside it.
+    fn check_bow(&self) -> Result<()> {
+        let w = self.blade_width_mm;
         let r = self.bow_radius_mm;
         let step = w / 2.0 + self.shoulder_mm;
         ensure!(
