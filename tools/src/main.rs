@@ -231,60 +231,25 @@ fn main() -> Result<()> {
     let scenes = default_scenes_dir();
     match cli.command {
         Command::Key(a) => {
-            let p = KeyParams {
-                blade_length_mm: a.blade_length_mm,
-                blade_width_mm: a.blade_width_mm,
-                thickness_mm: a.thickness_mm,
-                cut_depths_mm: a.cuts_mm,
-                first_cut_mm: a.first_cut_mm,
-                cut_pitch_mm: a.cut_pitch_mm,
-                cut_angle_deg: a.cut_angle_deg,
-                cut_flat_mm: a.cut_flat_mm,
-                grooves: a.grooves.into_iter().map(|g| g.0).collect(),
-                groove_start_mm: a.groove_start_mm,
-                groove_end_mm: a.groove_end_mm,
-                bow_radius_mm: a.bow_radius_mm,
-                hole_radius_mm: a.hole_radius_mm,
-                ..KeyParams::default()
-            };
             let out = a
                 .out
+                .clone()
                 .unwrap_or_else(|| scenes.join(beatnote_tools::KEY_GLB));
-            let g = beatnote_tools::key_files(&p)?;
-            beatnote_tools::write_generated(&out, &g)?;
-            report(&out, &g, started);
+            write_and_report(&out, &beatnote_tools::key_files(&a.params())?, started)?;
         }
         Command::Chart(a) => {
-            let p = ChartParams {
-                sizes_um: a.sizes_um,
-                heights_um: a.heights_um,
-                gap_mm: a.gap_mm,
-                margin_mm: a.margin_mm,
-                plate_thickness_mm: a.plate_thickness_mm,
-            };
             let out = a
                 .out
+                .clone()
                 .unwrap_or_else(|| scenes.join(beatnote_tools::CHART_GLB));
-            let g = beatnote_tools::chart_files(&p)?;
-            beatnote_tools::write_generated(&out, &g)?;
-            report(&out, &g, started);
+            write_and_report(&out, &beatnote_tools::chart_files(&a.params())?, started)?;
         }
         Command::Bust(a) => {
-            let p = BustParams {
-                fine_cell_mm: a.fine_cell_mm,
-                coarse_cell_mm: a.coarse_cell_mm,
-                seed: a.seed,
-                hair_strands: a.hair_strands,
-                hair_depth_mm: a.hair_depth_mm,
-                wrinkle_depth_mm: a.wrinkle_depth_mm,
-                fold_depth_mm: a.fold_depth_mm,
-            };
             let out = a
                 .out
+                .clone()
                 .unwrap_or_else(|| scenes.join(beatnote_tools::BUST_GLB));
-            let g = beatnote_tools::bust_files(&p)?;
-            beatnote_tools::write_generated(&out, &g)?;
-            report(&out, &g, started);
+            write_and_report(&out, &beatnote_tools::bust_files(&a.params())?, started)?;
         }
         Command::Ensure { scenes: dir } => {
             for (path, action) in beatnote_tools::ensure(&dir.unwrap_or(scenes))? {
@@ -301,64 +266,143 @@ fn main() -> Result<()> {
             work,
             quick,
             adapter,
-        } => {
-            let defaults = FigureOptions::default_for_repo();
-            let opts = FigureOptions {
-                out: out.unwrap_or(defaults.out),
-                work: work.unwrap_or(defaults.work),
-                quick,
-                scenes: defaults.scenes,
-            };
-            let ctx = beatnote_gpu::GpuContext::new(adapter.as_deref())?;
-            println!("rendering on {}", ctx.describe());
-            let report = make_figures(&ctx, &opts, &mut |line| println!("{line}"))?;
-            for f in &report.files {
-                println!("wrote {}", f.display());
-            }
-            println!(
-                "{} renders ({:.1} s of rendering), {:.1} s in all; EXRs and single previews in {}",
-                report.renders.len(),
-                report.renders.iter().map(|r| r.3).sum::<f64>(),
-                report.seconds,
-                opts.work.display()
-            );
-        }
+        } => figures(out, work, quick, adapter.as_deref())?,
         #[cfg(feature = "figures")]
         Command::GpuBench {
             quick,
             scenes: dir,
             strategy,
             adapter,
-        } => {
-            let dir = dir.unwrap_or(scenes);
-            beatnote_tools::ensure(&dir)?;
-            let strategies = match strategy.as_deref() {
-                None => vec![
-                    beatnote_gpu::Strategy::CpuAdapter,
-                    beatnote_gpu::Strategy::Gpu,
-                ],
-                Some(s) => vec![beatnote_gpu::Strategy::parse(s).map_err(anyhow::Error::msg)?],
-            };
-            println!("adapters:");
-            for (i, a) in beatnote_gpu::list_adapters().iter().enumerate() {
-                println!(
-                    "  {i}: {} ({:?}, {:?}), driver {} {}",
-                    a.name, a.device_type, a.backend, a.driver, a.driver_info
-                );
-            }
-            let ctx = beatnote_gpu::GpuContext::new(adapter.as_deref())?;
-            println!("benchmarking on {}\n", ctx.describe());
-            let cases = beatnote_tools::gpu_bench::cases(&dir, quick)?;
-            print!(
-                "{}",
-                beatnote_tools::gpu_bench::run(&ctx, &cases, &strategies)?
-            );
-        }
+        } => gpu_bench(
+            &dir.unwrap_or(scenes),
+            quick,
+            strategy.as_deref(),
+            adapter.as_deref(),
+        )?,
         Command::All { scenes: dir } => {
             for (path, g) in beatnote_tools::regenerate_all(&dir.unwrap_or(scenes))? {
                 report(&path, &g, started);
             }
         }
     }
+    Ok(())
+}
+
+/// Writes a generated mesh (and its sidecar) to `out` and says so.
+fn write_and_report(out: &std::path::Path, g: &Generated, started: Instant) -> Result<()> {
+    beatnote_tools::write_generated(out, g)?;
+    report(out, g, started);
+    Ok(())
+}
+
+impl KeyArgs {
+    fn params(&self) -> KeyParams {
+        KeyParams {
+            blade_length_mm: self.blade_length_mm,
+            blade_width_mm: self.blade_width_mm,
+            thickness_mm: self.thickness_mm,
+            cut_depths_mm: self.cuts_mm.clone(),
+            first_cut_mm: self.first_cut_mm,
+            cut_pitch_mm: self.cut_pitch_mm,
+            cut_angle_deg: self.cut_angle_deg,
+            cut_flat_mm: self.cut_flat_mm,
+            grooves: self.grooves.iter().map(|g| g.0).collect(),
+            groove_start_mm: self.groove_start_mm,
+            groove_end_mm: self.groove_end_mm,
+            bow_radius_mm: self.bow_radius_mm,
+            hole_radius_mm: self.hole_radius_mm,
+            ..KeyParams::default()
+        }
+    }
+}
+
+impl ChartArgs {
+    fn params(&self) -> ChartParams {
+        ChartParams {
+            sizes_um: self.sizes_um.clone(),
+            heights_um: self.heights_um.clone(),
+            gap_mm: self.gap_mm,
+            margin_mm: self.margin_mm,
+            plate_thickness_mm: self.plate_thickness_mm,
+        }
+    }
+}
+
+impl BustArgs {
+    fn params(&self) -> BustParams {
+        BustParams {
+            fine_cell_mm: self.fine_cell_mm,
+            coarse_cell_mm: self.coarse_cell_mm,
+            seed: self.seed,
+            hair_strands: self.hair_strands,
+            hair_depth_mm: self.hair_depth_mm,
+            wrinkle_depth_mm: self.wrinkle_depth_mm,
+            fold_depth_mm: self.fold_depth_mm,
+        }
+    }
+}
+
+/// `figures`: renders the paper's figures on the adapter and lists what it wrote.
+#[cfg(feature = "figures")]
+fn figures(
+    out: Option<PathBuf>,
+    work: Option<PathBuf>,
+    quick: bool,
+    adapter: Option<&str>,
+) -> Result<()> {
+    let defaults = FigureOptions::default_for_repo();
+    let opts = FigureOptions {
+        out: out.unwrap_or(defaults.out),
+        work: work.unwrap_or(defaults.work),
+        quick,
+        scenes: defaults.scenes,
+    };
+    let ctx = beatnote_gpu::GpuContext::new(adapter)?;
+    println!("rendering on {}", ctx.describe());
+    let report = make_figures(&ctx, &opts, &mut |line| println!("{line}"))?;
+    for f in &report.files {
+        println!("wrote {}", f.display());
+    }
+    println!(
+        "{} renders ({:.1} s of rendering), {:.1} s in all; EXRs and single previews in {}",
+        report.renders.len(),
+        report.renders.iter().map(|r| r.3).sum::<f64>(),
+        report.seconds,
+        opts.work.display()
+    );
+    Ok(())
+}
+
+/// `gpu-bench`: the adapters present, then the benchmark table for `strategy` (both
+/// when `None`) on the chosen adapter.
+#[cfg(feature = "figures")]
+fn gpu_bench(
+    dir: &std::path::Path,
+    quick: bool,
+    strategy: Option<&str>,
+    adapter: Option<&str>,
+) -> Result<()> {
+    beatnote_tools::ensure(dir)?;
+    let strategies = match strategy {
+        None => vec![
+            beatnote_gpu::Strategy::CpuAdapter,
+            beatnote_gpu::Strategy::Gpu,
+        ],
+        Some(s) => vec![beatnote_gpu::Strategy::parse(s).map_err(anyhow::Error::msg)?],
+    };
+    println!("adapters:");
+    for (i, a) in beatnote_gpu::list_adapters().iter().enumerate() {
+        println!(
+            "  {i}: {} ({:?}, {:?}), driver {} {}",
+            a.name, a.device_type, a.backend, a.driver, a.driver_info
+        );
+    }
+    let ctx = beatnote_gpu::GpuContext::new(adapter)?;
+    println!("benchmarking on {}\n", ctx.describe());
+    let cases = beatnote_tools::gpu_bench::cases(dir, quick)?;
+    print!(
+        "{}",
+        beatnote_tools::gpu_bench::run(&ctx, &cases, &strategies)?
+    );
     Ok(())
 }
