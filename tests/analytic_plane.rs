@@ -6,7 +6,7 @@ mod common;
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::{RenderOptions, layout::FLAG_RETURN, run_stages};
 use beatnote_scene::{PixelSampling, Scene};
-use beatnote_sensor::decode::{PixelHistogram, decode, frames as reference_frames};
+use beatnote_sensor::decode::{decode, frames as reference_frames};
 use beatnote_sensor::model::SensorModel;
 use beatnote_transport::{TransportSetup, reference::trace_direct};
 
@@ -26,15 +26,7 @@ fn plane_decodes_to_its_distance_at_every_pixel() {
     let ctx = common::gpu();
     let scene = common::plane_scene(D, 64, 48, 1, PixelSampling::Center);
     let (setup, bvh, tables) = setup(&scene);
-    let out = run_stages(
-        &ctx,
-        &setup,
-        &bvh,
-        &tables,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = common::render_defaults(&ctx, &setup, &bvh, &tables);
     let mut worst = 0.0f64;
     for (i, p) in out.pixels.iter().enumerate() {
         assert_eq!(
@@ -82,11 +74,7 @@ fn plane_radiance_matches_the_closed_form() {
         let r = D / cos;
         let want =
             0.5 / std::f64::consts::PI * (1.0 / (4.0 * std::f64::consts::PI)) * cos / (r * r);
-        let h = PixelHistogram {
-            origin_quanta: tr.headers[pixel as usize].origin_quanta,
-            bin_width_m: tr.bin_width_m,
-            bins: tr.pixel_bins(pixel as usize),
-        };
+        let h = common::histogram(&tr, pixel as usize);
         let got = h.total_weight();
         assert!(
             (got - want).abs() <= 2e-6 * want,
@@ -134,16 +122,8 @@ fn gpu_stages_match_their_plain_rust_twins() {
             ch.origin_quanta
         );
         assert_eq!(gh.lit_samples, ch.lit_samples, "pixel {i} samples");
-        let gh_hist = PixelHistogram {
-            origin_quanta: gh.origin_quanta,
-            bin_width_m: gpu.bin_width_m,
-            bins: gpu.pixel_bins(i),
-        };
-        let ch_hist = PixelHistogram {
-            origin_quanta: ch.origin_quanta,
-            bin_width_m: cpu.bin_width_m,
-            bins: cpu.pixel_bins(i),
-        };
+        let gh_hist = common::histogram(&gpu, i);
+        let ch_hist = common::histogram(&cpu, i);
         // Trace: the same energy at the same mean path (bins may split differently
         // where f32 division rounds differently, the moments make that immaterial).
         let (gw, cw) = (gh_hist.total_weight(), ch_hist.total_weight());
@@ -199,15 +179,7 @@ fn sub_pixel_samples_decode_the_mean_phasor() {
     let (w, h, spp) = (33, 33, 256);
     let scene = common::plane_scene(D, w, h, spp, PixelSampling::Jittered);
     let (setup, bvh, tables) = setup(&scene);
-    let out = run_stages(
-        &ctx,
-        &setup,
-        &bvh,
-        &tables,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = common::render_defaults(&ctx, &setup, &bvh, &tables);
     let f = tables.finest().target_hz();
     let k = std::f64::consts::TAU * f / beatnote_sensor::phase::C_M_PER_S;
     let centre_pixel = 16 * 33 + 16;
@@ -241,15 +213,7 @@ fn tiles_and_passes_do_not_change_a_single_bit() {
     let ctx = common::gpu();
     let scene = common::plane_scene(D, 20, 13, 7, PixelSampling::Jittered);
     let (setup, bvh, tables) = setup(&scene);
-    let whole = run_stages(
-        &ctx,
-        &setup,
-        &bvh,
-        &tables,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let whole = common::render_defaults(&ctx, &setup, &bvh, &tables);
     for (tile, pass) in [(64, 1), (128, 3), (64 * 5, 7)] {
         let opts = RenderOptions {
             tile_pixels: Some(tile),

@@ -10,7 +10,7 @@ use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN, FLAG_UNWRAP_DISAGREE};
 use beatnote_gpu::{RenderOptions, modulate_and_decode};
 use beatnote_scene::{Material, PixelSampling};
 use beatnote_sensor::config::{NoiseConfig, SensorConfig, Unwrap};
-use beatnote_sensor::decode::{PixelHistogram, frames};
+use beatnote_sensor::decode::frames;
 use beatnote_sensor::model::SensorModel;
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
@@ -40,11 +40,7 @@ fn gpu_path(model: &SensorModel, p: &DecodedPixel) -> f64 {
 
 /// The f64 twin's path of pixel `i` of `tr`.
 fn twin_path(model: &SensorModel, tr: &Transient, i: usize) -> (f64, bool) {
-    let h = PixelHistogram {
-        origin_quanta: tr.headers[i].origin_quanta,
-        bin_width_m: tr.bin_width_m,
-        bins: tr.pixel_bins(i),
-    };
+    let h = common::histogram(tr, i);
     let record: Vec<f64> = model.tables.iter().flat_map(|t| frames(t, &h)).collect();
     let (_, u) = model.decode_pixel(&record);
     (u.path_m, u.consistent)

@@ -127,9 +127,7 @@ fn the_lists_give_the_bvh_bits_with_phasors_and_with_histograms() {
 #[test]
 fn the_key_scene_gives_the_bvh_bits_with_lists() {
     // Sub-mm grooves seen from 0.25 m, hundreds of triangles.
-    let scenes = beatnote_tools::default_scenes_dir();
-    beatnote_tools::ensure(&scenes).expect("scene meshes");
-    let mut scene = beatnote_tools::render::load(&scenes.join("key/key_1ghz.toml")).unwrap();
+    let mut scene = common::scene_file("key/key_1ghz.toml");
     scene.camera.spp = 2;
     // At the scene's own resolution (coarser images put more grooves in a packet than a
     // list holds), rows 64..96.

@@ -8,25 +8,11 @@ use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN, FLAG_UNWRAP_DISAGREE};
 use beatnote_gpu::modulate_and_decode;
 use beatnote_scene::PixelSampling;
 use beatnote_sensor::config::{SensorConfig, Unwrap, Waveform};
-use beatnote_sensor::decode::{PixelHistogram, decode, frames, unwrap};
+use beatnote_sensor::decode::frames;
 use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::TransportSetup;
 use beatnote_transport::reference::Transient;
-
-fn reference(model: &SensorModel, tr: &Transient, i: usize) -> beatnote_sensor::decode::Unwrapped {
-    let h = PixelHistogram {
-        origin_quanta: tr.headers[i].origin_quanta,
-        bin_width_m: tr.bin_width_m,
-        bins: tr.pixel_bins(i),
-    };
-    let decoded: Vec<_> = model
-        .tables
-        .iter()
-        .map(|t| decode(t, &frames(t, &h)))
-        .collect();
-    unwrap(&model.tables, &decoded, model.unwrap)
-}
 
 fn run(model: &SensorModel, paths: &[f64]) -> (Transient, Vec<DecodedPixel>) {
     let ctx = common::gpu();
@@ -59,7 +45,7 @@ fn mach_zehnder_cascade_with_harmonics_matches_the_reference() {
     let mut worst_wiggle = 0.0f64;
     for (i, p) in pixels.iter().enumerate() {
         assert_eq!(p.flags & FLAG_RETURN, FLAG_RETURN);
-        let r = reference(&model, &tr, i);
+        let r = common::reference_unwrap(&model, &tr, i);
         worst_gpu = worst_gpu.max((gpu_path(&model, p) - r.path_m).abs());
         worst_wiggle = worst_wiggle.max((r.path_m - paths[i]).abs());
     }
@@ -160,11 +146,7 @@ fn every_line_of_a_wide_measurement_reaches_the_frames() {
     let (_, got) = modulate_and_decode(&ctx, &setup, &tr, &model).unwrap();
     let per_pixel = model.frames_per_pixel();
     for i in 0..paths.len() {
-        let h = PixelHistogram {
-            origin_quanta: tr.headers[i].origin_quanta,
-            bin_width_m: tr.bin_width_m,
-            bins: tr.pixel_bins(i),
-        };
+        let h = common::histogram(&tr, i);
         let mut offset = 0;
         for (m, table) in model.tables.iter().enumerate() {
             let want = frames(table, &h);

@@ -99,9 +99,7 @@ fn blessing() -> bool {
 /// The scene file at the golden's resolution, without noise (the goldens pin the
 /// geometry, transport, modulation and decode; noise has its own statistical tests).
 fn scene(case: &Case) -> Scene {
-    let scenes = beatnote_tools::default_scenes_dir();
-    beatnote_tools::ensure(&scenes).expect("scene meshes");
-    let mut scene = render::load(&scenes.join(case.scene)).unwrap_or_else(|e| panic!("{e:#}"));
+    let mut scene = common::scene_file(case.scene);
     render::set_resolution(&mut scene, case.width, case.height);
     scene.sensor.noise = None;
     scene.sensor.photon = None;

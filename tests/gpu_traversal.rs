@@ -107,13 +107,7 @@ fn traversal_matches_obvhs(
         &mut Duration::default(),
     );
 
-    let mut state = 0x2545f4914f6cdd1du64;
-    let mut rnd = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut rnd = common::xorshift(0x2545f4914f6cdd1du64);
     let rays: Vec<(Vec3, Vec3)> = (0..8192)
         .map(|_| {
             let o = Vec3::new(rnd() * 1.6 - 0.3, 0.5 + rnd(), rnd() * 1.6 - 0.3);

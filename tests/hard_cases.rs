@@ -9,7 +9,6 @@ use beatnote_gpu::layout::{DecodedPixel, FLAG_RETURN};
 use beatnote_gpu::{RenderOptions, modulate_and_decode, run_stages};
 use beatnote_scene::{Geometry, Lens, PixelSampling, Scene};
 use beatnote_sensor::config::{SensorConfig, Waveform};
-use beatnote_sensor::decode::{PixelHistogram, decode, frames, unwrap};
 use beatnote_sensor::model::SensorModel;
 use beatnote_sensor::phase::C_M_PER_S;
 use beatnote_transport::TransportSetup;
@@ -21,16 +20,7 @@ fn render_scene(scene: &Scene) -> Vec<DecodedPixel> {
     let ctx = common::gpu();
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
     let model = scene.sensor.model().unwrap();
-    run_stages(
-        &ctx,
-        &TransportSetup::new(scene),
-        &bvh,
-        &model,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap()
-    .pixels
+    common::render_defaults(&ctx, &TransportSetup::new(scene), &bvh, &model).pixels
 }
 
 fn decode_on_gpu(model: &SensorModel, paths: &[f64]) -> (Transient, Vec<DecodedPixel>) {
@@ -39,20 +29,6 @@ fn decode_on_gpu(model: &SensorModel, paths: &[f64]) -> (Transient, Vec<DecodedP
     let (px, _) =
         modulate_and_decode(&common::gpu(), &TransportSetup::new(&scene), &tr, model).unwrap();
     (tr, px)
-}
-
-fn reference_path(model: &SensorModel, tr: &Transient, i: usize) -> f64 {
-    let h = PixelHistogram {
-        origin_quanta: tr.headers[i].origin_quanta,
-        bin_width_m: tr.bin_width_m,
-        bins: tr.pixel_bins(i),
-    };
-    let d: Vec<_> = model
-        .tables
-        .iter()
-        .map(|t| decode(t, &frames(t, &h)))
-        .collect();
-    unwrap(&model.tables, &d, model.unwrap).path_m
 }
 
 #[test]
@@ -68,7 +44,7 @@ fn hundred_gigahertz_at_twenty_metres_of_path() {
     for (i, p) in px.iter().enumerate() {
         let gpu = (p.wraps as f64 + p.phase_cycles as f64) * lambda;
         assert!(
-            (gpu - reference_path(&model, &tr, i)).abs() < 0.5e-6,
+            (gpu - common::reference_unwrap(&model, &tr, i).path_m).abs() < 0.5e-6,
             "{}: {gpu}",
             paths[i]
         );
@@ -454,9 +430,7 @@ fn pixel_centre_plane_decodes_the_same_depth_wherever_the_world_sits() {
 #[test]
 fn key_scene_file_decodes_the_same_depth_wherever_the_world_sits() {
     // Guards the scene file's anchoring at the camera: sub-mm grooves seen from 0.25 m.
-    let scenes = beatnote_tools::default_scenes_dir();
-    beatnote_tools::ensure(&scenes).expect("scene meshes");
-    let mut scene = beatnote_tools::render::load(&scenes.join("key/key_30mhz.toml")).unwrap();
+    let mut scene = common::scene_file("key/key_30mhz.toml");
     beatnote_tools::render::set_resolution(&mut scene, 64, 40);
     scene.sensor.noise = None;
     scene.sensor.photon = None;
@@ -526,11 +500,7 @@ fn long_range_planes_keep_the_relative_error_they_have_at_two_metres() {
             let path = 2.0 * d / cos;
             // Histogram origin: two bins below the pixel-centre path, floored to a
             // whole quantum (2⁻²⁰ m; the quantum itself is not an error).
-            let h = PixelHistogram {
-                origin_quanta: tr.headers[i].origin_quanta,
-                bin_width_m: tr.bin_width_m,
-                bins: tr.pixel_bins(i),
-            };
+            let h = common::histogram(&tr, i);
             let origin_m = h.origin_quanta as f64 * beatnote_sensor::phase::PATH_QUANTUM_M;
             let quantum = beatnote_sensor::phase::PATH_QUANTUM_M;
             let off = (origin_m - (path - 2.0 * bin)).abs();

@@ -11,7 +11,7 @@ use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput};
 use beatnote_scene::{Motion, MotionPath, PixelSampling, Scene, Trajectory};
 use beatnote_sensor::SensorConfig;
 use beatnote_sensor::config::Waveform;
-use beatnote_sensor::decode::{PixelHistogram, frames_from_phasors};
+use beatnote_sensor::decode::frames_from_phasors;
 use beatnote_sensor::frames::FrameTable;
 use beatnote_sensor::phase::cycles_f64;
 use common::{gpu, plane_scene};
@@ -19,6 +19,14 @@ use glam::DVec3;
 use num_complex::Complex64;
 
 const Z0_M: f64 = 2.0;
+
+/// The default options, keeping the frames (to compare with the f64 frame model).
+fn keeping_frames() -> RenderOptions {
+    RenderOptions {
+        keep_frames: true,
+        ..Default::default()
+    }
+}
 
 /// The 8×6 px plane 2 m away (one ray through each pixel centre), moving away from the
 /// camera at `v_m_s`.
@@ -65,11 +73,7 @@ fn returns_at_rest(ctx: &GpuContext, scene: &Scene) -> Vec<(f64, f64)> {
         .unwrap();
     (0..tr.headers.len())
         .map(|i| {
-            let h = PixelHistogram {
-                origin_quanta: tr.headers[i].origin_quanta,
-                bin_width_m: tr.bin_width_m,
-                bins: tr.pixel_bins(i),
-            };
+            let h = common::histogram(&tr, i);
             let w = h.total_weight();
             let path = (0..h.bins.len())
                 .filter_map(|b| h.bin_mean_path_m(b).map(|l| l * h.bins[b][0] as f64))
@@ -137,10 +141,7 @@ fn a_receding_plane_gives_the_frame_model_integrated_over_each_exposure() {
     for (v, pieces) in [(1.25, None), (5.0, Some(4)), (10.0, Some(3))] {
         let scene = receding_plane(v, kinect_like(), pieces);
         let rest = returns_at_rest(&ctx, &scene);
-        let options = RenderOptions {
-            keep_frames: true,
-            ..Default::default()
-        };
+        let options = keeping_frames();
         let r = render_in_memory(&ctx, &scene, &options).unwrap().result;
         assert!(
             r.stats.motion_traces >= 4,
@@ -190,10 +191,7 @@ fn the_3ghz_cascade_sees_the_doppler_shifted_beat_and_decodes_the_mid_capture_de
     let v = 1e-3;
     let scene = receding_plane(v, cascade_3ghz(), None);
     let rest = returns_at_rest(&ctx, &scene);
-    let options = RenderOptions {
-        keep_frames: true,
-        ..Default::default()
-    };
+    let options = keeping_frames();
     let r = render_in_memory(&ctx, &scene, &options).unwrap().result;
     let frames = r.frames.as_ref().unwrap();
     let n = r.frames_per_pixel;
@@ -360,10 +358,7 @@ fn a_moving_step_edge_blurs_into_pixels_whose_frames_mix_the_two_returns() {
     let ctx = gpu();
     // 30 m/s over the 4 ms of the four taps: the edge sweeps 12 cm, 3.5 px at 1.5 m.
     let (v, pieces, edge0) = (30.0, 8u32, -0.05f32);
-    let options = RenderOptions {
-        keep_frames: true,
-        ..Default::default()
-    };
+    let options = keeping_frames();
     let frames_of = |scene: &Scene| {
         let r = render_in_memory(&ctx, scene, &options).unwrap().result;
         (r.frames.clone().unwrap(), r)
@@ -436,10 +431,7 @@ fn a_moving_step_edge_blurs_into_pixels_whose_frames_mix_the_two_returns() {
 fn only_relative_motion_counts_and_keyframes_interpolate_it() {
     let ctx = gpu();
     let v = 5.0;
-    let options = RenderOptions {
-        keep_frames: true,
-        ..Default::default()
-    };
+    let options = keeping_frames();
     let frames_of = |scene: &Scene| {
         render_in_memory(&ctx, scene, &options)
             .unwrap()
@@ -598,10 +590,7 @@ fn pieces_of_two_captures_add_up_to_the_still_frames() {
     let moving = receding_plane(0.0, sensor, Some(3));
     let mut still = moving.clone();
     still.motion = None;
-    let options = RenderOptions {
-        keep_frames: true,
-        ..Default::default()
-    };
+    let options = keeping_frames();
     let a = render_in_memory(&ctx, &moving, &options).unwrap().result;
     let b = render_in_memory(&ctx, &still, &options).unwrap().result;
     assert!(a.stats.motion_traces > 1, "the motion path ran");

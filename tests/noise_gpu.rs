@@ -198,15 +198,7 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
             .unwrap();
     let quiet = scene.sensor.model().unwrap();
     let setup = TransportSetup::new(&scene);
-    let out = run_stages(
-        &ctx,
-        &setup,
-        &bvh,
-        &quiet,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = common::render_defaults(&ctx, &setup, &bvh, &quiet);
     // The stages that ran, each timed on the device (where the adapter has
     // timestamps: lavapipe does); no noise entry at all.
     let names: Vec<&str> = out.stats.stages.iter().map(|s| s.name).collect();
@@ -230,15 +222,7 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
         ..Default::default()
     });
     let noisy = scene.sensor.model().unwrap();
-    let a = run_stages(
-        &ctx,
-        &setup,
-        &bvh,
-        &noisy,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let a = common::render_defaults(&ctx, &setup, &bvh, &noisy);
     timed(&a.stats.stages, "noise");
     let opts = RenderOptions {
         tile_pixels: Some(64),

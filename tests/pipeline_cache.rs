@@ -8,8 +8,8 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 
 use beatnote_bvh::SceneBvh;
+use beatnote_gpu::GpuContext;
 use beatnote_gpu::pipeline_cache::{cache_dir_from, file_name};
-use beatnote_gpu::{GpuContext, RenderOptions, run_stages};
 use beatnote_scene::PixelSampling;
 use beatnote_transport::TransportSetup;
 
@@ -26,15 +26,7 @@ fn plane_depths(ctx: &GpuContext) -> Vec<u32> {
     let scene = common::plane_scene(2.0, 8, 6, 1, PixelSampling::Center);
     let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
     let model = scene.sensor.model().unwrap();
-    let out = run_stages(
-        ctx,
-        &TransportSetup::new(&scene),
-        &bvh,
-        &model,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = common::render_defaults(ctx, &TransportSetup::new(&scene), &bvh, &model);
     out.pixels.iter().map(|p| p.depth_m.to_bits()).collect()
 }
 

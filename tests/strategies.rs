@@ -85,9 +85,7 @@ fn a_path_traced_box_gives_the_same_bits_with_either_strategy_baked_or_not() {
 #[test]
 fn the_key_scene_gives_the_same_bits_with_either_strategy() {
     // Sub-mm grooves seen from 0.25 m, hundreds of triangles.
-    let scenes = beatnote_tools::default_scenes_dir();
-    beatnote_tools::ensure(&scenes).expect("scene meshes");
-    let mut scene = beatnote_tools::render::load(&scenes.join("key/key_1ghz.toml")).unwrap();
+    let mut scene = common::scene_file("key/key_1ghz.toml");
     beatnote_tools::render::set_resolution(&mut scene, 48, 32);
     scene.camera.spp = 4;
     assert!(

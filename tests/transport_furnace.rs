@@ -27,6 +27,11 @@ fn furnace(max_bounces: u32, rr_start_bounce: u32) -> Scene {
     s
 }
 
+/// Σw over the image of a render that kept its histograms.
+fn image_energy(out: &beatnote_gpu::RenderResult) -> f64 {
+    image_moments(out.transient.as_ref().unwrap()).0
+}
+
 /// Σ over the image of (Σw, Σw·L, Σw·L²) for max_bounces = 1..=k.
 fn cumulative_moments(ctx: &beatnote_gpu::GpuContext, k: u32) -> Vec<(f64, f64, f64)> {
     (1..=k)
@@ -102,23 +107,11 @@ fn russian_roulette_keeps_the_expected_energy() {
     // With roulette from the first reflection on, the furnace still sums to
     // E₁(1 + ρ + ρ² + ρ³) within Monte-Carlo error; without it exactly so (per sample).
     let ctx = common::gpu();
-    let direct = image_moments(
-        gpu_render(&ctx, &furnace(1, 64), RenderOptions::default())
-            .transient
-            .as_ref()
-            .unwrap(),
-    )
-    .0;
+    let direct = image_energy(&gpu_render(&ctx, &furnace(1, 64), RenderOptions::default()));
     let want = direct * (1.0 + 0.5 + 0.25 + 0.125);
-    let plain = image_moments(
-        gpu_render(&ctx, &furnace(4, 64), RenderOptions::default())
-            .transient
-            .as_ref()
-            .unwrap(),
-    )
-    .0;
+    let plain = image_energy(&gpu_render(&ctx, &furnace(4, 64), RenderOptions::default()));
     let rr = gpu_render(&ctx, &furnace(4, 1), RenderOptions::default());
-    let rr_total = image_moments(rr.transient.as_ref().unwrap()).0;
+    let rr_total = image_energy(&rr);
     eprintln!("E(4 bounces) {plain:.6e}, with roulette {rr_total:.6e}, closed form {want:.6e}");
     assert!(
         (plain - want).abs() < 0.01 * want,

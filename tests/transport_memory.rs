@@ -49,15 +49,7 @@ fn a_histogram_longer_than_the_binding_is_refused() {
         other => panic!("expected TooLarge, got {:?}", other.map(|r| r.stats.tiles)),
     }
     // Without a histogram (the phasors the cost model picks here) the bins cost nothing.
-    let out = run_stages(
-        &ctx,
-        &setup,
-        &bvh,
-        &sensor,
-        &RenderOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = common::render_defaults(&ctx, &setup, &bvh, &sensor);
     assert!(out.stats.phasor_lines > 0);
     assert!(out.pixels.iter().all(|p| p.depth_m.is_finite()));
 }

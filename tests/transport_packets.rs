@@ -26,13 +26,7 @@ fn grid(n: usize) -> Vec<[Vec3; 3]> {
 /// at the same distance), from origins above the grid; 1000 rays: not a multiple of 8,
 /// so the last packet has ghost lanes.
 fn tie_rays(n: usize) -> Vec<(Vec3, Vec3)> {
-    let mut state = 0x9e3779b97f4a7c15u64;
-    let mut rnd = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut rnd = common::xorshift(0x9e3779b97f4a7c15u64);
     (0..1000)
         .map(|k| {
             let (i, j) = ((k * 7) % (n + 1), (k * 13) % (n + 1));

@@ -126,3 +126,69 @@ pub fn plane_pixel_phasor(
         })
         .sum()
 }
+
+/// [`beatnote_gpu::run_stages`] with the default options and no progress callback; panics on
+/// an error.
+pub fn render_defaults(
+    ctx: &GpuContext,
+    setup: &beatnote_transport::TransportSetup,
+    bvh: &beatnote_bvh::SceneBvh,
+    sensor: &beatnote_sensor::model::SensorModel,
+) -> beatnote_gpu::RenderResult {
+    beatnote_gpu::run_stages(
+        ctx,
+        setup,
+        bvh,
+        sensor,
+        &beatnote_gpu::RenderOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap()
+}
+
+/// Pixel `i` of `tr` as the sensor crate's decode reads it.
+pub fn histogram(
+    tr: &beatnote_transport::reference::Transient,
+    i: usize,
+) -> beatnote_sensor::decode::PixelHistogram<'_> {
+    beatnote_sensor::decode::PixelHistogram {
+        origin_quanta: tr.headers[i].origin_quanta,
+        bin_width_m: tr.bin_width_m,
+        bins: tr.pixel_bins(i),
+    }
+}
+
+/// The f64 twin's decode of pixel `i` of `tr`: its frames, each table's phasor, unwrapped.
+pub fn reference_unwrap(
+    model: &beatnote_sensor::model::SensorModel,
+    tr: &beatnote_transport::reference::Transient,
+    i: usize,
+) -> beatnote_sensor::decode::Unwrapped {
+    use beatnote_sensor::decode::{decode, frames, unwrap};
+    let h = histogram(tr, i);
+    let decoded: Vec<_> = model
+        .tables
+        .iter()
+        .map(|t| decode(t, &frames(t, &h)))
+        .collect();
+    unwrap(&model.tables, &decoded, model.unwrap)
+}
+
+/// A xorshift64 generator from `seed`: each call, the next number in [0, 1) (24 bits).
+pub fn xorshift(seed: u64) -> impl FnMut() -> f32 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// The committed scene file `name` (relative to the scenes directory), its meshes made
+/// first where they are missing.
+pub fn scene_file(name: &str) -> Scene {
+    let scenes = beatnote_tools::default_scenes_dir();
+    beatnote_tools::ensure(&scenes).expect("scene meshes");
+    beatnote_tools::render::load(&scenes.join(name)).unwrap_or_else(|e| panic!("{name}: {e:#}"))
+}

@@ -4,13 +4,10 @@
 //! GPU at each frequency). GPU tests: they run on lavapipe and fail, never skip.
 #![cfg(feature = "figures")]
 
-use beatnote_gpu::GpuContext;
-use beatnote_tools::figures::bandlimit::{bias_at, cornell_scene, transient};
+mod common;
 
-fn gpu() -> GpuContext {
-    GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref())
-        .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"))
-}
+use beatnote_tools::figures::bandlimit::{bias_at, cornell_scene, transient};
+use common::gpu;
 
 #[test]
 fn the_cornell_box_multipath_bias_falls_with_frequency() {

@@ -5,16 +5,13 @@
 //! GPU tests: they run on lavapipe and fail, never skip, without a Vulkan adapter.
 #![cfg(feature = "figures")]
 
-use beatnote_gpu::GpuContext;
+mod common;
+
 use beatnote_tools::figures::measure::depth_error;
 use beatnote_tools::{default_scenes_dir, ensure, render};
+use common::gpu;
 
 const C: f64 = 299_792_458.0;
-
-fn gpu() -> GpuContext {
-    GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref())
-        .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"))
-}
 
 #[test]
 fn the_comb_bust_has_no_wrapped_pixel_where_one_line_wraps() {

@@ -3,17 +3,14 @@
 //! run on lavapipe and fail, never skip, without a Vulkan adapter.
 #![cfg(feature = "figures")]
 
-use beatnote_gpu::GpuContext;
+mod common;
+
 use beatnote_tools::chart::ChartSidecar;
 use beatnote_tools::figures::measure::{chart_heights, key_profile};
 use beatnote_tools::figures::{FIG5, FIG6, FIG7, FigureOptions, KEY_SECTION_X_M, make_figures};
 use beatnote_tools::key::KeySidecar;
 use beatnote_tools::{default_scenes_dir, ensure, render};
-
-fn gpu() -> GpuContext {
-    GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref())
-        .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"))
-}
+use common::gpu;
 
 fn noise_free(scene: &str) -> beatnote_scene::Scene {
     let dir = default_scenes_dir();

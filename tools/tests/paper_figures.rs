@@ -4,13 +4,10 @@
 //! frequency. GPU tests: they run on lavapipe and fail, never skip, without an adapter.
 #![cfg(feature = "figures")]
 
-use beatnote_gpu::GpuContext;
-use beatnote_tools::figures::paper::{cyclic_errors, fig12_single_closed_form_m, phase_slopes};
+mod common;
 
-fn gpu() -> GpuContext {
-    GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref())
-        .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"))
-}
+use beatnote_tools::figures::paper::{cyclic_errors, fig12_single_closed_form_m, phase_slopes};
+use common::gpu;
 
 #[test]
 fn the_path_per_degree_matches_table_1() {

@@ -67,6 +67,21 @@ fn assert_closed(name: &str, r: &SoupReport) {
     assert!(r.signed_volume > 0.0, "{name} faces inwards: {r:?}");
 }
 
+/// The committed model `glb` (in the scenes directory): its triangles, their report
+/// (asserted closed, naming it `name`), and its JSON sidecar.
+fn closed_model_with_sidecar<S: serde::de::DeserializeOwned>(
+    glb: &str,
+    name: &str,
+) -> (Vec<Tri>, SoupReport, S) {
+    let path = scenes().join(glb);
+    let soup = load_soup(&path);
+    let report = analyse_soup(&soup);
+    assert_closed(name, &report);
+    let side =
+        serde_json::from_slice(&std::fs::read(path.with_extension("json")).unwrap()).unwrap();
+    (soup, report, side)
+}
+
 #[test]
 fn generators_are_deterministic() {
     let k = KeyParams::default();
@@ -132,12 +147,8 @@ fn committed_meshes_are_current() {
 
 #[test]
 fn key_is_watertight_and_has_the_specified_features() {
-    let path = scenes().join(beatnote_tools::KEY_GLB);
-    let soup = load_soup(&path);
-    let report = analyse_soup(&soup);
-    assert_closed("key", &report);
-    let side: KeySidecar =
-        serde_json::from_slice(&std::fs::read(path.with_extension("json")).unwrap()).unwrap();
+    let (soup, report, side): (_, _, KeySidecar) =
+        closed_model_with_sidecar(beatnote_tools::KEY_GLB, "key");
     let p = KeyParams::default();
     let mm = 1e-3;
     let tol = 1e-6; // f32 coordinates of mm-scale numbers are good to ~1e-9 m
@@ -235,12 +246,8 @@ fn key_is_watertight_and_has_the_specified_features() {
 
 #[test]
 fn chart_is_watertight_and_matches_its_sidecar() {
-    let path = scenes().join(beatnote_tools::CHART_GLB);
-    let soup = load_soup(&path);
-    let report = analyse_soup(&soup);
-    assert_closed("chart", &report);
-    let side: ChartSidecar =
-        serde_json::from_slice(&std::fs::read(path.with_extension("json")).unwrap()).unwrap();
+    let (soup, report, side): (_, _, ChartSidecar) =
+        closed_model_with_sidecar(beatnote_tools::CHART_GLB, "chart");
     let p = ChartParams::default();
     assert_eq!(side.elements.len(), p.sizes_um.len() * p.heights_um.len());
     let tol = 1e-7;

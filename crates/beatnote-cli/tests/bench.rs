@@ -31,13 +31,24 @@ fn pareto_front_keeps_only_undominated_runs() {
     assert_eq!(front, vec![true, true, false, true, true]);
 }
 
-#[test]
-fn bench_sweeps_the_plane() {
+/// scenes/plane/scene.toml.
+fn plane_scene_path() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane/scene.toml")
+}
+
+/// The test GPU (a missing adapter fails the test) and scenes/plane/scene.toml.
+fn gpu_and_plane_scene() -> (beatnote_gpu::GpuContext, beatnote_scene::Scene) {
     let ctx = beatnote_gpu::GpuContext::new(None)
         .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"));
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane/scene.toml");
-    let mut scene = beatnote_scene::load_scene(&path).unwrap();
+    (
+        ctx,
+        beatnote_scene::load_scene(&plane_scene_path()).unwrap(),
+    )
+}
+
+#[test]
+fn bench_sweeps_the_plane() {
+    let (ctx, mut scene) = gpu_and_plane_scene();
     scene.camera.width_px = 32;
     scene.camera.height_px = 24;
     let dir = tempfile::tempdir().unwrap();
@@ -103,11 +114,7 @@ fn check_plot(path: &std::path::Path) {
 #[test]
 fn equal_accuracy_finds_the_fewest_spp_and_times_the_whole_process() {
     use beatnote_cli::bench::{ProcessRun, equal_accuracy};
-    let ctx = beatnote_gpu::GpuContext::new(None)
-        .unwrap_or_else(|e| panic!("GPU tests need a Vulkan adapter: {e}"));
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/plane/scene.toml");
-    let mut scene = beatnote_scene::load_scene(&path).unwrap();
+    let (ctx, mut scene) = gpu_and_plane_scene();
     // Jittered: the error against the pixel-centre depth falls with spp.
     scene.camera.sampling = beatnote_scene::PixelSampling::Jittered;
     scene.camera.width_px = 24;
@@ -135,6 +142,7 @@ fn equal_accuracy_finds_the_fewest_spp_and_times_the_whole_process() {
     // The whole process: `beatnote render` of the scene file at the spp found.
     let dir = tempfile::tempdir().unwrap();
     let exe = std::path::Path::new(env!("CARGO_BIN_EXE_beatnote"));
+    let path = plane_scene_path();
     let plane = beatnote_scene::load_scene(&path).unwrap();
     let timed = equal_accuracy(
         &ctx,

@@ -16,30 +16,44 @@ fn comb(emit: &[f64], offsets: &[f64], rate: f64, frames: u32) -> SensorConfig {
     cfg
 }
 
+/// A return of weight 1e-2 at `path_m`, as the report's margins take it.
+fn test_return(path_m: f64) -> StatedReturn {
+    StatedReturn {
+        weight: 1e-2,
+        path_m,
+        what: "a test return".into(),
+    }
+}
+
+/// Every string of `wanted` is in the report `text`.
+#[track_caller]
+fn assert_contains_all(text: &str, wanted: &[&str]) {
+    for want in wanted {
+        assert!(text.contains(want), "missing {want:?} in\n{text}");
+    }
+}
+
 #[test]
 fn the_report_shows_the_ladder_and_warns_of_thin_margins() {
     let cfg = comb(&[1e9, 0.9e9], &[10.0, 25.0], 280.0, 56);
-    let ret = StatedReturn {
-        weight: 1e-2,
-        path_m: 2.4,
-        what: "a test return".into(),
-    };
+    let ret = test_return(2.4);
     let text = report(&cfg, Some(&ret)).unwrap();
-    for want in [
-        "beat comb: 4 lines",
-        "\"+-\"",
-        "100.000000 MHz",
-        "2.9979 m",
-        "15.0000 Hz",
-        "\"++\"",
-        "1.900000000 GHz",
-        "unambiguous over paths [0.000 nm, 2.9979 m)",
-        "noise margins for a test return",
-        "\"+-\" → \"0+\"",
-        "WARNING: under 5σ",
-    ] {
-        assert!(text.contains(want), "missing {want:?} in\n{text}");
-    }
+    assert_contains_all(
+        &text,
+        &[
+            "beat comb: 4 lines",
+            "\"+-\"",
+            "100.000000 MHz",
+            "2.9979 m",
+            "15.0000 Hz",
+            "\"++\"",
+            "1.900000000 GHz",
+            "unambiguous over paths [0.000 nm, 2.9979 m)",
+            "noise margins for a test return",
+            "\"+-\" → \"0+\"",
+            "WARNING: under 5σ",
+        ],
+    );
     // Ten times the light: every margin clears 5σ but the step above the weak 100 MHz
     // line (4.2σ: it needs twice as much again).
     let bright = StatedReturn {
@@ -123,19 +137,16 @@ fn a_sequence_of_captures_shows_its_schedule_and_ladder() {
             exposure_s: None,
         },
     ];
-    let ret = StatedReturn {
-        weight: 1e-2,
-        path_m: 2.0,
-        what: "a test return".into(),
-    };
+    let ret = test_return(2.0);
     let text = report(&cfg, Some(&ret)).unwrap();
-    for want in [
-        "captures, one after the other:",
-        "1.000000000 GHz from 0.0000 s to 0.1000 s (4 frames)",
-        "100.000000 MHz from 0.1000 s to 0.5000 s (8 frames)",
-        "unwrapping ladder (2 steps, coarse to fine): unambiguous over paths [0.000 nm, 2.9979 m)",
-        "100.000000 MHz → 1.000000000 GHz: half its wavelength 149.8962 mm",
-    ] {
-        assert!(text.contains(want), "missing {want:?} in\n{text}");
-    }
+    assert_contains_all(
+        &text,
+        &[
+            "captures, one after the other:",
+            "1.000000000 GHz from 0.0000 s to 0.1000 s (4 frames)",
+            "100.000000 MHz from 0.1000 s to 0.5000 s (8 frames)",
+            "unwrapping ladder (2 steps, coarse to fine): unambiguous over paths [0.000 nm, 2.9979 m)",
+            "100.000000 MHz → 1.000000000 GHz: half its wavelength 149.8962 mm",
+        ],
+    );
 }

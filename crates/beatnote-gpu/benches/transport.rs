@@ -7,6 +7,7 @@
 //! cargo bench -p beatnote-gpu --bench transport -- --quick   # 64 spp, sweeps at 16 spp
 //! cargo bench -p beatnote-gpu --bench transport -- --only a  # one case: a, b, tris, px, spp, bins
 //! cargo bench -p beatnote-gpu --bench transport -- --quick --only tris,px,spp,bins --repeat 3
+//! cargo bench -p beatnote-gpu --bench transport -- --quick --only wide   # the kept wide BVH
 //! ```
 //!
 //! `--every-bin` modulates every histogram bin instead of the range the tracer wrote;
@@ -17,6 +18,12 @@
 //! path-traced scenes bake their triangles into the shader and direct-light scenes test
 //! camera rays against candidate lists. Each line says which ran ("bvh", "baked" or
 //! "lists").
+//!
+//! `--only wide` measures what the GPU strategy's kept wide BVH saves: two meshes of the
+//! same size rendered alternately (A, B, A, B: every render builds and uploads its wide
+//! BVH, the device keeps one) against one rendered again and again (A, A, A: the kept
+//! one is reused), three rounds each, fastest and range of the upload stage and of the
+//! whole render.
 //!
 //! After each scaling sweep (triangles 1k → 1M, pixels, spp, bins) the exponent k of the
 //! least-squares power law `time ∝ x^k` ([`beatnote_gpu::scaling::PowerLaw`]) is printed
@@ -35,7 +42,7 @@ use std::time::Instant;
 
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::scaling::PowerLaw;
-use beatnote_gpu::{GpuContext, RenderOptions, TransportOutput, Traversal, run_stages};
+use beatnote_gpu::{GpuContext, RenderOptions, Strategy, TransportOutput, Traversal, run_stages};
 use beatnote_scene::Scene;
 use beatnote_transport::{TransportSetup, test_scenes};
 
@@ -317,58 +324,143 @@ fn with(mut scene: Scene, bins: u32) -> Scene {
     scene
 }
 
-fn main() {
-    // Before any thread: no XDG_RUNTIME_DIR complaints on headless machines.
-    beatnote_gpu::context::quiet_headless_vulkan();
+/// `--only wide`: the GPU strategy's wide BVH built at every render (two meshes
+/// alternating: the device keeps one) against kept across renders of one mesh.
+fn wide_memo(ctx: &GpuContext, quick: bool) {
+    let triangles = if quick { 20_000 } else { 1_000_000 };
+    let meshes = [triangles, triangles + 2].map(|n| {
+        let scene = test_scenes::blocks_plane(64, 64, 4, n);
+        let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
+            .expect("bvh");
+        let setup = TransportSetup::new(&scene);
+        let sensor = scene.sensor.model().expect("sensor");
+        (setup, bvh, sensor)
+    });
+    let options = RenderOptions {
+        strategy: Strategy::Gpu,
+        ..Default::default()
+    };
+    // (upload s, whole render s, reused) of one render of mesh `i`.
+    let render = |i: usize| {
+        let (setup, bvh, sensor) = &meshes[i];
+        let t = Instant::now();
+        let out = run_stages(ctx, setup, bvh, sensor, &options, &mut |_| {}).expect("render");
+        let upload_s: f64 = out
+            .stats
+            .stages
+            .iter()
+            .filter(|s| s.name == "upload")
+            .map(|s| s.seconds)
+            .sum();
+        (
+            upload_s,
+            t.elapsed().as_secs_f64(),
+            out.stats.wide_bvh_reused,
+        )
+    };
+    // Warm-up: both meshes' pipelines, outside the timing.
+    render(0);
+    render(1);
+    let (mut rebuilt, mut kept) = (Vec::new(), Vec::new());
+    for _ in 0..3 {
+        for i in [0, 1, 0, 1] {
+            let r = render(i);
+            assert!(!r.2, "alternating meshes must rebuild the wide BVH");
+            rebuilt.push(r);
+        }
+        render(0);
+        for _ in 0..4 {
+            let r = render(0);
+            assert!(r.2, "the same mesh again must reuse the kept wide BVH");
+            kept.push(r);
+        }
+    }
+    let span = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(0.0, f64::max);
+        (lo, hi)
+    };
+    for (what, runs) in [
+        ("built every render", &rebuilt),
+        ("kept across renders", &kept),
+    ] {
+        let (u, w) = (
+            span(&runs.iter().map(|r| r.0).collect::<Vec<_>>()),
+            span(&runs.iter().map(|r| r.1).collect::<Vec<_>>()),
+        );
+        println!(
+            "wide BVH {what:<20} {triangles} tris, 64x64, 4 spp, gpu strategy | upload {:.4}s ({:.4}–{:.4}) | render {:.4}s ({:.4}–{:.4}) | {} renders",
+            u.0,
+            u.0,
+            u.1,
+            w.0,
+            w.0,
+            w.1,
+            runs.len()
+        );
+    }
+}
+
+/// The command line: see the module documentation.
+struct Args {
+    quick: bool,
+    mode: Mode,
+    /// The `--only` groups, comma-separated.
+    only: Option<String>,
+    spp: u32,
+    repeat: usize,
+    /// `--bins`: every case's temporal bins.
+    bins_override: Option<u32>,
+}
+
+/// The value after `flag` in `args`, parsed.
+fn value_after<T: std::str::FromStr>(args: &[String], flag: &str) -> Option<T> {
+    args.iter()
+        .position(|a| a == flag)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+}
+
+fn parse_args() -> Args {
     let args: Vec<String> = std::env::args().collect();
-    let quick = args.iter().any(|a| a == "--quick");
-    let traversal = if args.iter().any(|a| a == "--bvh") {
+    let has = |flag: &str| args.iter().any(|a| a == flag);
+    let quick = has("--quick");
+    let traversal = if has("--bvh") {
         Traversal::Bvh
     } else {
         Traversal::Auto
     };
     let mode = Mode {
         traversal,
-        modulate_every_bin: args.iter().any(|a| a == "--every-bin"),
-        transport_output: if args.iter().any(|a| a == "--phasors") {
+        modulate_every_bin: has("--every-bin"),
+        transport_output: if has("--phasors") {
             TransportOutput::Phasors
-        } else if args.iter().any(|a| a == "--histograms") {
+        } else if has("--histograms") {
             TransportOutput::Histograms
         } else {
             TransportOutput::Auto
         },
     };
-    let only = args
-        .iter()
-        .position(|a| a == "--only")
-        .and_then(|i| args.get(i + 1))
-        .cloned();
-    let ctx = GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref()).expect("GPU");
-    println!(
-        "adapter: {} | driver: {} | host: {} CPUs, {}",
-        ctx.describe(),
-        ctx.adapter_info.driver_info,
-        std::thread::available_parallelism().map_or(0, |n| n.get()),
-        std::env::consts::ARCH
-    );
-    let spp: u32 = args
-        .iter()
-        .position(|a| a == "--spp")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|b| b.parse().ok())
-        .unwrap_or(if quick { 64 } else { 1024 });
-    let repeat: usize = args
-        .iter()
-        .position(|a| a == "--repeat")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|r| r.parse().ok())
-        .unwrap_or(1);
-    let bins_override: Option<u32> = args
-        .iter()
-        .position(|a| a == "--bins")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|b| b.parse().ok());
-    let with = |scene: Scene, bins: u32| with(scene, bins_override.unwrap_or(bins));
+    Args {
+        quick,
+        mode,
+        only: value_after(&args, "--only"),
+        spp: value_after(&args, "--spp").unwrap_or(if quick { 64 } else { 1024 }),
+        repeat: value_after(&args, "--repeat").unwrap_or(1),
+        bins_override: value_after(&args, "--bins"),
+    }
+}
+
+/// The sweeps' spp.
+fn sweep_spp(args: &Args) -> u32 {
+    if args.quick { 16 } else { 64 }
+}
+
+/// Every case with its `--only` group, in the order they run: the reference scenes (a)
+/// and (b), then the sweeps.
+fn cases(args: &Args) -> Vec<(&'static str, Case)> {
+    let with = |scene: Scene, bins: u32| with(scene, args.bins_override.unwrap_or(bins));
+    let (spp, sweep_spp) = (args.spp, sweep_spp(args));
     let mut cases: Vec<(&str, Case)> = Vec::new();
     let mut push =
         |group: &'static str, name: String, scene: Scene| cases.push((group, Case { name, scene }));
@@ -382,7 +474,6 @@ fn main() {
         "(b) cornell box, 4 bounces".into(),
         with(test_scenes::cornell_box(128, 128, spp, 4), 8192),
     );
-    let sweep_spp = if quick { 16 } else { 64 };
     for &n in &[1_000usize, 10_000, 100_000, 1_000_000] {
         push(
             "tris",
@@ -411,20 +502,38 @@ fn main() {
             with(test_scenes::blocks_plane(128, 128, sweep_spp, 2), b),
         );
     }
+    cases
+}
+
+fn main() {
+    // Before any thread: no XDG_RUNTIME_DIR complaints on headless machines.
+    beatnote_gpu::context::quiet_headless_vulkan();
+    let args = parse_args();
+    let ctx = GpuContext::new(std::env::var("BEATNOTE_ADAPTER").ok().as_deref()).expect("GPU");
+    println!(
+        "adapter: {} | driver: {} | host: {} CPUs, {}",
+        ctx.describe(),
+        ctx.adapter_info.driver_info,
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        std::env::consts::ARCH
+    );
+    let only = |group: &str| {
+        args.only
+            .as_deref()
+            .is_none_or(|o| o.split(',').any(|o| o == group))
+    };
+    let cases = cases(&args);
     let mut groups: Vec<&str> = cases.iter().map(|(g, _)| *g).collect();
     groups.dedup();
     let mut rows = Vec::new();
     for group in groups {
-        if only
-            .as_deref()
-            .is_some_and(|o| !o.split(',').any(|o| o == group))
-        {
+        if !only(group) {
             continue;
         }
         let runs: Vec<Measured> = cases
             .iter()
             .filter(|(g, _)| *g == group)
-            .map(|(_, case)| run(&ctx, case, repeat, mode))
+            .map(|(_, case)| run(&ctx, case, args.repeat, args.mode))
             .collect();
         if let Some(sweep) = SWEEPS.iter().find(|s| s.group == group) {
             let row = scaling_row(sweep, &runs);
@@ -432,10 +541,14 @@ fn main() {
             rows.push(row);
         }
     }
+    if only("wide") {
+        wide_memo(&ctx, args.quick);
+    }
     if !rows.is_empty() {
         println!(
-            "\nScaling (blocks plane, 128×128, {sweep_spp} spp, {} bins unless varied; k: least-squares exponent of time ∝ x^k, R² of the log–log fit; trace and total: wall s, CPU: CPU s of the whole render):\n\n{}\n{}",
-            bins_override.unwrap_or(2048),
+            "\nScaling (blocks plane, 128×128, {} spp, {} bins unless varied; k: least-squares exponent of time ∝ x^k, R² of the log–log fit; trace and total: wall s, CPU: CPU s of the whole render):\n\n{}\n{}",
+            sweep_spp(&args),
+            args.bins_override.unwrap_or(2048),
             scaling_header(),
             rows.join("\n")
         );

@@ -2,7 +2,7 @@
 
 use std::fs;
 use std::io::{self, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use beatnote_output::{OutputError, write_atomic};
 
@@ -15,11 +15,17 @@ fn entries(dir: &Path) -> Vec<String> {
     names
 }
 
+/// A fresh directory holding one file, `name`, with `contents`; its path.
+fn existing_file(name: &str, contents: &[u8]) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
+    fs::write(&path, contents).unwrap();
+    (dir, path)
+}
+
 #[test]
 fn failing_writer_leaves_target_and_no_temp_files() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("depth.exr");
-    fs::write(&path, b"previous contents").unwrap();
+    let (dir, path) = existing_file("depth.exr", b"previous contents");
 
     let err = write_atomic(&path, |w| {
         w.write_all(&[0xAB; 100_000])?; // more than the buffer: reaches the file
@@ -41,9 +47,7 @@ fn failing_writer_leaves_target_and_no_temp_files() {
 
 #[test]
 fn panicking_writer_leaves_no_temp_files() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("p.png");
-    fs::write(&path, b"old").unwrap();
+    let (dir, path) = existing_file("p.png", b"old");
     let result = std::panic::catch_unwind(|| {
         let _ = write_atomic(&path, |w| {
             w.write_all(b"half")?;
@@ -57,9 +61,7 @@ fn panicking_writer_leaves_no_temp_files() {
 
 #[test]
 fn success_replaces_the_file() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("depth.exr");
-    fs::write(&path, b"previous contents that are longer").unwrap();
+    let (dir, path) = existing_file("depth.exr", b"previous contents that are longer");
 
     write_atomic(&path, |w| w.write_all(b"new")).unwrap();
 

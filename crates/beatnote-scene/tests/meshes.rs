@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use beatnote_scene::{MeshError, load_mesh, parse_scene_str};
 use common::{BASE, Bin, unit_triangle, write};
@@ -15,6 +15,27 @@ fn d(x: f64, y: f64, z: f64) -> DVec3 {
 
 fn mesh_err(path: &Path) -> MeshError {
     load_mesh(path).expect_err("load should fail")
+}
+
+/// Nodes and scenes that place mesh 0 once, untransformed, in the default scene.
+const ONE_NODE: &str = r#""nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0"#;
+
+/// The glTF `rest` (see [`Bin::json`]) of the unit triangle as mesh 0, added to `bin`:
+/// `primitive` holds more keys of its primitive (with a leading comma), `after` the nodes,
+/// scenes, ... that follow the meshes.
+fn triangle_rest(bin: &mut Bin, primitive: &str, after: &str) -> String {
+    let (p, i) = unit_triangle(bin);
+    format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}{primitive}}}]}}],{after}"#
+    )
+}
+
+/// Writes `rest` as a self-contained `.gltf` (the buffer as a `data:` URI) named `name`
+/// in `dir`; its path.
+fn write_embedded(dir: &Path, name: &str, bin: &Bin, rest: &str) -> PathBuf {
+    let uri = bin.data_uri();
+    write(dir, name, bin.json(Some(&uri), rest));
+    dir.join(name)
 }
 
 /// A scene with one [[mesh]] entry (`entry` holds its keys).
@@ -29,21 +50,19 @@ fn scene_with_mesh(
 fn gltf_embedded_hierarchy_and_matrix_node_are_exact() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let (p, i) = unit_triangle(&mut bin);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
-        "nodes":[
-            {{"translation":[1,2,3],"children":[1]}},
-            {{"scale":[2,2,2],"mesh":0}},
-            {{"matrix":[0,1,0,0, -1,0,0,0, 0,0,1,0, 5,0,0,1],"mesh":0}},
-            {{"translation":[100,0,0],"mesh":0}}
+    let rest = triangle_rest(
+        &mut bin,
+        "",
+        r#""nodes":[
+            {"translation":[1,2,3],"children":[1]},
+            {"scale":[2,2,2],"mesh":0},
+            {"matrix":[0,1,0,0, -1,0,0,0, 0,0,1,0, 5,0,0,1],"mesh":0},
+            {"translation":[100,0,0],"mesh":0}
         ],
-        "scenes":[{{"nodes":[0,2]}},{{"nodes":[3]}}],
-        "scene":0"#
+        "scenes":[{"nodes":[0,2]},{"nodes":[3]}],
+        "scene":0"#,
     );
-    let uri = bin.data_uri();
-    write(dir.path(), "h.gltf", bin.json(Some(&uri), &rest));
-    let mesh = load_mesh(&dir.path().join("h.gltf")).unwrap();
+    let mesh = load_mesh(&write_embedded(dir.path(), "h.gltf", &bin, &rest)).unwrap();
     // Parent translation (1,2,3) after child scale 2; then the matrix node: x' = 5 - y, y' = x.
     // Node 3 is only in scene 1, not the default scene, so it is not loaded.
     assert_eq!(
@@ -73,15 +92,13 @@ fn gltf_embedded_hierarchy_and_matrix_node_are_exact() {
 fn gltf_without_default_scene_loads_every_scene() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let (p, i) = unit_triangle(&mut bin);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
-        "nodes":[{{"mesh":0}},{{"translation":[0,0,7],"mesh":0}}],
-        "scenes":[{{"nodes":[0]}},{{"nodes":[1]}}]"#
+    let rest = triangle_rest(
+        &mut bin,
+        "",
+        r#""nodes":[{"mesh":0},{"translation":[0,0,7],"mesh":0}],
+        "scenes":[{"nodes":[0]},{"nodes":[1]}]"#,
     );
-    let uri = bin.data_uri();
-    write(dir.path(), "s.gltf", bin.json(Some(&uri), &rest));
-    let mesh = load_mesh(&dir.path().join("s.gltf")).unwrap();
+    let mesh = load_mesh(&write_embedded(dir.path(), "s.gltf", &bin, &rest)).unwrap();
     assert_eq!(mesh.triangles.len(), 2);
     assert_eq!(mesh.triangles[1][0], d(0.0, 0.0, 7.0));
 }
@@ -90,12 +107,12 @@ fn gltf_without_default_scene_loads_every_scene() {
 fn glb_with_bin_chunk_and_base_color_albedo() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let (p, i) = unit_triangle(&mut bin);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i},"material":0}}]}}],
-        "materials":[{{"pbrMetallicRoughness":{{"baseColorFactor":[0.2,0.4,0.6,1.0]}}}}],
-        "nodes":[{{"translation":[0,0,-2],"mesh":0}}],
-        "scenes":[{{"nodes":[0]}}],"scene":0"#
+    let rest = triangle_rest(
+        &mut bin,
+        r#","material":0"#,
+        r#""materials":[{"pbrMetallicRoughness":{"baseColorFactor":[0.2,0.4,0.6,1.0]}}],
+        "nodes":[{"translation":[0,0,-2],"mesh":0}],
+        "scenes":[{"nodes":[0]}],"scene":0"#,
     );
     write(dir.path(), "t.glb", bin.glb(&bin.json(None, &rest)));
     let mesh = load_mesh(&dir.path().join("t.glb")).unwrap();
@@ -116,11 +133,7 @@ fn glb_with_bin_chunk_and_base_color_albedo() {
 fn gltf_external_bin_file() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let (p, i) = unit_triangle(&mut bin);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
-        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
-    );
+    let rest = triangle_rest(&mut bin, "", ONE_NODE);
     write(dir.path(), "e.bin", &bin.bytes);
     write(dir.path(), "e.gltf", bin.json(Some("e.bin"), &rest));
     assert_eq!(
@@ -144,13 +157,9 @@ fn gltf_non_indexed_primitive() {
         [1.0, 0.0, 1.0],
         [0.0, 1.0, 1.0],
     ]);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}}}}]}}],
-        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
-    );
-    let uri = bin.data_uri();
-    write(dir.path(), "n.gltf", bin.json(Some(&uri), &rest));
-    let mesh = load_mesh(&dir.path().join("n.gltf")).unwrap();
+    let rest =
+        format!(r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}}}}]}}],{ONE_NODE}"#);
+    let mesh = load_mesh(&write_embedded(dir.path(), "n.gltf", &bin, &rest)).unwrap();
     assert_eq!(
         mesh.triangles,
         vec![
@@ -164,14 +173,8 @@ fn gltf_non_indexed_primitive() {
 fn gltf_non_triangle_mode_is_an_error_naming_the_mode() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let (p, i) = unit_triangle(&mut bin);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i},"mode":1}}]}}],
-        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
-    );
-    let uri = bin.data_uri();
-    write(dir.path(), "l.gltf", bin.json(Some(&uri), &rest));
-    let msg = mesh_err(&dir.path().join("l.gltf")).to_string();
+    let rest = triangle_rest(&mut bin, r#","mode":1"#, ONE_NODE);
+    let msg = mesh_err(&write_embedded(dir.path(), "l.gltf", &bin, &rest)).to_string();
     assert!(msg.contains("mesh 0 primitive 0"), "{msg}");
     assert!(msg.contains("Lines (1)"), "{msg}");
 }
@@ -179,11 +182,7 @@ fn gltf_non_triangle_mode_is_an_error_naming_the_mode() {
 fn refused(extensions: &str, uri: Option<&str>) -> String {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let (p, i) = unit_triangle(&mut bin);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
-        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0{extensions}"#
-    );
+    let rest = triangle_rest(&mut bin, "", &format!("{ONE_NODE}{extensions}"));
     let data_uri = bin.data_uri();
     write(
         dir.path(),
@@ -306,13 +305,18 @@ fn obj_with_missing_mtl_still_loads() {
     assert_eq!(scene.materials[0].albedo, 0.5);
 }
 
+/// The error of a scene whose one [[mesh]] is the file `name` holding `contents`.
+fn mesh_file_error(name: &str, contents: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), name, contents);
+    scene_with_mesh(dir.path(), &format!("file = \"{name}\""))
+        .expect_err("the mesh must be refused")
+        .to_string()
+}
+
 #[test]
 fn corrupt_obj_is_an_error_with_the_scene_location() {
-    let dir = tempfile::tempdir().unwrap();
-    write(dir.path(), "bad.obj", "v 0 0 0\nv 1 0 0\nf 1 2 9\n");
-    let msg = scene_with_mesh(dir.path(), r#"file = "bad.obj""#)
-        .unwrap_err()
-        .to_string();
+    let msg = mesh_file_error("bad.obj", "v 0 0 0\nv 1 0 0\nf 1 2 9\n");
     assert!(
         msg.starts_with("scene.toml:26:8: mesh[0].file: cannot load mesh `"),
         "{msg}"
@@ -328,11 +332,7 @@ fn corrupt_obj_is_an_error_with_the_scene_location() {
 
 #[test]
 fn unknown_mesh_extension_is_an_error() {
-    let dir = tempfile::tempdir().unwrap();
-    write(dir.path(), "x.ply", "ply\n");
-    let msg = scene_with_mesh(dir.path(), r#"file = "x.ply""#)
-        .unwrap_err()
-        .to_string();
+    let msg = mesh_file_error("x.ply", "ply\n");
     assert!(
         msg.contains("unsupported mesh format `.ply`; use .obj, .gltf or .glb"),
         "{msg}"
@@ -411,11 +411,7 @@ fn materials_are_one_per_mesh_entry() {
 fn gltf_missing_external_buffer_names_the_buffer() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let (p, i) = unit_triangle(&mut bin);
-    let rest = format!(
-        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
-        "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0"#
-    );
+    let rest = triangle_rest(&mut bin, "", ONE_NODE);
     write(dir.path(), "g.gltf", bin.json(Some("gone.bin"), &rest));
     let msg = mesh_err(&dir.path().join("g.gltf")).to_string();
     // The message names the resolved path: relative URIs are relative to the glTF file.

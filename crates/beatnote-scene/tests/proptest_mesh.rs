@@ -133,6 +133,14 @@ fn apply(bytes: &mut Vec<u8>, edit: &Edit) {
     }
 }
 
+/// `bytes` with `edits` applied in order.
+fn mutated(mut bytes: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
+    for e in edits {
+        apply(&mut bytes, e);
+    }
+    bytes
+}
+
 fn check(bytes: &[u8], format: MeshFormat, dir: &Path) -> Result<(), TestCaseError> {
     match parse_mesh(bytes, format, dir) {
         Err(e @ MeshError::ParserPanic { .. }) => Err(TestCaseError::fail(format!(
@@ -162,31 +170,19 @@ proptest! {
     fn mutated_obj_never_panics(edits in prop::collection::vec(edit(), 1..5)) {
         let dir = tempfile::tempdir().unwrap();
         common::write(dir.path(), "m.mtl", "newmtl a\nKd 0.2 0.4 0.6\n");
-        let mut bytes = OBJ.as_bytes().to_vec();
-        for e in &edits {
-            apply(&mut bytes, e);
-        }
-        check(&bytes, MeshFormat::Obj, dir.path())?;
+        check(&mutated(OBJ.as_bytes().to_vec(), &edits), MeshFormat::Obj, dir.path())?;
     }
 
     #[test]
     fn mutated_gltf_never_panics(edits in prop::collection::vec(edit(), 1..5)) {
         let dir = tempfile::tempdir().unwrap();
-        let mut bytes = gltf_json().into_bytes();
-        for e in &edits {
-            apply(&mut bytes, e);
-        }
-        check(&bytes, MeshFormat::Gltf, dir.path())?;
+        check(&mutated(gltf_json().into_bytes(), &edits), MeshFormat::Gltf, dir.path())?;
     }
 
     #[test]
     fn mutated_glb_never_panics(edits in prop::collection::vec(edit(), 1..5)) {
         let dir = tempfile::tempdir().unwrap();
-        let mut bytes = glb();
-        for e in &edits {
-            apply(&mut bytes, e);
-        }
-        check(&bytes, MeshFormat::Glb, dir.path())?;
+        check(&mutated(glb(), &edits), MeshFormat::Glb, dir.path())?;
     }
 }
 

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use beatnote_scene::*;
 use beatnote_sensor::Waveform;
-use common::{BASE, base_with, write};
+use common::{BASE, base_with, scene_error_in, write};
 use glam::{DVec3, Vec3};
 
 fn parse(text: &str) -> Result<Scene, SceneError> {
@@ -31,15 +31,9 @@ fn assert_error(text: &str, expected: &str) {
     );
 }
 
-#[test]
-fn full_scene_with_obj_quad_resolves_every_field() {
-    let dir = tempfile::tempdir().unwrap();
-    write(
-        dir.path(),
-        "plane.obj",
-        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n",
-    );
-    let text = r#"
+/// The scene of `full_scene_with_obj_quad_resolves_every_field`: no field left to its
+/// default (its mesh `plane.obj` is a quad).
+const FULL_SCENE: &str = r#"
 version = 1
 seed = 42
 
@@ -82,7 +76,27 @@ exposure_s = 2e-3
 directory = "renders"
 name = "quad"
 "#;
-    let scene = parse_scene_str(text, dir.path(), "plane.toml").unwrap();
+
+/// `world` equals `expected` vertex by vertex, to 1e-6 m.
+#[track_caller]
+fn assert_triangles_near(world: &[[DVec3; 3]], expected: &[[DVec3; 3]]) {
+    assert_eq!(world.len(), expected.len());
+    for (got, want) in world.iter().zip(expected) {
+        for (g, w) in got.iter().zip(want) {
+            assert!((*g - *w).length() < 1e-6, "vertex {g} != {w}");
+        }
+    }
+}
+
+#[test]
+fn full_scene_with_obj_quad_resolves_every_field() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "plane.obj",
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n",
+    );
+    let scene = parse_scene_str(FULL_SCENE, dir.path(), "plane.toml").unwrap();
     assert_eq!(scene.source, None);
     assert_eq!(scene.seed, 42);
     assert_eq!(
@@ -129,12 +143,7 @@ name = "quad"
         ],
     ];
     let world: Vec<[DVec3; 3]> = scene.geometry.world_triangles().collect();
-    assert_eq!(world.len(), expected_world.len());
-    for (got, want) in world.iter().zip(&expected_world) {
-        for (g, w) in got.iter().zip(want) {
-            assert!((*g - *w).length() < 1e-6, "vertex {g} != {w}");
-        }
-    }
+    assert_triangles_near(&world, &expected_world);
     // The first vertex in the camera frame: camera at (0, 0.5, 1) looking along −z
     // with up +x, so device x (right) = world −y, device y (up) = world x.
     let v0 = scene.geometry.triangles[0][0];
@@ -327,9 +336,7 @@ fn wrong_types_name_the_field_and_the_expected_type() {
     );
     let dir = tempfile::tempdir().unwrap();
     let text = format!("{BASE}\n[[mesh]]\nfile = \"a.obj\"\nscale = \"big\"\n");
-    let msg = parse_scene_str(&text, dir.path(), "scene.toml")
-        .unwrap_err()
-        .to_string();
+    let msg = scene_error_in(dir.path(), &text);
     assert!(
         msg.starts_with("scene.toml:27:9: mesh[0].scale: invalid type: string \"big\", expected a number or an array [sx, sy, sz]"),
         "{msg}"
@@ -352,6 +359,7 @@ fn missing_required_fields_point_at_their_table() {
     );
 }
 
+// One flat table, long by nature: each case is a BASE edit and the message it must give.
 #[test]
 fn out_of_range_values_are_reported_at_the_value() {
     let cases = [

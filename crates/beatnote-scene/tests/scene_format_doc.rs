@@ -19,7 +19,7 @@
 //! A key added to `file.rs` or `file/` or the sensor config without its row here fails the first
 //! check; a row whose example is of the wrong type or out of range fails the second.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use beatnote_scene::parse_scene_str;
@@ -117,6 +117,117 @@ fn cells(line: &str) -> Vec<String> {
     out.iter().map(|c| c.trim().to_owned()).collect()
 }
 
+/// The tables a `<!-- scene-keys: … -->` marker on line `line` names.
+fn marker_tables(spec: &str, line: usize) -> Vec<Table> {
+    spec.split_whitespace()
+        .map(|t| {
+            if t == "top" {
+                Table {
+                    path: String::new(),
+                    array: false,
+                }
+            } else if let Some(p) = t.strip_prefix("[[").and_then(|t| t.strip_suffix("]]")) {
+                Table {
+                    path: p.to_owned(),
+                    array: true,
+                }
+            } else if let Some(p) = t.strip_prefix('[').and_then(|t| t.strip_suffix(']')) {
+                Table {
+                    path: p.to_owned(),
+                    array: false,
+                }
+            } else {
+                panic!("{DOC}:{line}: `{t}` is not `top`, `[table]` or `[[table]]`")
+            }
+        })
+        .collect()
+}
+
+/// One row of a key table (`line` is its 1-based line): its key, example and variants.
+fn key_row(row: &str, line: usize, key_col: usize, example_col: usize, range_col: usize) -> Row {
+    let c = cells(row);
+    let cell = |col: usize| {
+        c.get(col)
+            .unwrap_or_else(|| panic!("{DOC}:{line}: row has too few columns"))
+    };
+    let key = code_spans(cell(key_col));
+    assert!(
+        key.len() == 1,
+        "{DOC}:{line}: the key cell must be one `key`"
+    );
+    let example = code_spans(cell(example_col));
+    assert!(
+        !example.is_empty(),
+        "{DOC}:{line}: the example cell needs a `value` (then `key = value`s it needs)"
+    );
+    let range = code_spans(cell(range_col));
+    let variants = (!range.is_empty()
+        && range
+            .iter()
+            .all(|r| r.len() >= 2 && r.starts_with('"') && r.ends_with('"')))
+    .then(|| {
+        range
+            .iter()
+            .map(|r| r.trim_matches('"').to_owned())
+            .collect()
+    });
+    Row {
+        line,
+        key: key[0].clone(),
+        example: example[0].clone(),
+        with: example[1..].to_vec(),
+        variants,
+    }
+}
+
+/// The rows of the first Markdown key table at or after `lines[*i]` (header, separator,
+/// rows); `*i` is left on the line after it. `marker` is the marker's line, for messages.
+fn key_table(lines: &[&str], i: &mut usize, marker: usize) -> Vec<Row> {
+    while *i < lines.len() && !lines[*i].trim_start().starts_with('|') {
+        *i += 1;
+    }
+    assert!(
+        *i < lines.len(),
+        "{DOC}:{marker}: no key table after the marker"
+    );
+    let header: Vec<String> = cells(lines[*i]).iter().map(|c| c.to_lowercase()).collect();
+    let column = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("{DOC}:{}: the key table has no `{name}` column", *i + 1))
+    };
+    let (key_col, example_col, range_col) = (column("key"), column("example"), column("range"));
+    *i += 2;
+    let mut rows = Vec::new();
+    while *i < lines.len() && lines[*i].trim_start().starts_with('|') {
+        rows.push(key_row(lines[*i], *i + 1, key_col, example_col, range_col));
+        *i += 1;
+    }
+    rows
+}
+
+/// The line of the first line and the text of the ```toml block at or after `lines[*i]`;
+/// `*i` is left on its closing fence. `marker` is the marker's line, for messages.
+fn toml_block(lines: &[&str], i: &mut usize, marker: usize) -> (usize, String) {
+    while *i < lines.len() && !lines[*i].trim_start().starts_with("```") {
+        *i += 1;
+    }
+    assert!(
+        *i < lines.len() && lines[*i].trim() == "```toml",
+        "{DOC}:{marker}: a scene-base marker must precede a ```toml block"
+    );
+    let first = *i + 2;
+    let mut body = String::new();
+    *i += 1;
+    while *i < lines.len() && lines[*i].trim_end() != "```" {
+        body.push_str(lines[*i]);
+        body.push('\n');
+        *i += 1;
+    }
+    (first, body)
+}
+
 fn parse_doc(text: &str) -> Doc {
     let lines: Vec<&str> = text.lines().collect();
     let mut sections = Vec::new();
@@ -128,87 +239,10 @@ fn parse_doc(text: &str) -> Doc {
             .strip_prefix("<!-- scene-keys:")
             .and_then(|s| s.strip_suffix("-->"))
         {
-            let tables = spec
-                .split_whitespace()
-                .map(|t| {
-                    if t == "top" {
-                        Table {
-                            path: String::new(),
-                            array: false,
-                        }
-                    } else if let Some(p) = t.strip_prefix("[[").and_then(|t| t.strip_suffix("]]"))
-                    {
-                        Table {
-                            path: p.to_owned(),
-                            array: true,
-                        }
-                    } else if let Some(p) = t.strip_prefix('[').and_then(|t| t.strip_suffix(']')) {
-                        Table {
-                            path: p.to_owned(),
-                            array: false,
-                        }
-                    } else {
-                        panic!(
-                            "{DOC}:{}: `{t}` is not `top`, `[table]` or `[[table]]`",
-                            i + 1
-                        )
-                    }
-                })
-                .collect();
             let marker = i + 1;
-            // The next markdown table: header, separator, rows.
+            let tables = marker_tables(spec, marker);
             i += 1;
-            while i < lines.len() && !lines[i].trim_start().starts_with('|') {
-                i += 1;
-            }
-            assert!(
-                i < lines.len(),
-                "{DOC}:{marker}: no key table after the marker"
-            );
-            let header: Vec<String> = cells(lines[i]).iter().map(|c| c.to_lowercase()).collect();
-            let column = |name: &str| {
-                header.iter().position(|h| h == name).unwrap_or_else(|| {
-                    panic!("{DOC}:{}: the key table has no `{name}` column", i + 1)
-                })
-            };
-            let (key_col, example_col, range_col) =
-                (column("key"), column("example"), column("range"));
-            i += 2;
-            let mut rows = Vec::new();
-            while i < lines.len() && lines[i].trim_start().starts_with('|') {
-                let c = cells(lines[i]);
-                let at = i + 1;
-                let cell = |col: usize| {
-                    c.get(col)
-                        .unwrap_or_else(|| panic!("{DOC}:{at}: row has too few columns"))
-                };
-                let key = code_spans(cell(key_col));
-                assert!(key.len() == 1, "{DOC}:{at}: the key cell must be one `key`");
-                let example = code_spans(cell(example_col));
-                assert!(
-                    !example.is_empty(),
-                    "{DOC}:{at}: the example cell needs a `value` (then `key = value`s it needs)"
-                );
-                let range = code_spans(cell(range_col));
-                let variants = (!range.is_empty()
-                    && range
-                        .iter()
-                        .all(|r| r.len() >= 2 && r.starts_with('"') && r.ends_with('"')))
-                .then(|| {
-                    range
-                        .iter()
-                        .map(|r| r.trim_matches('"').to_owned())
-                        .collect()
-                });
-                rows.push(Row {
-                    line: at,
-                    key: key[0].clone(),
-                    example: example[0].clone(),
-                    with: example[1..].to_vec(),
-                    variants,
-                });
-                i += 1;
-            }
+            let rows = key_table(&lines, &mut i, marker);
             sections.push(Section {
                 line: marker,
                 tables,
@@ -222,21 +256,7 @@ fn parse_doc(text: &str) -> Doc {
         {
             let marker = i + 1;
             i += 1;
-            while i < lines.len() && !lines[i].trim_start().starts_with("```") {
-                i += 1;
-            }
-            assert!(
-                i < lines.len() && lines[i].trim() == "```toml",
-                "{DOC}:{marker}: a scene-base marker must precede a ```toml block"
-            );
-            let first = i + 2;
-            let mut body = String::new();
-            i += 1;
-            while i < lines.len() && lines[i].trim_end() != "```" {
-                body.push_str(lines[i]);
-                body.push('\n');
-                i += 1;
-            }
+            let (first, body) = toml_block(&lines, &mut i, marker);
             bases.push((name.trim().to_owned(), first, body));
         }
         i += 1;
@@ -360,18 +380,9 @@ impl Checker {
     }
 }
 
-#[test]
-fn the_scene_format_reference_matches_the_parser() {
-    let root = repo_root();
-    let text = std::fs::read_to_string(root.join(DOC)).unwrap();
-    let doc = parse_doc(&text);
-    assert!(
-        doc.sections.len() >= 10 && !doc.bases.is_empty(),
-        "{DOC}: found {} key tables and {} example scenes; is the marker syntax intact?",
-        doc.sections.len(),
-        doc.bases.len()
-    );
-    // Every mesh file the document names exists for the parser: one triangle each.
+/// A directory holding every mesh file `text` names (`file = "…"`, no `/`): one triangle
+/// each, so the example scenes load.
+fn mesh_files_named_in(text: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     for piece in text.split("file = \"").skip(1) {
         let name = piece.split('"').next().unwrap();
@@ -383,56 +394,56 @@ fn the_scene_format_reference_matches_the_parser() {
             .unwrap();
         }
     }
-    let checker = Checker {
-        dir,
-        bases: doc.bases,
-    };
-    let mut failures = Vec::new();
+    dir
+}
 
-    for (name, line, base) in &checker.bases {
-        if let Err(e) = checker.parse(base) {
-            failures.push(format!(
-                "{DOC}:{line}: example scene `{name}` does not parse: {e}"
-            ));
+/// The line of the first section documenting `table`, 1 when there is none.
+fn section_line(sections: &[Section], table: &Table) -> usize {
+    sections
+        .iter()
+        .find(|s| s.tables.contains(table))
+        .map_or(1, |s| s.line)
+}
+
+/// The documented keys of `table` (its rows, and its documented sub-tables among
+/// `tables`), each with the line that documents it.
+fn documented_keys(
+    sections: &[Section],
+    tables: &BTreeSet<Table>,
+    table: &Table,
+) -> BTreeMap<String, usize> {
+    let mut line_of = BTreeMap::new();
+    for s in sections.iter().filter(|s| s.tables.contains(table)) {
+        for r in &s.rows {
+            line_of.insert(r.key.clone(), r.line);
         }
     }
+    for child in tables {
+        if let Some((parent, key)) = child.parent_and_key()
+            && parent == table.path
+        {
+            line_of.insert(key.to_owned(), section_line(sections, child));
+        }
+    }
+    line_of
+}
 
-    // The documented keys of each table: its rows, and its documented sub-tables.
+/// For every documented table: the keys the parser accepts but the document lacks, and
+/// the keys the document has but the parser does not accept.
+fn key_mismatches(checker: &Checker, sections: &[Section]) -> Vec<String> {
+    let mut failures = Vec::new();
     let mut tables: BTreeSet<Table> = BTreeSet::new();
     tables.insert(Table {
         path: String::new(),
         array: false,
     });
-    for s in &doc.sections {
+    for s in sections {
         tables.extend(s.tables.iter().cloned());
     }
     for table in &tables {
-        let mut documented: BTreeSet<String> = BTreeSet::new();
-        let mut line_of = std::collections::BTreeMap::new();
-        for s in doc.sections.iter().filter(|s| s.tables.contains(table)) {
-            for r in &s.rows {
-                documented.insert(r.key.clone());
-                line_of.insert(r.key.clone(), r.line);
-            }
-        }
-        let section_line = doc
-            .sections
-            .iter()
-            .find(|s| s.tables.contains(table))
-            .map_or(1, |s| s.line);
-        for child in &tables {
-            if let Some((parent, key)) = child.parent_and_key()
-                && parent == table.path
-            {
-                documented.insert(key.to_owned());
-                let line = doc
-                    .sections
-                    .iter()
-                    .find(|s| s.tables.contains(child))
-                    .map_or(1, |s| s.line);
-                line_of.insert(key.to_owned(), line);
-            }
-        }
+        let line_of = documented_keys(sections, &tables, table);
+        let documented: BTreeSet<String> = line_of.keys().cloned().collect();
+        let section_line = section_line(sections, table);
         let accepted = match checker.accepted_keys(table) {
             Ok(keys) => keys,
             Err(e) => {
@@ -464,63 +475,100 @@ fn the_scene_format_reference_matches_the_parser() {
             ));
         }
     }
+    failures
+}
 
-    // Every row's example parses in one of the example scenes, in one of the tables its
-    // section covers (they share one struct: an emit element's example may suit only the
-    // emit side's partner); enum variants match in each table.
+/// `None` when the row's example parses (or there is nowhere to try it) in one of the example scenes, in one of the
+/// tables its section covers (they share one struct: an emit element's example may suit
+/// only the emit side's partner); otherwise the failure.
+fn example_failure(checker: &Checker, s: &Section, r: &Row) -> Option<String> {
+    let mut assignments = r.with.clone();
+    assignments.push(format!("{} = {}", r.key, r.example));
+    let mut errors = Vec::new();
+    for table in &s.tables {
+        for (name, _, base) in checker.bases_for(table) {
+            match checker.parse(&with_keys(base, table, &assignments)) {
+                Ok(()) => return None,
+                Err(e) => errors.push(format!("{} in `{name}`: {e}", table.name())),
+            }
+        }
+    }
+    (!errors.is_empty()).then(|| {
+        format!(
+            "{DOC}:{}: the example `{}` does not parse in any example scene (name what \
+             it needs after \"with\" in the example cell):\n  {}",
+            r.line,
+            assignments.join("; "),
+            errors.join("\n  ")
+        )
+    })
+}
+
+/// For a row whose range lists only quoted strings: each table of its section whose
+/// parser variants differ from the documented ones.
+fn variant_failures(checker: &Checker, s: &Section, r: &Row) -> Vec<String> {
+    let Some(documented) = &r.variants else {
+        return Vec::new();
+    };
+    let mut failures = Vec::new();
+    for table in &s.tables {
+        let mut probe = r.with.clone();
+        probe.push(format!("{} = \"{PROBE_VARIANT}\"", r.key));
+        let marker = format!("unknown variant `{PROBE_VARIANT}`");
+        let parser = checker
+            .bases_for(table)
+            .into_iter()
+            .find_map(|(_, _, base)| {
+                let e = checker.parse(&with_keys(base, table, &probe)).err()?;
+                names_after(&e, &marker)
+            });
+        // A string the parser checks itself (not an enum) has no variant list.
+        if let Some(parser) = parser
+            && &parser != documented
+        {
+            failures.push(format!(
+                "{DOC}:{}: `{}` of {} documents the values {:?}; the parser takes {:?}",
+                r.line,
+                r.key,
+                table.name(),
+                documented,
+                parser
+            ));
+        }
+    }
+    failures
+}
+
+#[test]
+fn the_scene_format_reference_matches_the_parser() {
+    let root = repo_root();
+    let text = std::fs::read_to_string(root.join(DOC)).unwrap();
+    let doc = parse_doc(&text);
+    assert!(
+        doc.sections.len() >= 10 && !doc.bases.is_empty(),
+        "{DOC}: found {} key tables and {} example scenes; is the marker syntax intact?",
+        doc.sections.len(),
+        doc.bases.len()
+    );
+    let checker = Checker {
+        dir: mesh_files_named_in(&text),
+        bases: doc.bases,
+    };
+    let mut failures = Vec::new();
+
+    for (name, line, base) in &checker.bases {
+        if let Err(e) = checker.parse(base) {
+            failures.push(format!(
+                "{DOC}:{line}: example scene `{name}` does not parse: {e}"
+            ));
+        }
+    }
+    failures.extend(key_mismatches(&checker, &doc.sections));
+    // Every row's example parses; enum variants match in each table.
     for s in &doc.sections {
         for r in &s.rows {
-            let mut assignments = r.with.clone();
-            assignments.push(format!("{} = {}", r.key, r.example));
-            let mut errors = Vec::new();
-            'tables: for table in &s.tables {
-                for (name, _, base) in checker.bases_for(table) {
-                    match checker.parse(&with_keys(base, table, &assignments)) {
-                        Ok(()) => {
-                            errors.clear();
-                            break 'tables;
-                        }
-                        Err(e) => errors.push(format!("{} in `{name}`: {e}", table.name())),
-                    }
-                }
-            }
-            if !errors.is_empty() {
-                failures.push(format!(
-                    "{DOC}:{}: the example `{}` does not parse in any example scene (name what \
-                     it needs after \"with\" in the example cell):\n  {}",
-                    r.line,
-                    assignments.join("; "),
-                    errors.join("\n  ")
-                ));
-            }
-            let Some(documented) = &r.variants else {
-                continue;
-            };
-            for table in &s.tables {
-                let mut probe = r.with.clone();
-                probe.push(format!("{} = \"{PROBE_VARIANT}\"", r.key));
-                let marker = format!("unknown variant `{PROBE_VARIANT}`");
-                let parser = checker
-                    .bases_for(table)
-                    .into_iter()
-                    .find_map(|(_, _, base)| {
-                        let e = checker.parse(&with_keys(base, table, &probe)).err()?;
-                        names_after(&e, &marker)
-                    });
-                // A string the parser checks itself (not an enum) has no variant list.
-                if let Some(parser) = parser
-                    && &parser != documented
-                {
-                    failures.push(format!(
-                        "{DOC}:{}: `{}` of {} documents the values {:?}; the parser takes {:?}",
-                        r.line,
-                        r.key,
-                        table.name(),
-                        documented,
-                        parser
-                    ));
-                }
-            }
+            failures.extend(example_failure(&checker, s, r));
+            failures.extend(variant_failures(&checker, s, r));
         }
     }
 

@@ -7,7 +7,7 @@ mod common;
 use std::path::Path;
 
 use beatnote_scene::*;
-use common::{BASE, base_with, write};
+use common::{BASE, base_with, scene_error_in, write};
 use glam::DVec3;
 
 fn parse(text: &str) -> Result<Scene, SceneError> {
@@ -288,9 +288,7 @@ fn an_emissive_mesh_is_a_light() {
     let scene = parse_scene_str(&text, dir.path(), "scene.toml").unwrap();
     assert!(scene.lights.is_empty());
     let text = format!("{no_light}\n[[mesh]]\nfile = \"t.obj\"\n");
-    let msg = parse_scene_str(&text, dir.path(), "scene.toml")
-        .unwrap_err()
-        .to_string();
+    let msg = scene_error_in(dir.path(), &text);
     assert!(
         msg.starts_with("scene.toml:1:1: light: the scene has no light"),
         "{msg}"

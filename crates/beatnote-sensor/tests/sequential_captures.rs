@@ -3,6 +3,7 @@
 //! scheduled back to back, unwrapped together as homodyne frequencies are.
 
 use beatnote_sensor::config::{SensorConfig, Unwrap};
+use beatnote_sensor::model::SensorModel;
 
 /// A fine 1 GHz capture (40 fps, 4 frames) then a coarse 100 MHz one (20 fps, 8 frames),
 /// single Mach–Zehnder modulators a side.
@@ -43,6 +44,21 @@ fn parse(text: &str) -> SensorConfig {
     toml::from_str::<File>(&wrapped).unwrap().sensor
 }
 
+/// `n` single returns spread over paths [0.45, 3.35) m decode consistent, each within
+/// `tolerance_m` of its path.
+#[track_caller]
+fn assert_unwraps_paths(model: &SensorModel, n: usize, tolerance_m: f64) {
+    for i in 0..n {
+        let path = 0.45 + 2.9 * i as f64 / n as f64;
+        let (_, u) = model.decode_pixel(&model.single_return_frames(1.0, path).concat());
+        assert!(
+            u.consistent && (u.path_m - path).abs() < tolerance_m,
+            "{path}: {}",
+            u.path_m
+        );
+    }
+}
+
 #[test]
 fn captures_run_back_to_back_and_unwrap_coarse_to_fine() {
     let cfg = parse(TWO_CAPTURES);
@@ -70,15 +86,7 @@ fn captures_run_back_to_back_and_unwrap_coarse_to_fine() {
     );
     let model = cfg.model().unwrap();
     assert_eq!(model.steps.len(), 2);
-    for i in 0..500 {
-        let path = 0.45 + 2.9 * i as f64 / 500.0;
-        let (_, u) = model.decode_pixel(&model.single_return_frames(1.0, path).concat());
-        assert!(
-            u.consistent && (u.path_m - path).abs() < 1e-9,
-            "{path}: {}",
-            u.path_m
-        );
-    }
+    assert_unwraps_paths(&model, 500, 1e-9);
 }
 
 #[test]
@@ -89,15 +97,7 @@ fn two_captures_unwrap_synthetically() {
     cfg.capture[1].emit[0].frequency_hz = 0.9e9;
     cfg.capture[1].demod[0].frequency_hz = 0.9e9 + 5.0;
     let model = cfg.model().unwrap();
-    for i in 0..200 {
-        let path = 0.45 + 2.9 * i as f64 / 200.0;
-        let (_, u) = model.decode_pixel(&model.single_return_frames(1.0, path).concat());
-        assert!(
-            u.consistent && (u.path_m - path).abs() < 1e-8,
-            "{path}: {}",
-            u.path_m
-        );
-    }
+    assert_unwraps_paths(&model, 200, 1e-8);
 }
 
 #[test]

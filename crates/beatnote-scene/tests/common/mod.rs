@@ -41,6 +41,13 @@ pub fn base_with(from: &str, to: &str) -> String {
     BASE.replace(from, to)
 }
 
+/// The message of the error `text` must give, parsed as `scene.toml` in `dir`.
+pub fn scene_error_in(dir: &Path, text: &str) -> String {
+    beatnote_scene::parse_scene_str(text, dir, "scene.toml")
+        .expect_err("the scene must not parse")
+        .to_string()
+}
+
 pub fn write(dir: &Path, name: &str, contents: impl AsRef<[u8]>) {
     std::fs::write(dir.join(name), contents).unwrap();
 }
