@@ -328,8 +328,12 @@ fn with(mut scene: Scene, bins: u32) -> Scene {
 /// alternating: the device keeps one) against kept across renders of one mesh.
 fn wide_memo(ctx: &GpuContext, quick: bool) {
     let triangles = if quick { 20_000 } else { 1_000_000 };
-    let meshes = [triangles, triangles + 2].map(|n| {
-        let scene = test_scenes::blocks_plane(64, 64, 4, n);
+    // B is A moved 1 mm away from the camera: the same size and cost, other triangles.
+    let meshes = [0.0f32, -1e-3].map(|shift_z_m| {
+        let mut scene = test_scenes::blocks_plane(64, 64, 4, triangles);
+        for v in scene.geometry.triangles.iter_mut().flatten() {
+            v.z += shift_z_m;
+        }
         let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
             .expect("bvh");
         let setup = TransportSetup::new(&scene);
@@ -358,17 +362,17 @@ fn wide_memo(ctx: &GpuContext, quick: bool) {
             out.stats.wide_bvh_reused,
         )
     };
-    // Warm-up: both meshes' pipelines, outside the timing.
-    render(0);
+    // Warm-up: both meshes' pipelines, outside the timing; the device keeps A's.
     render(1);
+    render(0);
     let (mut rebuilt, mut kept) = (Vec::new(), Vec::new());
     for _ in 0..3 {
-        for i in [0, 1, 0, 1] {
+        // Starts with B: the device holds A's wide BVH here.
+        for i in [1, 0, 1, 0] {
             let r = render(i);
             assert!(!r.2, "alternating meshes must rebuild the wide BVH");
             rebuilt.push(r);
         }
-        render(0);
         for _ in 0..4 {
             let r = render(0);
             assert!(r.2, "the same mesh again must reuse the kept wide BVH");
