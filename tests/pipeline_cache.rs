@@ -160,3 +160,37 @@ fn the_cache_directory_follows_beatnote_cache_dir_then_xdg_then_home() {
     );
     assert_eq!(cache_dir_from(env(&[])), None);
 }
+
+/// A device's first render of a pipeline dispatches it once over no pixels before any
+/// tile, billed to "compile" (a lazily compiling driver compiles then, not inside the
+/// trace or decode pass); a second render of the same variants compiles nothing, and
+/// both give the same bits.
+#[test]
+fn first_dispatch_compilation_is_its_own_stage_and_happens_once() {
+    let ctx = context(None);
+    let scene = common::plane_scene(2.0, 8, 6, 1, PixelSampling::Center);
+    let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index).unwrap();
+    let model = scene.sensor.model().unwrap();
+    let setup = TransportSetup::new(&scene);
+    let first = common::render_defaults(&ctx, &setup, &bvh, &model);
+    let again = common::render_defaults(&ctx, &setup, &bvh, &model);
+    let compile = |r: &beatnote_gpu::RenderResult| {
+        r.stats.stages.iter().find(|s| s.name == "compile").cloned()
+    };
+    let first_compile = compile(&first).expect("a new device compiles its pipelines");
+    // Trace, modulate and decode (the plane has no noise).
+    assert_eq!(first_compile.dispatches, 3, "{:?}", first.stats.stages);
+    assert!(first_compile.seconds > 0.0);
+    assert_eq!(compile(&again), None, "{:?}", again.stats.stages);
+    let bits = |r: &beatnote_gpu::RenderResult| -> Vec<u32> {
+        r.pixels.iter().map(|p| p.depth_m.to_bits()).collect()
+    };
+    assert_eq!(bits(&first), bits(&again));
+    // The stage table's order: compile between upload and trace.
+    let names: Vec<&str> = first.stats.stages.iter().map(|s| s.name).collect();
+    let at = |n: &str| names.iter().position(|&s| s == n).unwrap();
+    assert!(
+        at("upload") < at("compile") && at("compile") < at("trace"),
+        "{names:?}"
+    );
+}

@@ -93,9 +93,9 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
     writeln!(
         md,
         "| case | strategy | px | spp | bounces | triangles | trace paths/s | trace rays/s | \
-         GPU s: trace / modulate / noise / decode | render s | device MiB |"
+         GPU s: trace / modulate / noise / decode | render s | device MiB | compile s |"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
     for case in cases {
         let scene = &case.scene;
         let bvh = SceneBvh::build(&scene.geometry.triangles, &scene.geometry.material_index)
@@ -114,7 +114,7 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
             warm.camera.width = 64;
             warm.camera.height = 64;
             warm.spp = 1;
-            beatnote_gpu::run_stages(ctx, &warm, &bvh, &sensor, &options, &mut |_| {})
+            let warmed = beatnote_gpu::run_stages(ctx, &warm, &bvh, &sensor, &options, &mut |_| {})
                 .with_context(|| format!("{} ({}): warm-up", case.name, strategy.name()))?;
             let t = Instant::now();
             let out = beatnote_gpu::run_stages(ctx, &setup, &bvh, &sensor, &options, &mut |_| {})
@@ -131,9 +131,19 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
                 })
                 .join(" / ");
             let device: u64 = st.stages.iter().map(|s| s.device_bytes).sum();
+            // The cold cost, apart: what the warm-up compiled, and what the timed render
+            // still did (a variant the 64×64 copy did not need), never in the stages.
+            let compile_s = |st: &beatnote_gpu::RenderStats| {
+                st.stages
+                    .iter()
+                    .filter(|s| s.name == "compile")
+                    .map(|s| s.seconds)
+                    .sum::<f64>()
+            };
+            let compile = compile_s(&warmed.stats) + compile_s(st);
             writeln!(
                 md,
-                "| {} | {} | {}×{} | {} | {} | {} | {:.3e} | {:.3e} | {} | {:.3} | {:.1} |",
+                "| {} | {} | {}×{} | {} | {} | {} | {:.3e} | {:.3e} | {} | {:.3} | {:.1} | {:.3} |",
                 case.name,
                 st.strategy.name(),
                 setup.camera.width,
@@ -146,6 +156,7 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
                 gpu,
                 seconds,
                 device as f64 / (1u64 << 20) as f64,
+                compile,
             )?;
         }
     }
@@ -153,7 +164,10 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
         md,
         "\npaths/s and rays/s are over the trace stage's GPU time (its host time where the \
          adapter has no timestamps); `?`: no timestamp queries on this adapter; `-`: the \
-         stage did not run. Render s: one warm render, upload to decode (no file written)."
+         stage did not run. Render s: one warm render, upload to decode (no file written). \
+         Compile s: the driver compiling the case's pipelines at their first dispatch (the \
+         warm-up's and any the timed render still needed), the cold cost kept out of the \
+         other columns."
     )?;
     Ok(md)
 }

@@ -48,6 +48,10 @@ fn the_gpu_bench_script_runs_quick_on_lavapipe_and_prints_its_table() {
             let v: f64 = cell.parse().unwrap_or_else(|_| panic!("{what} in {row}"));
             assert!(v > 0.0, "{what} in {row}");
         }
+        let compile: f64 = cells[12]
+            .parse()
+            .unwrap_or_else(|_| panic!("compile s in {row}"));
+        assert!(compile >= 0.0, "compile s in {row}");
     }
     // Usage errors are errors.
     let bad = Command::new("bash")

@@ -65,6 +65,7 @@ fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Res
         p95_m: p95,
         valid_fraction: errors.len() as f64 / hits.max(1) as f64,
         pareto: false,
+        first_compile_s: 0.0,
     })
 }
 
@@ -169,15 +170,19 @@ fn variants(base: &Scene, quick: bool) -> Vec<(&'static str, String, Scene)> {
 pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<String> {
     let mut rows = Vec::new();
     // The first render of a pipeline variant (bounces, noise, ...) pays its shader
-    // compilation: each setting is rendered twice and billed its faster run.
+    // compilation: each setting is rendered twice and billed its faster run, and the
+    // first run's compilation is reported apart (the cold cost).
     for (setting, value, s) in variants(scene, quick) {
         let first = measure(ctx, &s, setting, value.clone())?;
         let again = measure(ctx, &s, setting, value)?;
-        rows.push(if again.cost_seconds() < first.cost_seconds() {
+        let first_compile_s = first.stage_seconds("compile");
+        let mut row = if again.cost_seconds() < first.cost_seconds() {
             again
         } else {
             first
-        });
+        };
+        row.first_compile_s = first_compile_s;
+        rows.push(row);
     }
     mark_pareto(&mut rows);
     let stage_names = [
@@ -186,27 +191,19 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
     // GPU seconds last, so the earlier columns keep their places; empty where untimed.
     let gpu_names = ["trace", "modulate", "noise", "decode"];
     let mut csv = format!(
-        "setting,value,total_s,{},rmse_m,p95_m,valid_fraction,pareto,{}\n",
+        "setting,value,total_s,{},rmse_m,p95_m,valid_fraction,pareto,{},first_compile_s\n",
         stage_names.map(|n| format!("{n}_s")).join(","),
         gpu_names.map(|n| format!("{n}_gpu_s")).join(",")
     );
     let mut md = format!(
-        "Machine: {}; scene {}x{} px, {} spp.\n\n| setting | value | total s | trace s | modulate+noise+decode s | trace GPU s | modulate+noise+decode GPU s | RMSE | p95 | valid | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "Machine: {}; scene {}x{} px, {} spp.\n\n| setting | value | total s | trace s | modulate+noise+decode s | trace GPU s | modulate+noise+decode GPU s | RMSE | p95 | valid | Pareto | first run: compile s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         ctx.describe(),
         scene.camera.width_px,
         scene.camera.height_px,
         scene.camera.spp
     );
     for r in &rows {
-        let stage = |n: &str| {
-            r.stages
-                .iter()
-                .filter(|(s, _)| s == n)
-                .map(|(_, t)| t)
-                // + 0.0: an empty sum is −0.0, printed "-0.000000".
-                .sum::<f64>()
-                + 0.0
-        };
+        let stage = |n: &str| r.stage_seconds(n);
         let gpu = |names: &[&str]| {
             let t: Vec<f64> = r
                 .gpu_stages
@@ -220,7 +217,7 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             |t: Option<f64>, digits: usize| t.map_or(String::new(), |t| format!("{t:.digits$}"));
         let _ = writeln!(
             csv,
-            "{},{},{:.6},{},{:.6e},{:.6e},{:.4},{},{}",
+            "{},{},{:.6},{},{:.6e},{:.6e},{:.4},{},{},{:.6}",
             r.setting,
             r.value,
             r.seconds,
@@ -229,11 +226,12 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             r.p95_m,
             r.valid_fraction,
             r.pareto,
-            gpu_names.map(|n| cell(gpu(&[n]), 6)).join(",")
+            gpu_names.map(|n| cell(gpu(&[n]), 6)).join(","),
+            r.first_compile_s
         );
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} | {:.2e} m | {:.2e} m | {:.1} % | {} |",
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} | {:.2e} m | {:.2e} m | {:.1} % | {} | {:.3} |",
             r.setting,
             r.value,
             r.seconds,
@@ -244,7 +242,8 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             r.rmse_m,
             r.p95_m,
             100.0 * r.valid_fraction,
-            if r.pareto { "★" } else { "" }
+            if r.pareto { "★" } else { "" },
+            r.first_compile_s
         );
     }
     beatnote_output::write_atomic(dir.join("bench.csv"), |w| {

@@ -234,6 +234,7 @@ mod tests {
                     p95_m: 2.0 * rmse_m,
                     valid_fraction: 1.0,
                     pareto: false,
+                    first_compile_s: 0.0,
                 }
             })
             .collect()

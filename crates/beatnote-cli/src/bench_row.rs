@@ -18,9 +18,23 @@ pub struct BenchRow {
     /// Valid pixels among those whose centre ray hits the scene.
     pub valid_fraction: f64,
     pub pareto: bool,
+    /// Seconds of driver compilation the setting's first render in the process paid (its
+    /// "compile" stage): the cold cost, apart from the warm figures the row reports.
+    pub first_compile_s: f64,
 }
 
 impl BenchRow {
+    /// Seconds of stage `name` (0 when it did not run).
+    pub fn stage_seconds(&self, name: &str) -> f64 {
+        self.stages
+            .iter()
+            .filter(|(s, _)| s == name)
+            .map(|(_, t)| t)
+            // + 0.0: an empty sum is −0.0, printed "-0.000000".
+            .sum::<f64>()
+            + 0.0
+    }
+
     /// What the setting costs: the GPU seconds of the stages when the adapter times them
     /// (the rest of a render — setup, submission, readback — hardly depends on the
     /// setting and, on a CPU adapter, would drown the differences), else wall seconds.

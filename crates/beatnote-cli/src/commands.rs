@@ -81,6 +81,38 @@ pub fn merge(scene: &Path, parts: &[PathBuf], out: Option<&Path>) -> Result<()> 
     Ok(())
 }
 
+/// `beatnote warmup PATH…`: compiles what every scene in `paths` needs
+/// ([`crate::warmup`]), a line per scene, then where the compiled code is kept.
+pub fn warmup(adapter: Option<&str>, paths: &[PathBuf]) -> Result<()> {
+    let files = crate::warmup::scene_files(paths)?;
+    let ctx = GpuContext::new(adapter)?;
+    let (mut pipelines, mut compile_s) = (0, 0.0);
+    for file in &files {
+        let w = crate::warmup::warm(&ctx, file)?;
+        println!(
+            "{}: {} pipeline(s) compiled in {:.3} s (render {:.3} s)",
+            w.scene.display(),
+            w.pipelines,
+            w.compile_s,
+            w.render_s
+        );
+        pipelines += w.pipelines;
+        compile_s += w.compile_s;
+    }
+    println!(
+        "{} scene(s), {pipelines} pipeline(s) compiled in {compile_s:.3} s on {}",
+        files.len(),
+        ctx.describe()
+    );
+    let shown = |dir: Option<PathBuf>| dir.map_or("off".to_string(), |d| d.display().to_string());
+    println!(
+        "kept in: {} (beatnote's pipeline cache), {} (Mesa's shader cache, for Mesa drivers)",
+        shown(ctx.pipeline_cache.as_ref().map(|s| s.path.clone())),
+        shown(crate::warmup::mesa_shader_cache_dir())
+    );
+    Ok(())
+}
+
 /// `beatnote bench SCENE`: the sweep ([`crate::bench::run`]); prints its table.
 pub fn bench_sweep(adapter: Option<&str>, scene: &Path, out: &Path, quick: bool) -> Result<()> {
     let ctx = GpuContext::new(adapter)?;

@@ -18,3 +18,4 @@ pub mod plot;
 pub mod shard;
 pub mod spectrum;
 pub mod transient;
+pub mod warmup;

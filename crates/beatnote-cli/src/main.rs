@@ -100,6 +100,13 @@ enum Command {
     },
     /// List the Vulkan adapters.
     Adapters,
+    /// Compile ahead of time every pipeline the scenes need: renders each scene file
+    /// (PATHs: files, or directories searched for *.toml) once in memory, writing
+    /// nothing, so later renders start warm from the pipeline and driver caches.
+    Warmup {
+        #[arg(required = true, value_name = "PATH")]
+        paths: Vec<PathBuf>,
+    },
     /// What accuracy costs in time: sweep spp, bounces, bins, harmonics, frames,
     /// resolution and noise from a scene; CSV + Markdown with the Pareto front.
     Bench {
@@ -156,6 +163,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Init { dir } => commands::init(&dir),
         Command::Adapters => commands::list_adapters(),
+        Command::Warmup { paths } => commands::warmup(adapter, &paths),
         Command::Compare(args) => beatnote_cli::compare::run(&args),
         Command::Merge { scene, parts, out } => commands::merge(&scene, &parts, out.as_deref()),
         Command::Bench {

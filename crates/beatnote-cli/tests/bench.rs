@@ -14,6 +14,7 @@ fn row(seconds: f64, rmse_m: f64) -> BenchRow {
         p95_m: rmse_m,
         valid_fraction: 1.0,
         pareto: false,
+        first_compile_s: 0.0,
     }
 }
 
@@ -88,6 +89,9 @@ fn bench_sweeps_the_plane() {
         }
     }
     assert!(cells[col("noise_gpu_s")].is_empty(), "{base}");
+    // The context is new: the sweep's first render compiled its pipelines, reported apart.
+    let compile: f64 = cells[col("first_compile_s")].parse().unwrap();
+    assert!(compile > 0.0, "{base}");
 }
 
 /// The error-against-time plot: a PNG of the documented size with the Pareto front drawn

@@ -125,3 +125,42 @@ fn same_scene_and_seed_give_the_same_file_whatever_the_tiling() {
         "a different spp must change the image (the test can fail)"
     );
 }
+
+/// `beatnote warmup`: a scene's first render on a device compiles its pipelines (the
+/// plane: trace, modulate, decode), the same scene again compiles none; directories are
+/// searched for scene files at any depth, in sorted order; a path that is neither names
+/// itself.
+#[test]
+fn warmup_compiles_each_scene_once_and_finds_scene_files() {
+    use beatnote_cli::warmup::{scene_files, warm};
+    let ctx = gpu();
+    let first = warm(&ctx, &scene_path()).unwrap();
+    assert_eq!(first.pipelines, 3, "{first:?}");
+    assert!(
+        first.compile_s > 0.0 && first.compile_s <= first.render_s,
+        "{first:?}"
+    );
+    let again = warm(&ctx, &scene_path()).unwrap();
+    assert_eq!(again.pipelines, 0, "{again:?}");
+
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("b/deeper")).unwrap();
+    for f in ["b/deeper/z.toml", "a.toml", "b/notes.md"] {
+        std::fs::write(dir.path().join(f), "").unwrap();
+    }
+    let found = scene_files(&[dir.path().to_path_buf()]).unwrap();
+    assert_eq!(
+        found,
+        [
+            dir.path().join("a.toml"),
+            dir.path().join("b/deeper/z.toml")
+        ]
+    );
+    let missing = dir.path().join("nope");
+    let err = scene_files(&[missing.clone()]).unwrap_err().to_string();
+    assert!(err.contains(&missing.display().to_string()), "{err}");
+    let empty = dir.path().join("b/deeper/empty");
+    std::fs::create_dir(&empty).unwrap();
+    let err = scene_files(&[empty.clone()]).unwrap_err().to_string();
+    assert!(err.contains("no scene files"), "{err}");
+}

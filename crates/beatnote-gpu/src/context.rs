@@ -37,18 +37,19 @@ pub struct GpuContext {
 
 /// The most recently used pipelines of a device, at most [`PipelineMemo::CAPACITY`]:
 /// bounded, because baked triangles make a pipeline per scene (an animation would
-/// otherwise keep one per frame).
+/// otherwise keep one per frame). Each remembers whether it has run on the device yet
+/// ([`PipelineMemo::first_run`]).
 #[derive(Default)]
 pub(crate) struct PipelineMemo {
-    /// Oldest first.
-    entries: std::collections::VecDeque<(String, wgpu::ComputePipeline)>,
+    /// Oldest first: key, pipeline, dispatched before.
+    entries: std::collections::VecDeque<(String, wgpu::ComputePipeline, bool)>,
 }
 
 impl PipelineMemo {
     const CAPACITY: usize = 32;
 
     pub(crate) fn get(&mut self, key: &str) -> Option<wgpu::ComputePipeline> {
-        let i = self.entries.iter().position(|(k, _)| k == key)?;
+        let i = self.entries.iter().position(|(k, _, _)| k == key)?;
         let entry = self.entries.remove(i)?;
         let pipeline = entry.1.clone();
         self.entries.push_back(entry);
@@ -56,9 +57,19 @@ impl PipelineMemo {
     }
 
     pub(crate) fn insert(&mut self, key: String, pipeline: wgpu::ComputePipeline) {
-        self.entries.push_back((key, pipeline));
+        self.entries.push_back((key, pipeline, false));
         while self.entries.len() > Self::CAPACITY {
             self.entries.pop_front();
+        }
+    }
+
+    /// True the first time it is asked of `pipeline` (built by this device and never
+    /// dispatched): the dispatch that follows is the one a driver that compiles lazily
+    /// (llvmpipe) compiles in. False after, and for a pipeline the memo no longer holds.
+    pub(crate) fn first_run(&mut self, pipeline: &wgpu::ComputePipeline) -> bool {
+        match self.entries.iter_mut().find(|(_, p, _)| p == pipeline) {
+            Some((_, _, ran)) => !std::mem::replace(ran, true),
+            None => false,
         }
     }
 }

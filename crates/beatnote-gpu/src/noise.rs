@@ -7,8 +7,8 @@ use beatnote_sensor::noise::NoiseModel;
 
 use crate::layout::{NoiseParams, device_bytes};
 use crate::passes::{
-    ValidationScope, bind, buffer_bytes, dispatch_timed, pipeline_with_constants, read_back,
-    scratch, storage, uniform, wait,
+    ValidationScope, bind, buffer_bytes, compile_on_first_use, dispatch_timed,
+    pipeline_with_constants, read_back, scratch, storage, uniform, wait,
 };
 use crate::timing::PassTimer;
 use crate::{GpuContext, GpuError, shaders};
@@ -80,6 +80,15 @@ impl NoiseStage {
             passes,
             bytes,
         }))
+    }
+
+    /// Compiles the noise pipeline on the driver if it has never run
+    /// ([`compile_on_first_use`]: the stage's uniforms still say 0 pixels here).
+    pub fn compile_on_first_use(&self, ctx: &GpuContext) -> Result<bool, GpuError> {
+        match self.passes.first() {
+            Some((_, group, _)) => compile_on_first_use(ctx, &self.pipeline, group),
+            None => Ok(false),
+        }
     }
 
     /// Compute passes per tile: one per measurement.

@@ -336,6 +336,26 @@ pub(crate) fn dispatch_timed(
     ctx.queue.submit([enc.finish()]);
 }
 
+/// Dispatches `pipeline` once over no pixels if it has never run on this device: the
+/// driver's compilation at a pipeline's first dispatch (llvmpipe compiles then, not at
+/// pipeline creation; a GPU driver does almost nothing) happens here, where the stage
+/// table bills it to "compile", instead of inside the stage's first timed pass. `group`
+/// must bind the stage's uniform while it still says 0 pixels (every stage's shader
+/// returns before reading or writing anything then), so nothing is written: the same
+/// bits whether or not this ran. True when it dispatched.
+pub(crate) fn compile_on_first_use(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    group: &wgpu::BindGroup,
+) -> Result<bool, GpuError> {
+    if !ctx.built.lock().expect("pipeline memo").first_run(pipeline) {
+        return Ok(false);
+    }
+    dispatch(ctx, pipeline, group, 1);
+    wait(ctx)?;
+    Ok(true)
+}
+
 /// A validation error scope: a wgpu validation error raised while it is pushed (a bug
 /// in beatnote) comes back from [`pop`](Self::pop) as [`GpuError::Validation`].
 /// Dropped unpopped (an early `?`), it is popped and its error dropped.

@@ -165,6 +165,11 @@ pub fn run_stages(
     )?;
     let mut timer = PassTimer::new(ctx);
     stats.add("upload", upload.elapsed().as_secs_f64(), 0);
+    let compile = Instant::now();
+    let compiled = stages.compile_on_first_use(ctx)?;
+    if compiled > 0 {
+        stats.add("compile", compile.elapsed().as_secs_f64(), compiled);
+    }
 
     let samples_per_pass = options
         .samples_per_pass
@@ -404,6 +409,20 @@ impl DeviceStages {
             stats.add("decode", t.elapsed().as_secs_f64(), 1);
         }
         Ok(())
+    }
+
+    /// Dispatches each stage's pipeline once over no pixels if it has never run on the
+    /// device ([`compile_on_first_use`]), before any tile: the pipelines compiled.
+    fn compile_on_first_use(&self, ctx: &GpuContext) -> Result<u32, GpuError> {
+        let mut compiled = self.trace.compile_on_first_use(ctx)? as u32;
+        compiled += compile_on_first_use(ctx, &self.modulate, &self.mod_group)? as u32;
+        if let Some(noise) = &self.noise {
+            compiled += noise.compile_on_first_use(ctx)? as u32;
+        }
+        if let Some(decode) = &self.decode {
+            compiled += decode.compile_on_first_use(ctx)? as u32;
+        }
+        Ok(compiled)
     }
 
     /// Records every stage's device memory and reads the decoded pixels of `range` back

@@ -15,7 +15,9 @@ use crate::geometry::{
     bind_numbered, bvh_records, record_constants,
 };
 use crate::layout::{HistogramBin, PixelHeader, TraceParams, device_bytes};
-use crate::passes::{buffer_bytes, pipeline_with_baked, read_back, scratch, storage, uniform};
+use crate::passes::{
+    buffer_bytes, compile_on_first_use, pipeline_with_baked, read_back, scratch, storage, uniform,
+};
 use crate::shaders::{Build, Lanes};
 use crate::stats::RenderStats;
 use crate::strategy::Strategy;
@@ -556,6 +558,13 @@ impl TraceStage {
             wide_bvh_reused: wide.as_ref().is_some_and(|w| w.reused),
             spp: setup.spp,
         })
+    }
+
+    /// Compiles the trace pipeline on the driver if it has never run
+    /// ([`compile_on_first_use`]: the stage's uniform still says 0 pixels here).
+    pub fn compile_on_first_use(&self, ctx: &GpuContext) -> Result<bool, GpuError> {
+        debug_assert_eq!(self.params.tile_pixels, 0, "before the first tile");
+        compile_on_first_use(ctx, &self.pipeline, &self.group)
     }
 
     /// Traces every sample of pixels `tile_start .. tile_start + count`, in passes of

@@ -250,6 +250,12 @@ impl DecodeStage {
         })
     }
 
+    /// Compiles the decode pipeline on the driver if it has never run
+    /// ([`compile_on_first_use`]: the stage's uniform still says 0 pixels here).
+    pub(super) fn compile_on_first_use(&self, ctx: &GpuContext) -> Result<bool, GpuError> {
+        compile_on_first_use(ctx, &self.pipeline, &self.group)
+    }
+
     /// Decodes the `count` pixels from absolute pixel `tile_start` (the frames and
     /// headers hold them from their start), timed by `timer`.
     pub(super) fn run(
