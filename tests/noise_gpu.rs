@@ -200,9 +200,15 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
     let setup = TransportSetup::new(&scene);
     let out = common::render_defaults(&ctx, &setup, &bvh, &quiet);
     // The stages that ran, each timed on the device (where the adapter has
-    // timestamps: lavapipe does); no noise entry at all.
+    // timestamps: lavapipe does); no noise entry at all. The device is new: its
+    // pipelines' first dispatches are billed to compile.
     let names: Vec<&str> = out.stats.stages.iter().map(|s| s.name).collect();
-    assert_eq!(names, ["upload", "trace", "modulate", "decode", "readback"]);
+    assert_eq!(
+        names,
+        [
+            "upload", "compile", "trace", "modulate", "decode", "readback"
+        ]
+    );
     let timed = |stages: &[beatnote_gpu::StageStats], name: &str| {
         let s = stages.iter().find(|s| s.name == name).unwrap();
         assert_eq!(s.gpu_seconds.is_some(), ctx.timestamps, "{s:?}");
@@ -229,6 +235,16 @@ fn noise_runs_only_when_asked_and_is_reproducible() {
         ..Default::default()
     };
     let b = run_stages(&ctx, &setup, &bvh, &noisy, &opts, &mut |_| {}).unwrap();
+    // The noise pipeline is compiled by the first noisy render, not again by the second.
+    let compiled = |r: &beatnote_gpu::RenderResult| {
+        r.stats
+            .stages
+            .iter()
+            .find(|s| s.name == "compile")
+            .map_or(0, |s| s.dispatches)
+    };
+    assert!(compiled(&a) >= 1, "{:?}", a.stats.stages);
+    assert_eq!(compiled(&b), 0, "{:?}", b.stats.stages);
     assert_eq!(a.pixels, b.pixels, "noise must not depend on tiling");
     assert_ne!(a.pixels, out.pixels, "the noise must change the image");
 }

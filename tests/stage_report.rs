@@ -85,7 +85,9 @@ fn every_stage_that_ran_reports_its_passes_gpu_time_and_memory() {
     let names: Vec<&str> = s.stages.iter().map(|s| s.name).collect();
     assert_eq!(
         names,
-        ["upload", "trace", "modulate", "noise", "decode", "readback"]
+        [
+            "upload", "compile", "trace", "modulate", "noise", "decode", "readback"
+        ]
     );
     let tiles = (width * height).div_ceil(TILE);
     assert_eq!(s.tiles, tiles);
@@ -100,6 +102,10 @@ fn every_stage_that_ran_reports_its_passes_gpu_time_and_memory() {
     assert_eq!(stage(&out, "decode").dispatches, tiles);
     assert_eq!(stage(&out, "upload").dispatches, 0);
     assert_eq!(stage(&out, "readback").dispatches, 0);
+    // A new device: each of the four pipelines dispatched once over no pixels, untimed
+    // on the device (its time is the driver's compile, not a stage's work).
+    assert_eq!(stage(&out, "compile").dispatches, 4);
+    assert_eq!(stage(&out, "compile").gpu_seconds, None);
 
     // GPU time: every compute stage timed (where the adapter has timestamps),
     // positive and finite; the copy-only stages run no compute pass and have none.
