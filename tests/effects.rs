@@ -177,3 +177,66 @@ fn harmonics_change_the_frames_only_where_the_waveform_has_them() {
         "a sine's frames moved by {worst:e} of their scale with H"
     );
 }
+
+/// The light at the pinhole traces no shadow ray from a camera ray's hit, and that is
+/// exact: the plain path (the same light 1 µm aside, so the shortcut is off) traces one
+/// more ray for every camera ray that hits and decodes the same image; where the
+/// shortcut must not apply it does not: a light 1 m aside is blocked by the blocks (their
+/// shadows fall where the camera sees the plane), a thin lens (rays leave the whole
+/// aperture, not the light's point) traces the shadow rays.
+#[test]
+fn a_light_at_the_pinhole_needs_no_shadow_ray_and_anywhere_else_it_gets_one() {
+    use beatnote_gpu::layout::FLAG_RETURN;
+    use beatnote_scene::{Lens, Light};
+    let ctx = common::gpu();
+    let at_pinhole = plain();
+    let with_light_at = |x_m: f64| {
+        let mut s = at_pinhole.clone();
+        let camera = s.camera.position_m;
+        s.lights = vec![Light::Point {
+            position_m: camera + glam::DVec3::new(x_m, 0.0, 0.0),
+            power_w: 1.0,
+        }];
+        s
+    };
+    assert!(prepare(&at_pinhole).0.light0_at_camera());
+    let (near, far) = (with_light_at(1e-6), with_light_at(1.0));
+    assert!(!prepare(&near).0.light0_at_camera());
+    let mut thin_lens = at_pinhole.clone();
+    thin_lens.camera.lens = Lens::ThinLens {
+        aperture_diameter_m: 0.01,
+        focus_distance_m: 2.0,
+    };
+    assert!(!prepare(&thin_lens).0.light0_at_camera());
+
+    let (a, b) = (render(&ctx, &at_pinhole), render(&ctx, &near));
+    assert!(a.stats.light0_at_pinhole && !b.stats.light0_at_pinhole);
+    // Every camera ray hits (the plane fills the view): one shadow ray a path.
+    assert_eq!(b.stats.rays - a.stats.rays, a.stats.paths);
+    for (i, (p, q)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        assert_eq!(p.flags, q.flags, "pixel {i}");
+        // 1 µm aside changes each path by under 1 µm.
+        assert!(
+            (p.depth_m - q.depth_m).abs() <= 2e-6,
+            "pixel {i}: {} m at the pinhole, {} m with the plain shadow ray",
+            p.depth_m,
+            q.depth_m
+        );
+    }
+    let returns = |r: &beatnote_gpu::RenderResult| {
+        r.pixels
+            .iter()
+            .filter(|p| p.flags & FLAG_RETURN != 0)
+            .count()
+    };
+    let shadowed = render(&ctx, &far);
+    assert!(
+        returns(&shadowed) < returns(&a),
+        "the blocks must shadow part of the plane: {} returns against {}",
+        returns(&shadowed),
+        returns(&a)
+    );
+    let lens = render(&ctx, &thin_lens);
+    assert!(!lens.stats.light0_at_pinhole);
+    assert_eq!(lens.stats.rays - a.stats.rays, a.stats.paths);
+}

@@ -40,7 +40,9 @@ fn make_vertex(hit: SurfaceHit, dir: vec3<f32>) -> Vertex {
 
 // Next-event estimation to delta light l from vertex x (nothing when `valid` is false);
 // `shadow` false skips the shadow ray (light 0 at a pinhole camera, seen from the camera
-// ray's own hit). Every lane reaches the shadow ray (packets).
+// ray's own hit: the shadow segment is the camera ray's own, reversed, so nothing can
+// block it; the proof is at beatnote_transport::TransportSetup::light0_at_camera).
+// Every lane reaches the shadow ray (packets).
 fn delta_light(l: u32, shadow: bool, x: Vertex, valid: bool, t0: f32, tail: f32, scale: f32) {
     let light = light_at(l);
     let to_light = light.position - x.point;

@@ -453,7 +453,14 @@ impl RenderReport {
                     .to_string()
             }
             (_, 0, Some(mean)) => format!(
-                "  strategy cpu-adapter: camera rays test their packet's candidate list ({mean:.1} triangles on average), shadow rays traverse the BVH\n"
+                "  strategy cpu-adapter: camera rays test their packet's candidate list ({mean:.1} triangles on average), {}\n",
+                // Camera lists: direct light only, so every shadow ray is a camera ray's.
+                match (self.result.stats.light0_at_pinhole, self.scene.lights.len()) {
+                    (true, 1) =>
+                        "no shadow rays (the light sits at the pinhole: every camera ray's hit sees it)",
+                    (true, _) => "shadow rays to the lights not at the pinhole traverse the BVH",
+                    (false, _) => "shadow rays traverse the BVH",
+                }
             ),
             (_, 0, None) => {
                 "  strategy cpu-adapter: packets of rays traverse the BVH\n".to_string()

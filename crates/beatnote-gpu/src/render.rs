@@ -311,6 +311,7 @@ impl DeviceStages {
         stats.baked_triangles = trace.baked_triangles;
         stats.shadow_free_triangles = trace.shadow_free_triangles;
         stats.camera_lists = trace.camera_lists;
+        stats.light0_at_pinhole = setup.light0_at_camera();
         stats.wide_bvh_reused = trace.wide_bvh_reused;
         let frames_per_pixel = sensor.frames_per_pixel() as u32;
         let frames = scratch(

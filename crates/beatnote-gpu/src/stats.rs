@@ -43,6 +43,9 @@ pub struct RenderStats {
     /// Camera rays tested candidate lists ([`Traversal::CameraLists`]): their mean
     /// candidates per packet of 8 pixels; None: the BVH (or baked triangles).
     pub camera_lists: Option<f64>,
+    /// Light 0 sits at a pinhole camera ([`beatnote_transport::TransportSetup::light0_at_camera`]):
+    /// no camera ray's hit traced a shadow ray toward it.
+    pub light0_at_pinhole: bool,
     /// Lines whose phasors the tracer summed itself (0: it wrote histograms).
     pub phasor_lines: u32,
     /// The strategy the trace stage ran ([`Strategy::Auto`] resolved).
@@ -103,6 +106,7 @@ impl RenderStats {
         self.shadow_free_triangles = (self.shadow_free_triangles).max(other.shadow_free_triangles);
         self.camera_lists = self.camera_lists.or(other.camera_lists);
         self.phasor_lines = self.phasor_lines.max(other.phasor_lines);
+        self.light0_at_pinhole = other.light0_at_pinhole;
         self.strategy = other.strategy;
         self.wide_bvh_reused = other.wide_bvh_reused;
         self.overflow_samples += other.overflow_samples;

@@ -250,6 +250,16 @@ impl TransportSetup {
 
     /// Light 0 sits at a pinhole camera's position: the camera ray's own hit is visible
     /// from it by construction, so that shadow ray is not traced.
+    ///
+    /// Why that is exact: the camera ray leaves the pinhole o and its closest hit is p, at
+    /// distance t. The shadow ray from p to a light at o runs along the same segment,
+    /// reversed, so anything that blocked it would cross the camera ray at some t' < t
+    /// and would have been the closest hit instead: the test can only answer "visible"
+    /// (a reversed ray could disagree only through rounding — its start lifted off the
+    /// surface, an edge tested from the other side — which the shortcut is free of). It
+    /// holds for the camera ray's hit only (a bounce's vertex is not on a ray from o), for
+    /// light 0 only when it is exactly at o, and not for a thin lens, whose rays leave the
+    /// whole aperture; `tests/effects.rs` renders each case against the plain path.
     pub fn light0_at_camera(&self) -> bool {
         !self.camera.thin_lens
             && self
