@@ -229,7 +229,16 @@ fn init_pixel(pixel: u32) {
             st.rays += 1u;
         }
         let dir = pixel_ray_dir(pixel_xy(pixel), origin_probe_offset(k));
-        let probe = closest_surface(params.cam_pos, dir, true, false);
+        // A probe is a camera ray of the pixel (its centre or a corner, both inside the
+        // packet's pyramid the lists are built for): through the list it gets the BVH's
+        // hit bit for bit, and a direct-light variant with lists carries no BVH walk at
+        // all (lavapipe compiles every branch: the walk was most of its compile time).
+        var probe: SurfaceHit;
+        if CAMERA_LISTS {
+            probe = closest_camera_hit(params.cam_pos, dir);
+        } else {
+            probe = closest_surface(params.cam_pos, dir, true, false);
+        }
         if !probe.hit {
             continue;
         }
@@ -402,6 +411,10 @@ fn stage_main(gid: vec3<u32>) {
     let stride = params.bins + 1u;
     hist_base = me * stride;
     loop_iterations = 0u;
+    // The packet's list first: the pixel's first-hit probes are traced through it.
+    if CAMERA_LISTS {
+        load_packet_list(local);
+    }
     // The host clears the tile's histogram before its first dispatch.
     if params.first_dispatch != 0u {
         init_pixel(pixel);
@@ -410,9 +423,6 @@ fn stage_main(gid: vec3<u32>) {
         st = states[me];
     }
     bin_range = bin_ranges[me];
-    if CAMERA_LISTS {
-        load_packet_list(local);
-    }
     let phasor_base = me * PHASOR_LINES;
     for (var j = 0u; j < PHASOR_LINES; j++) {
         lines_cache[j] = phasor_lines[j];
