@@ -58,6 +58,14 @@ struct DecodedPixel {
     overflow_samples: u32,
 }
 
+// The steps are unwrapped against each other: more than one, or a synthetic pair. Off,
+// the refinement loop (which would run no iteration) is specialised out: lavapipe
+// compiles every copy of the lock-in and its arctangent, each a large share of the
+// stage's compile time.
+override UNWRAPS: bool = true;
+// The first two steps form a synthetic wavelength (`params.synthetic`).
+override SYNTHETIC: bool = true;
+
 @group(0) @binding(0) var<uniform> params: DecodeParams;
 @group(0) @binding(1) var<storage, read> measurements: array<Measurement>;
 // Decode weights w_k of every frame of every measurement, (re, im).
@@ -114,27 +122,31 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var path = (f32(wraps) + cycles) * m0.wavelength_m;
     var consistent = true;
     var first_refined = 1u;
-    if params.synthetic == 1u {
-        let p1 = lock_in(local, measurements[1]);
-        let c = fract(p1.cycles - p0.cycles);
-        let n = first_wrap(params.synthetic_window_whole, params.synthetic_window_frac, c);
-        path = (f32(n) + c) * params.synthetic_wavelength_m;
-        first_refined = 0u;
-    }
-    for (var i = first_refined; i < params.measurements; i++) {
-        let m = measurements[i];
-        var p = p0;
-        if i > 0u {
-            p = lock_in(local, m);
+    if SYNTHETIC {
+        if params.synthetic == 1u {
+            let p1 = lock_in(local, measurements[1]);
+            let c = fract(p1.cycles - p0.cycles);
+            let n = first_wrap(params.synthetic_window_whole, params.synthetic_window_frac, c);
+            path = (f32(n) + c) * params.synthetic_wavelength_m;
+            first_refined = 0u;
         }
-        let n = round(path / m.wavelength_m - p.cycles);
-        let refined = (n + p.cycles) * m.wavelength_m;
-        consistent = consistent && abs(refined - path) <= 0.25 * m.wavelength_m;
-        path = refined;
-        wraps = i32(n);
-        cycles = p.cycles;
-        amplitude = p.amplitude;
-        min_amplitude = min(min_amplitude, p.amplitude);
+    }
+    if UNWRAPS {
+        for (var i = first_refined; i < params.measurements; i++) {
+            let m = measurements[i];
+            var p = p0;
+            if i > 0u {
+                p = lock_in(local, m);
+            }
+            let n = round(path / m.wavelength_m - p.cycles);
+            let refined = (n + p.cycles) * m.wavelength_m;
+            consistent = consistent && abs(refined - path) <= 0.25 * m.wavelength_m;
+            path = refined;
+            wraps = i32(n);
+            cycles = p.cycles;
+            amplitude = p.amplitude;
+            min_amplitude = min(min_amplitude, p.amplitude);
+        }
     }
     out.phase_cycles = cycles;
     out.wraps = wraps;

@@ -219,13 +219,24 @@ impl DecodeStage {
         headers: &wgpu::Buffer,
         pixels_end: u32,
     ) -> Result<Self, GpuError> {
-        let pipeline = pipeline(ctx, &shaders::DECODE)?;
+        let dec = decode_tables(ctx, setup, sensor);
+        let synthetic = dec.params.synthetic != 0;
+        let pipeline = pipeline_with_constants(
+            ctx,
+            &shaders::DECODE,
+            &[
+                (
+                    "UNWRAPS",
+                    (dec.params.measurements > 1 || synthetic) as u32 as f64,
+                ),
+                ("SYNTHETIC", synthetic as u32 as f64),
+            ],
+        )?;
         let decoded = scratch(
             ctx,
             "decoded",
             pixels_end as u64 * std::mem::size_of::<DecodedPixel>() as u64,
         );
-        let dec = decode_tables(ctx, setup, sensor);
         let uniform = uniform(ctx, "decode_params", &dec.params);
         let group = bind(
             ctx,
