@@ -40,11 +40,14 @@ pub const LISTS_BINDING: u32 = 16;
 /// [`shader_capacity`]).
 pub const MAX_LIST_CAPACITY: usize = 128;
 
-/// The shader's list capacity for lists of at most `longest` candidates: a power of two
-/// from 8 (few variants to compile, none much larger than needed: the compile time
-/// grows with it).
+/// The shader's list capacity for lists of at most `longest` candidates: 8, else the
+/// next multiple of 16 (at most 9 variants; the compile time grows with the capacity —
+/// lavapipe lowers the dynamic index into the lane's share to a ladder of selects — so
+/// none is much larger than the lists need: a power of two gave the key's 66 candidates
+/// 128, which compiled 0.8 s longer than 80, docs/performance.md).
 pub fn shader_capacity(longest: usize) -> u32 {
-    longest.clamp(8, MAX_LIST_CAPACITY).next_power_of_two() as u32
+    let l = longest.clamp(8, MAX_LIST_CAPACITY);
+    (if l <= 8 { 8 } else { l.next_multiple_of(16) }) as u32
 }
 
 /// Candidates the lists may hold in all (64 MiB on the device).
@@ -444,8 +447,10 @@ mod tests {
     fn the_shader_is_assembled_with_the_capacity_the_lists_need() {
         use crate::shaders::{Build, Lanes, TRACE};
         assert_eq!(shader_capacity(2), 8);
+        assert_eq!(shader_capacity(8), 8);
         assert_eq!(shader_capacity(10), 16);
-        assert_eq!(shader_capacity(66), 128);
+        assert_eq!(shader_capacity(17), 32);
+        assert_eq!(shader_capacity(66), 80);
         assert_eq!(shader_capacity(MAX_LIST_CAPACITY), MAX_LIST_CAPACITY as u32);
         let lanes = Lanes::Subgroup { eight: true };
         let text = TRACE.source_with(lanes, None, Build::CameraLists { capacity: 16 });
