@@ -192,12 +192,17 @@ pub fn run_stages(
         )?;
         let states = stages.trace.read_states(ctx, count)?;
         stats.rays += states.iter().map(|st| st.rays as u64).sum::<u64>();
-        kept.headers_of(ctx, &stages, count)?;
+        let headers = kept.tile_headers(ctx, &stages, options, count)?;
         kept.steady_of(&states);
         stages.modulate_noise_decode(
             ctx, options, setup, tile_start, count, &mut stats, &mut timer,
         )?;
-        kept.transient_of(ctx, &stages, options, setup, tile_start, count, &states)?;
+        kept.transient_of(
+            ctx, &stages, options, setup, tile_start, count, &states, &headers,
+        )?;
+        if let (Some(kept), Some(tile)) = (kept.headers.as_mut(), headers) {
+            kept.extend(tile);
+        }
         kept.frames_of(ctx, &stages, count)?;
         stats.tiles += 1;
         tile_start += count;
@@ -493,21 +498,27 @@ impl KeptOutputs {
         }
     }
 
-    fn headers_of(
-        &mut self,
+    /// The tile's tracer headers, read back once when the render keeps them or hands the
+    /// histograms on (the transient carries them too); None when neither.
+    fn tile_headers(
+        &self,
         ctx: &GpuContext,
         stages: &DeviceStages,
+        options: &RenderOptions,
         count: u32,
-    ) -> Result<(), GpuError> {
-        if let Some(h) = self.headers.as_mut() {
-            h.extend(read_back::<PixelHeader>(
-                ctx,
-                &stages.trace.headers,
-                0,
-                device_bytes::<PixelHeader>(count as u64),
-            )?);
-        }
-        Ok(())
+    ) -> Result<Option<Vec<PixelHeader>>, GpuError> {
+        let wanted =
+            self.headers.is_some() || self.transient.is_some() || options.transient_sink.is_some();
+        wanted
+            .then(|| {
+                read_back::<PixelHeader>(
+                    ctx,
+                    &stages.trace.headers,
+                    0,
+                    device_bytes::<PixelHeader>(count as u64),
+                )
+            })
+            .transpose()
     }
 
     fn steady_of(&mut self, states: &[TraceState]) {
@@ -516,7 +527,8 @@ impl KeptOutputs {
         }
     }
 
-    /// The tile's histograms, kept and handed to the transient sink.
+    /// The tile's histograms (with its `headers`, from [`Self::tile_headers`]), kept and
+    /// handed to the transient sink.
     #[allow(clippy::too_many_arguments)]
     fn transient_of(
         &mut self,
@@ -527,19 +539,18 @@ impl KeptOutputs {
         tile_start: u32,
         count: u32,
         states: &[TraceState],
+        headers: &Option<Vec<PixelHeader>>,
     ) -> Result<(), GpuError> {
+        let Some(headers) = headers else {
+            return Ok(());
+        };
         if self.transient.is_none() && options.transient_sink.is_none() {
             return Ok(());
         }
         let stride = setup.bins as u64 + 1;
         let tile_transient = Transient {
             first_pixel: tile_start,
-            headers: read_back(
-                ctx,
-                &stages.trace.headers,
-                0,
-                device_bytes::<PixelHeader>(count as u64),
-            )?,
+            headers: headers.clone(),
             histogram: read_back(
                 ctx,
                 &stages.trace.histogram,
