@@ -121,7 +121,7 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
                 .with_context(|| format!("{} ({})", case.name, strategy.name()))?;
             let seconds = t.elapsed().as_secs_f64();
             let st = &out.stats;
-            let stage = |name: &str| st.stages.iter().find(|s| s.name == name);
+            let stage = |name: &str| st.stage(name);
             let trace_s = stage("trace").map_or(0.0, |s| s.gpu_seconds.unwrap_or(s.seconds));
             let gpu = ["trace", "modulate", "noise", "decode"]
                 .map(|n| match stage(n).and_then(|s| s.gpu_seconds) {
@@ -133,13 +133,8 @@ pub fn run(ctx: &GpuContext, cases: &[Case], strategies: &[Strategy]) -> Result<
             let device: u64 = st.stages.iter().map(|s| s.device_bytes).sum();
             // The cold cost, apart: what the warm-up compiled, and what the timed render
             // still did (a variant the 64×64 copy did not need), never in the stages.
-            let compile_s = |st: &beatnote_gpu::RenderStats| {
-                st.stages
-                    .iter()
-                    .filter(|s| s.name == "compile")
-                    .map(|s| s.seconds)
-                    .sum::<f64>()
-            };
+            let compile_s =
+                |st: &beatnote_gpu::RenderStats| st.stage("compile").map_or(0.0, |s| s.seconds);
             let compile = compile_s(&warmed.stats) + compile_s(st);
             writeln!(
                 md,

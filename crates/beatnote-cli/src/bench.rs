@@ -349,13 +349,7 @@ pub fn equal_accuracy(
 impl EqualAccuracy {
     /// A Markdown paragraph for `machine`.
     pub fn markdown(&self, machine: &str) -> String {
-        let stage = |n: &str| {
-            (self.row.stages.iter())
-                .filter(|(s, _)| s == n)
-                .map(|(_, t)| t)
-                .sum::<f64>()
-                + 0.0
-        };
+        let stage = |n: &str| self.row.stage_seconds(n);
         let tried = (self.tried.iter())
             .map(|(spp, e)| format!("{spp} spp: {e:.3e} m"))
             .collect::<Vec<_>>()

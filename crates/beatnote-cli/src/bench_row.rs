@@ -26,13 +26,11 @@ pub struct BenchRow {
 impl BenchRow {
     /// Seconds of stage `name` (0 when it did not run).
     pub fn stage_seconds(&self, name: &str) -> f64 {
+        // One entry a stage: RenderStats merges a stage's passes under its name.
         self.stages
             .iter()
-            .filter(|(s, _)| s == name)
-            .map(|(_, t)| t)
-            // + 0.0: an empty sum is −0.0, printed "-0.000000".
-            .sum::<f64>()
-            + 0.0
+            .find(|(s, _)| s == name)
+            .map_or(0.0, |(_, t)| *t)
     }
 
     /// What the setting costs: the GPU seconds of the stages when the adapter times them

@@ -75,12 +75,7 @@ pub fn warm(ctx: &GpuContext, scene: &Path) -> Result<Warmed> {
     let start = Instant::now();
     let rendered = render_in_memory(ctx, &loaded, &RenderOptions::default())
         .with_context(|| format!("{}: warming up", scene.display()))?;
-    let compile = rendered
-        .result
-        .stats
-        .stages
-        .iter()
-        .find(|s| s.name == "compile");
+    let compile = rendered.result.stats.stage("compile");
     Ok(Warmed {
         scene: scene.to_path_buf(),
         pipelines: compile.map_or(0, |s| s.dispatches),
@@ -95,6 +90,9 @@ pub fn warm(ctx: &GpuContext, scene: &Path) -> Result<Warmed> {
 /// turns it off).
 pub fn mesa_shader_cache_dir() -> Option<PathBuf> {
     let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty());
+    if var("MESA_SHADER_CACHE_DISABLE").is_some_and(|v| v == "true" || v == "1") {
+        return None;
+    }
     if let Some(dir) = var("MESA_SHADER_CACHE_DIR") {
         return Some(PathBuf::from(dir));
     }

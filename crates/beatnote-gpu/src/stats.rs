@@ -63,6 +63,11 @@ pub struct RenderStats {
 }
 
 impl RenderStats {
+    /// Stage `name`, if it ran (one entry a stage: [`Self::add`] merges by name).
+    pub fn stage(&self, name: &str) -> Option<&StageStats> {
+        self.stages.iter().find(|s| s.name == name)
+    }
+
     /// Adds `seconds` of host time and `dispatches` compute passes to stage `name`.
     pub fn add(&mut self, name: &'static str, seconds: f64, dispatches: u32) {
         match self.stages.iter_mut().find(|s| s.name == name) {
