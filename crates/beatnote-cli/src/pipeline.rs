@@ -453,14 +453,7 @@ impl RenderReport {
                     .to_string()
             }
             (_, 0, Some(mean)) => format!(
-                "  strategy cpu-adapter: camera rays test their packet's candidate list ({mean:.1} triangles on average), {}\n",
-                // Camera lists: direct light only, so every shadow ray is a camera ray's.
-                match (self.result.stats.light0_at_pinhole, self.scene.lights.len()) {
-                    (true, 1) =>
-                        "no shadow rays (the light sits at the pinhole: every camera ray's hit sees it)",
-                    (true, _) => "shadow rays to the lights not at the pinhole traverse the BVH",
-                    (false, _) => "shadow rays traverse the BVH",
-                }
+                "  strategy cpu-adapter: camera rays test their packet's candidate list ({mean:.1} triangles on average), shadow rays traverse the BVH\n"
             ),
             (_, 0, None) => {
                 "  strategy cpu-adapter: packets of rays traverse the BVH\n".to_string()
@@ -470,6 +463,9 @@ impl RenderReport {
                 self.result.stats.shadow_free_triangles
             ),
         };
+        if self.result.stats.light0_at_pinhole {
+            t += "  the first light sits at the pinhole: no shadow rays toward it from the camera rays' hits (they see it by construction)\n";
+        }
         t += &match self.result.stats.phasor_lines {
             0 => format!(
                 "  the tracer wrote histograms of {} bins; the modulation read the bins each pixel used\n",
