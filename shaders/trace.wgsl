@@ -231,8 +231,8 @@ fn init_pixel(pixel: u32) {
         let dir = pixel_ray_dir(pixel_xy(pixel), origin_probe_offset(k));
         // A probe is a camera ray of the pixel (its centre or a corner, both inside the
         // packet's pyramid the lists are built for): through the list it gets the BVH's
-        // hit bit for bit, and a direct-light variant with lists carries no BVH walk at
-        // all (lavapipe compiles every branch: the walk was most of its compile time).
+        // hit bit for bit, and the direct-light variant compiles without this BVH walk
+        // (lavapipe compiles every branch; docs/performance.md has the cold-start figures).
         var probe: SurfaceHit;
         if CAMERA_LISTS {
             probe = closest_camera_hit(params.cam_pos, dir);
