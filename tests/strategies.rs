@@ -189,7 +189,16 @@ fn the_gpu_strategy_keeps_its_wide_bvh_for_the_same_triangles_only() {
         bits(&first) != bits(&other),
         "the moved triangle was not traced"
     );
-    // And the CPU-adapter strategy never builds one.
-    let cpu = gpu_render(&ctx, &a, RenderOptions::default());
+    // And the CPU-adapter strategy never builds one (forced: `Auto` is the GPU strategy
+    // on a GPU or under BEATNOTE_STRATEGY=gpu).
+    let cpu = gpu_render(
+        &ctx,
+        &a,
+        RenderOptions {
+            strategy: Strategy::CpuAdapter,
+            ..Default::default()
+        },
+    );
+    assert_eq!(cpu.stats.strategy, Strategy::CpuAdapter);
     assert!(!cpu.stats.wide_bvh_reused);
 }

@@ -42,16 +42,32 @@ fn the_gpu_bench_script_runs_quick_on_lavapipe_and_prints_its_table() {
             "{stdout}"
         );
     }
-    for row in &rows {
+    let header: Vec<&str> = stdout
+        .lines()
+        .find(|l| l.starts_with("| case"))
+        .expect("the table's header")
+        .split('|')
+        .map(str::trim)
+        .collect();
+    let compile_col = header
+        .iter()
+        .position(|h| *h == "compile s")
+        .expect("a compile s column");
+    for (i, row) in rows.iter().enumerate() {
         let cells: Vec<&str> = row.split('|').map(str::trim).collect();
         for (what, cell) in [("paths/s", cells[7]), ("rays/s", cells[8])] {
             let v: f64 = cell.parse().unwrap_or_else(|_| panic!("{what} in {row}"));
             assert!(v > 0.0, "{what} in {row}");
         }
-        let compile: f64 = cells[12]
+        let compile: f64 = cells[compile_col]
             .parse()
             .unwrap_or_else(|_| panic!("compile s in {row}"));
-        assert!(compile >= 0.0, "compile s in {row}");
+        // The process is new: its first case compiles its pipelines.
+        if i == 0 {
+            assert!(compile > 0.0, "compile s in {row}");
+        } else {
+            assert!(compile >= 0.0, "compile s in {row}");
+        }
     }
     // Usage errors are errors.
     let bad = Command::new("bash")

@@ -66,11 +66,10 @@ fn default_scene_writes_a_float_depth_exr_matching_the_plane() {
         assert!(cells[4].parse::<f64>().unwrap() > 0.0, "device MiB: {line}");
     }
     assert!(!table.contains("noise"), "the plane has no noise:\n{table}");
-    // Its light is at the pinhole: where camera lists name the rays, they say no shadow
-    // ray was traced.
-    if report.result.stats.camera_lists.is_some() {
-        assert!(table.contains("no shadow rays"), "{table}");
-    }
+    // Its light is at the pinhole, whatever the strategy: the table says no shadow ray
+    // was traced toward it.
+    assert!(report.result.stats.light0_at_pinhole);
+    assert!(table.contains("no shadow rays"), "{table}");
 }
 
 #[test]
