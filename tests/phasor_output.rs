@@ -147,18 +147,32 @@ fn the_auto_choice_follows_the_cost_model_and_forcing_the_impossible_is_an_error
     use beatnote_gpu::render::phasors_pay;
     let mut scene = common::plane_scene(2.0, 8, 8, 4, PixelSampling::Jittered);
     let model = |s: &Scene| s.sensor.model().unwrap();
-    // Two lines: the phasors always pay.
+    // Two lines, few samples: the phasors pay.
     assert!(phasors_pay(&TransportSetup::new(&scene), &model(&scene)));
     let (_, lines, _) = render_with(&scene, TransportOutput::Auto);
     assert_eq!(lines, 2);
     // More lines at many samples over few bins: the histogram.
     let (_, mz) = sensors().pop().unwrap();
     scene.sensor = mz;
+    assert!(model(&scene).lines() > 2);
     scene.camera.spp = 4096;
     scene.film.temporal_bins = 64;
     assert!(!phasors_pay(&TransportSetup::new(&scene), &model(&scene)));
+    // Few samples over many bins: the phasors (the histograms' clear costs more).
     scene.camera.spp = 4;
+    scene.film.temporal_bins = 4096;
     assert!(phasors_pay(&TransportSetup::new(&scene), &model(&scene)));
+    // Light that bounces scatters its binning over the histogram: at 8 lines, 256 spp
+    // over 4096 bins, the phasors (measured on the box: 4.32 s against 4.95 s), over 256
+    // bins the histograms (3.17 s against 5.56 s; tools/profile/cost_model.py).
+    scene.integrator.max_bounces = 4;
+    scene.camera.spp = 256;
+    scene.sensor = SensorConfig::homodyne(Waveform::Sine, 30e6);
+    scene.sensor.frequencies_hz = vec![30e6, 60e6, 90e6, 120e6];
+    assert_eq!(model(&scene).lines(), 8);
+    assert!(phasors_pay(&TransportSetup::new(&scene), &model(&scene)));
+    scene.film.temporal_bins = 256;
+    assert!(!phasors_pay(&TransportSetup::new(&scene), &model(&scene)));
 
     // A transient needs the histograms: Auto keeps them, Phasors refuses.
     let go = |output| {

@@ -64,6 +64,8 @@ pub struct Plan {
     pub triangles: u64,
     /// Pixels per tile, as the render will use them.
     pub tile_pixels: u32,
+    /// The phasor lines the tracer sums (0: it writes histograms of `bins` + 1 bins).
+    pub phasor_lines: u32,
     /// Pixels whose results the host keeps (the shard's, else the whole image).
     pub output_pixels: u64,
     /// Pixels the decoded device buffer covers (up to the shard's last pixel).
@@ -71,6 +73,20 @@ pub struct Plan {
     /// An EXR and PNG are written (not a shard's part file).
     pub writes_image: bool,
     pub save_frames: bool,
+}
+
+impl Plan {
+    /// Device bytes per pixel of the tracer's output: its phasors, or its histogram.
+    pub fn output_bytes_per_pixel(&self) -> u64 {
+        match self.phasor_lines {
+            0 => (self.bins as u64 + 1) * 8,
+            lines => lines as u64 * beatnote_gpu::trace::PHASOR_BYTES,
+        }
+    }
+
+    fn output_name(&self) -> &'static str {
+        if self.phasor_lines > 0 { "phasors" } else { "histograms" }
+    }
 }
 
 /// Memory a render will use, by part.
@@ -157,6 +173,8 @@ pub fn check_limits(plan: &Plan, limits: &DeviceLimits) -> Result<(), String> {
         ));
     }
     let hist_per_pixel = (plan.bins as u64 + 1) * 8;
+    // Whichever output the tracer writes: the film's histogram must be one a render with
+    // `--save-transient` (or `--tracer-output histograms`) can hold.
     if MIN_TILE_PIXELS * hist_per_pixel > limits.max_binding_bytes {
         let max_bins = (limits.max_binding_bytes / (MIN_TILE_PIXELS * 8)).saturating_sub(1);
         return Err(format!(
@@ -173,15 +191,17 @@ pub fn check_limits(plan: &Plan, limits: &DeviceLimits) -> Result<(), String> {
                 .unwrap_or(0.0)
         ));
     }
-    let tile_hist = plan.tile_pixels as u64 * hist_per_pixel;
-    if tile_hist > limits.max_binding_bytes {
-        let max_tile = limits.max_binding_bytes / hist_per_pixel;
+    let output_per_pixel = plan.output_bytes_per_pixel();
+    let tile_output = plan.tile_pixels as u64 * output_per_pixel;
+    if tile_output > limits.max_binding_bytes {
+        let max_tile = limits.max_binding_bytes / output_per_pixel;
         return Err(format!(
-            "--tile-pixels {}: the tile's histograms are {}, more than one storage binding \
+            "--tile-pixels {}: the tile's {} are {}, more than one storage binding \
              ({}): use --tile-pixels {max_tile} or less (or leave it out to choose \
              automatically)",
             plan.tile_pixels,
-            Bytes(tile_hist),
+            plan.output_name(),
+            Bytes(tile_output),
             Bytes(limits.max_binding_bytes)
         ));
     }
@@ -206,11 +226,11 @@ pub fn check_limits(plan: &Plan, limits: &DeviceLimits) -> Result<(), String> {
 /// Device and host memory of a render, by part (see the module notes for what is tiled).
 pub fn estimate(plan: &Plan) -> Estimate {
     let tile = plan.tile_pixels as u64;
-    let hist = tile * (plan.bins as u64 + 1) * 8;
+    let output = tile * plan.output_bytes_per_pixel();
     let frames_tile = tile * plan.frames_per_pixel.max(1) * 4;
     let decoded = plan.decoded_pixels * DECODED_BYTES;
     let device = vec![
-        ("histograms", hist),
+        (plan.output_name(), output),
         ("trace state", tile * TRACE_BYTES_PER_PIXEL),
         ("frames", frames_tile),
         ("decoded image", decoded),
@@ -275,7 +295,7 @@ pub fn check_memory(
         estimate
             .device
             .iter()
-            .filter(|(name, _)| matches!(*name, "histograms" | "trace state" | "frames"))
+            .filter(|(name, _)| matches!(*name, "histograms" | "phasors" | "trace state" | "frames"))
             .map(|(_, b)| b)
             .sum()
     } else {
@@ -337,11 +357,12 @@ fn parse_meminfo(text: &str) -> Option<u64> {
 pub fn check_render(
     ctx: &GpuContext,
     scene: &Scene,
-    tile_pixels: Option<u32>,
-    output_range: Option<std::ops::Range<u32>>,
-    save_frames: bool,
+    options: &beatnote_gpu::RenderOptions,
     max_memory_mb: Option<u64>,
 ) -> Result<Estimate> {
+    let tile_pixels = options.tile_pixels;
+    let output_range = options.pixel_range.clone();
+    let save_frames = options.keep_frames;
     let limits = DeviceLimits::of(ctx);
     let name = scene
         .source
@@ -349,11 +370,13 @@ pub fn check_render(
         .map_or_else(|| "scene".to_owned(), |p| p.display().to_string());
     let cam = &scene.camera;
     let pixels = cam.width_px as u64 * cam.height_px as u64;
-    let frames_per_pixel = scene
-        .sensor
-        .model()
-        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?
-        .frames_per_pixel() as u64;
+    let sensor = (scene.sensor.model()).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+    let frames_per_pixel = sensor.frames_per_pixel() as u64;
+    let setup = beatnote_transport::TransportSetup::new(scene);
+    // The render's own choice of output and tile (a scene in motion renders pieces of the
+    // same shape), once the image is small enough to address.
+    let planned = (pixels <= u32::MAX as u64)
+        .then(|| beatnote_gpu::render::plan_tiles(ctx, options, &setup, &sensor));
     let (output_pixels, decoded_pixels) = match &output_range {
         Some(r) => ((r.end - r.start) as u64, r.end as u64),
         None => (pixels, pixels),
@@ -366,6 +389,10 @@ pub fn check_render(
         frames_per_pixel,
         triangles: scene.geometry.triangles.len() as u64,
         tile_pixels: tile_pixels.unwrap_or(MIN_TILE_PIXELS as u32).max(1),
+        phasor_lines: match &planned {
+            Some(Ok(p)) => p.phasor_lines,
+            _ => 0,
+        },
         output_pixels,
         decoded_pixels,
         writes_image: output_range.is_none(),
@@ -373,13 +400,9 @@ pub fn check_render(
     };
     check_limits(&plan, &limits).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
     if tile_pixels.is_none() {
-        plan.tile_pixels = beatnote_gpu::render::choose_tile_pixels(
-            ctx,
-            output_pixels.min(u32::MAX as u64) as u32,
-            plan.bins,
-            frames_per_pixel as u32,
-        )
-        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        // check_limits refused an image too large to plan.
+        let planned = planned.expect("at most u32::MAX pixels");
+        plan.tile_pixels = planned.map_err(|e| anyhow::anyhow!("{name}: {e}"))?.tile_pixels;
     }
     let estimate = estimate(&plan);
     let (limit, source) = match max_memory_mb {
@@ -413,6 +436,7 @@ mod tests {
             frames_per_pixel: 4,
             triangles: 2,
             tile_pixels: 4096,
+            phasor_lines: 0,
             output_pixels: pixels,
             decoded_pixels: pixels,
             writes_image: true,
@@ -473,6 +497,21 @@ mod tests {
         p.tile_pixels = 65;
         let e = check_limits(&p, &LAVAPIPE).unwrap_err();
         assert!(e.contains("use --tile-pixels 64 or less"), "{e}");
+    }
+
+    #[test]
+    fn a_tile_of_phasors_is_sized_by_its_phasors_not_by_the_bins() {
+        // 2048 bins at 65536 px would be 1 GiB of histograms; two phasors are 2 MiB.
+        let mut p = plan(1024, 1024, 2048);
+        p.tile_pixels = 65536;
+        let e = check_limits(&p, &LAVAPIPE).unwrap_err();
+        assert!(e.contains("the tile's histograms are 1.0 GiB"), "{e}");
+        p.phasor_lines = 2;
+        check_limits(&p, &LAVAPIPE).unwrap();
+        assert!(estimate(&p).device.contains(&("phasors", 65536 * 2 * 16)));
+        p.tile_pixels = 1 << 23;
+        let e = check_limits(&p, &LAVAPIPE).unwrap_err();
+        assert!(e.contains("the tile's phasors are 256.0 MiB"), "{e}");
     }
 
     #[test]

@@ -190,6 +190,8 @@ pub fn render_loaded<T: TransientOut>(
         .source
         .as_ref()
         .map_or_else(|| scene.output.name.clone(), |p| p.display().to_string());
+    let total = scene.camera.width_px.saturating_mul(scene.camera.height_px);
+    check_shard(request, total, &label)?;
     // Refuse what cannot fit before anything large is allocated (see budget.rs).
     check_budget(ctx, &scene, request)?;
     // A scene in motion builds a BVH per instant it is traced at (motion.rs).
@@ -202,8 +204,6 @@ pub fn render_loaded<T: TransientOut>(
     let duplicates_removed = bvh.as_ref().map_or(0, |b| b.duplicates_removed);
     let setup = TransportSetup::new(&scene);
     let sensor = sensor_model(&scene)?;
-    let total = scene.camera.width_px * scene.camera.height_px;
-    check_shard(request, total, &label)?;
     let transient = (request.save_transient)
         .then(|| T::open(&scene))
         .transpose()?;
@@ -255,17 +255,17 @@ pub fn render_loaded<T: TransientOut>(
 /// shard's pixels, the frames kept, the memory cap).
 fn check_budget(ctx: &GpuContext, scene: &Scene, request: &RenderRequest) -> Result<()> {
     let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
-    crate::budget::check_render(
-        ctx,
-        scene,
-        request.tile_pixels,
-        request
-            .shard
+    let options = RenderOptions {
+        tile_pixels: request.tile_pixels,
+        keep_frames: request.save_frames,
+        keep_transient: request.save_transient,
+        pixel_range: (request.shard)
             .filter(|_| pixels <= u32::MAX as u64)
             .map(|s| s.range(pixels as u32)),
-        request.save_frames,
-        request.max_memory_mb,
-    )?;
+        transport_output: request.tracer_output,
+        ..Default::default()
+    };
+    crate::budget::check_render(ctx, scene, &options, request.max_memory_mb)?;
     Ok(())
 }
 

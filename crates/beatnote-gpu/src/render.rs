@@ -34,7 +34,7 @@ use stages::{
 pub use tiles::choose_tile_pixels;
 use tiles::tile_pixels_for;
 use tracer_output::phasor_lines;
-pub use tracer_output::{TransportOutput, phasors_pay};
+pub use tracer_output::{OutputCosts, TransportOutput, phasors_pay};
 
 /// Paths per trace dispatch: keeps each submission short (watchdogs, progress).
 const PATHS_PER_DISPATCH: u64 = 1 << 22;
@@ -135,19 +135,24 @@ pub fn run_stages(
         ));
     }
     let scope = ValidationScope::push(ctx);
-    let phasor_lines = phasor_lines(options, setup, sensor)?;
+    let TilePlan {
+        tile_pixels: tile,
+        phasor_lines,
+        strategy,
+        ..
+    } = plan_tiles(ctx, options, setup, sensor)?;
     let modulate = modulate_pipeline(ctx, sensor, phasor_lines > 0)?;
     let range = pixel_range(options, setup)?;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
-    let tile = tile_pixels(ctx, options, setup, phasor_lines, &range, frames_per_pixel)?;
     let mut stats = RenderStats {
         tile_pixels: tile,
         histogram_bytes: if phasor_lines > 0 {
             0
         } else {
-            device_bytes::<HistogramBin>(tile as u64 * (setup.bins as u64 + 1))
+            tile as u64 * tracer_output_bytes(setup, 0)
         },
         phasor_lines,
+        strategy,
         ..Default::default()
     };
     let upload = Instant::now();
@@ -240,21 +245,84 @@ fn pixel_range(options: &RenderOptions, setup: &TransportSetup) -> Result<Range<
     Ok(range)
 }
 
+/// How a render will tile its pixels: what [`run_stages`] uses, and what a memory budget
+/// plans with ([`plan_tiles`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TilePlan {
+    pub tile_pixels: u32,
+    /// The phasor lines the tracer sums (0: it writes histograms).
+    pub phasor_lines: u32,
+    /// Device bytes of tracer output (histogram or phasors) per pixel.
+    pub output_bytes_per_pixel: u64,
+    /// The trace strategy, resolved.
+    pub strategy: Strategy,
+}
+
+/// The tracer output and tile size a render of `setup` with `options` will use, or why
+/// the options ask for the impossible.
+pub fn plan_tiles(
+    ctx: &GpuContext,
+    options: &RenderOptions,
+    setup: &TransportSetup,
+    sensor: &SensorModel,
+) -> Result<TilePlan, GpuError> {
+    let phasor_lines = phasor_lines(options, setup, sensor)?;
+    let range = pixel_range(options, setup)?;
+    let strategy = options.strategy.resolve(ctx)?;
+    let frames_per_pixel = sensor.frames_per_pixel() as u32;
+    let tile_pixels =
+        tile_pixels(ctx, options, setup, strategy, phasor_lines, &range, frames_per_pixel)?;
+    Ok(TilePlan {
+        tile_pixels,
+        phasor_lines,
+        output_bytes_per_pixel: tracer_output_bytes(setup, phasor_lines),
+        strategy,
+    })
+}
+
+/// Device bytes per pixel of what the tracer writes: `phasor_lines` phasors, or (0) the
+/// histogram with its overflow bin.
+fn tracer_output_bytes(setup: &TransportSetup, phasor_lines: u32) -> u64 {
+    match phasor_lines {
+        0 => device_bytes::<HistogramBin>(setup.bins as u64 + 1),
+        lines => lines as u64 * crate::trace::PHASOR_BYTES,
+    }
+}
+
 /// Pixels per tile: the caller's, or the most whose tracer output (histograms or
-/// phasors) and frames fit the device.
+/// phasors) and frames fit the device — on a CPU adapter, no more than one trace pass
+/// takes ([`tiles::one_pass_tile_pixels`]).
 fn tile_pixels(
     ctx: &GpuContext,
     options: &RenderOptions,
     setup: &TransportSetup,
+    strategy: Strategy,
     phasor_lines: u32,
     range: &Range<u32>,
     frames_per_pixel: u32,
 ) -> Result<u32, GpuError> {
     let range_len = range.end - range.start;
-    match options.tile_pixels {
-        Some(t) => Ok(t.max(1)),
-        None if phasor_lines > 0 => {
-            let bytes = phasor_lines as u64 * crate::trace::PHASOR_BYTES;
+    if let Some(t) = options.tile_pixels {
+        return Ok(t.max(1));
+    }
+    let fit = fitting_tile_pixels(ctx, setup, phasor_lines, range_len, frames_per_pixel)?;
+    Ok(match strategy {
+        Strategy::CpuAdapter => tiles::one_pass_tile_pixels(range_len, fit, setup.spp, PATHS_PER_DISPATCH),
+        _ => fit,
+    })
+}
+
+/// The most pixels per tile whose tracer output and frames fit the device.
+fn fitting_tile_pixels(
+    ctx: &GpuContext,
+    setup: &TransportSetup,
+    phasor_lines: u32,
+    range_len: u32,
+    frames_per_pixel: u32,
+) -> Result<u32, GpuError> {
+    match phasor_lines {
+        1.. => {
+            let bytes = tracer_output_bytes(setup, phasor_lines);
             tile_pixels_for(ctx, range_len, bytes, frames_per_pixel).ok_or_else(|| {
                 GpuError::TooLarge(format!(
                     "{phasor_lines} phasors need {bytes} bytes per pixel; not even \
@@ -262,7 +330,7 @@ fn tile_pixels(
                 ))
             })
         }
-        None => choose_tile_pixels(ctx, range_len, setup.bins, frames_per_pixel),
+        0 => choose_tile_pixels(ctx, range_len, setup.bins, frames_per_pixel),
     }
 }
 
@@ -299,8 +367,8 @@ impl DeviceStages {
         stats: &mut RenderStats,
     ) -> Result<Self, GpuError> {
         let modulation = modulation_tables(ctx, sensor, setup.bin_width_m);
-        let strategy = options.strategy.resolve(ctx)?;
-        stats.strategy = strategy;
+        // Resolved by run_stages (the tile size depends on it).
+        let strategy = stats.strategy;
         let trace = TraceStage::new(
             ctx,
             setup,

@@ -54,6 +54,21 @@ fn even_tile_pixels(total_pixels: u32, fit: u32) -> u32 {
     total_pixels.div_ceil(tiles).div_ceil(WORKGROUP) * WORKGROUP
 }
 
+/// The CPU adapter's tile: at most `fit` pixels, and few enough that one trace pass
+/// (at most `paths_per_dispatch` paths) takes every sample of the tile, but no fewer than
+/// [`MIN_CPU_TILE_PIXELS`] (the cores stay busy). On llvmpipe a pass costs about 0.3 µs
+/// per pixel besides its samples (measured: `steps` at 1024² × 64 spp, phasors, tiles of
+/// 524288 px in 8 passes traced 4.3–5.1 s, in one pass 2.2 s; docs/performance.md), so
+/// a smaller tile in one pass beats a larger one in several. A GPU keeps the largest tile.
+pub(super) fn one_pass_tile_pixels(total_pixels: u32, fit: u32, spp: u32, paths_per_dispatch: u64) -> u32 {
+    let one_pass = (paths_per_dispatch / spp.max(1) as u64).clamp(MIN_CPU_TILE_PIXELS as u64, u32::MAX as u64) as u32;
+    even_tile_pixels(total_pixels, fit.min(one_pass))
+}
+
+/// The smallest tile [`one_pass_tile_pixels`] chooses: 16 workgroups, 8 per core of a
+/// 2-core box, so that the last workgroups of a dispatch leave no core idle for long.
+const MIN_CPU_TILE_PIXELS: u32 = 16 * WORKGROUP;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -86,5 +101,24 @@ mod tests {
         }
         // Scene (b) (8192 bins): 12 tiles of 1472 px left 192 px to the last; now 1408.
         assert_eq!(even_tile_pixels(16384, 1472), 1408);
+    }
+
+    #[test]
+    fn a_cpu_tile_takes_its_samples_in_one_pass() {
+        let paths = 1u64 << 22;
+        // steps at 1024² × 64 spp with phasors: 65536 px, one pass of 64 samples.
+        assert_eq!(one_pass_tile_pixels(1 << 20, 524288, 64, paths), 65536);
+        // The fitting tile is smaller: it stays.
+        assert_eq!(one_pass_tile_pixels(1 << 20, 6080, 64, paths), 6080);
+        // 128² × 1024 spp: 4096 px.
+        assert_eq!(one_pass_tile_pixels(16384, 16384, 1024, paths), 4096);
+        // Very many samples: never under 16 workgroups (several passes then).
+        assert_eq!(one_pass_tile_pixels(16384, 16384, 1 << 20, paths), MIN_CPU_TILE_PIXELS);
+        // Fewer pixels than that: one tile.
+        assert_eq!(one_pass_tile_pixels(100, 16384, 1 << 20, paths), 128);
+        for (total, fit, spp) in [(1u32 << 20, 524288u32, 64u32), (16384, 5504, 1024), (100_003, 6080, 7)] {
+            let tile = one_pass_tile_pixels(total, fit, spp, paths);
+            assert!(tile <= fit && tile as u64 * spp as u64 <= paths.max(MIN_CPU_TILE_PIXELS as u64 * spp as u64));
+        }
     }
 }

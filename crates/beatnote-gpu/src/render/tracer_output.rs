@@ -22,20 +22,79 @@ pub enum TransportOutput {
     Phasors,
 }
 
-/// The cost model of [`TransportOutput::Auto`]: per pixel the phasors cost a phase per
-/// contribution and line; the histogram a binning per contribution (pending slots,
-/// flushes to memory), a clear of every bin and a phase per used bin and line. With two
-/// lines (DC and the fundamental) the phasors were the cheaper at every spp measured on
-/// llvmpipe (docs/performance.md, "Measurements behind the code"), so a binning is taken to cost two phases: phasors when contributions × (lines − 2) ≤ bins + 1, with contributions
-/// = spp × bounces × (lights + emitters), and at most
-/// [`crate::trace::MAX_PHASOR_LINES`] lines.
-pub fn phasors_pay(setup: &TransportSetup, sensor: &SensorModel) -> bool {
-    let lines = sensor.lines() as u64;
-    let lights = setup.lights.len() as u64 + setup.has_emitters() as u64;
-    let contributions = setup.spp.max(1) as u64 * setup.max_bounces.max(1) as u64 * lights.max(1);
-    lines <= crate::trace::MAX_PHASOR_LINES as u64
-        && contributions * lines.saturating_sub(2) <= setup.bins as u64 + 1
+/// What each tracer output adds to a render beyond the tracing both share, in seconds,
+/// as the cost model of [`TransportOutput::Auto`] estimates it for `pixels` pixels.
+///
+/// Per pixel, with C = spp × bounces × (lights + emitters) contributions and L lines:
+/// the phasors cost a phase per contribution and line but the DC one
+/// ([`PHASE_LINE_S`]); the histograms a binning per contribution ([`BIN_S`]), a clear of
+/// every bin ([`CLEAR_BIN_S`]), a modulation of every used bin and line
+/// ([`MODULATE_BIN_LINE_S`]; every bin once light bounces, two for direct light, whose
+/// paths fall in the bins of one surface), and, once light bounces, writes that scatter
+/// over the histogram and miss the cache ([`SCATTER_BIN_S`] per contribution and 4096
+/// bins, up to 8192). The constants are llvmpipe's (2-core AMD EPYC, 256-bit), fitted to
+/// 32 cases by tools/profile/cost_model.py (docs/performance.md has them); a GPU is
+/// assumed to keep their ratios.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputCosts {
+    pub histograms_s: f64,
+    pub phasors_s: f64,
 }
+
+/// Seconds per contribution and phasor line (the DC line is a sum).
+pub const PHASE_LINE_S: f64 = 4.5e-9;
+/// Seconds per contribution binned.
+pub const BIN_S: f64 = 3.0e-9;
+/// Seconds per histogram bin cleared (each pixel's whole histogram).
+pub const CLEAR_BIN_S: f64 = 2.0e-10;
+/// Seconds per bin and line the modulation reads.
+pub const MODULATE_BIN_LINE_S: f64 = 5.0e-10;
+/// Seconds per contribution binned into 4096 bins when contributions scatter over them
+/// (light that bounces), in proportion to the bins up to 8192.
+pub const SCATTER_BIN_S: f64 = 2.5e-8;
+
+impl OutputCosts {
+    pub fn estimate(setup: &TransportSetup, sensor: &SensorModel, pixels: u64) -> Self {
+        let lines = sensor.lines() as f64;
+        let lights = setup.lights.len() as f64 + setup.has_emitters() as u64 as f64;
+        let contributions =
+            setup.spp.max(1) as f64 * setup.max_bounces.max(1) as f64 * lights.max(1.0);
+        let bins = setup.bins as f64 + 1.0;
+        let bounces = setup.max_bounces > 1;
+        let used_bins = if bounces { bins } else { 2.0f64.min(bins) };
+        let scatter = if bounces {
+            SCATTER_BIN_S * bins.min(8192.0) / 4096.0
+        } else {
+            0.0
+        };
+        let pixels = pixels as f64;
+        Self {
+            histograms_s: pixels
+                * (contributions * (BIN_S + scatter)
+                    + bins * CLEAR_BIN_S
+                    + used_bins * lines * MODULATE_BIN_LINE_S),
+            phasors_s: pixels * contributions * (lines - 1.0).max(0.0) * PHASE_LINE_S,
+        }
+    }
+}
+
+/// Whether [`TransportOutput::Auto`] sums phasors: at most
+/// [`crate::trace::MAX_PHASOR_LINES`] lines, unless [`OutputCosts`] puts the histograms
+/// under [`HISTOGRAM_MARGIN`] of the phasors' cost (per pixel: the choice does not depend
+/// on the image's size).
+pub fn phasors_pay(setup: &TransportSetup, sensor: &SensorModel) -> bool {
+    let costs = OutputCosts::estimate(setup, sensor, 1);
+    sensor.lines() <= crate::trace::MAX_PHASOR_LINES
+        && costs.histograms_s >= HISTOGRAM_MARGIN * costs.phasors_s
+}
+
+/// The histograms are chosen only where the model says they cost at most this fraction
+/// of the phasors: they take (bins + 1) × 8 B of device memory a pixel where the phasors
+/// take 16 B a line, and the model misses by 10–20 % on the box it was fitted on. On
+/// `steps` at 128² × 1024 spp (2048 bins, two lines) the two measured alike (0.505 s
+/// each), and the phasors keep the render at 92 MiB instead of 153 MiB; none of the 32
+/// fitting cases changes its pick.
+pub const HISTOGRAM_MARGIN: f64 = 0.75;
 
 /// The phasor lines the tracer sums for this render (0: histograms), or why the options
 /// ask for the impossible.
