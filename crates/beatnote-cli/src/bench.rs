@@ -11,6 +11,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
+use beatnote_gpu::render::{OutputCosts, TransportOutput};
 use beatnote_gpu::{GpuContext, RenderOptions};
 use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::SensorKind;
@@ -19,13 +20,19 @@ use beatnote_sensor::config::{NoiseConfig, PhotonConfig};
 pub use crate::bench_row::{BenchRow, mark_pareto};
 use crate::pipeline::{InMemoryRender, render_in_memory};
 
-fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Result<BenchRow> {
+fn measure(
+    ctx: &GpuContext,
+    scene: &Scene,
+    setting: &str,
+    value: String,
+    options: &RenderOptions,
+) -> Result<BenchRow> {
     let start = Instant::now();
     let InMemoryRender {
         result: out,
         valid,
         bvh_seconds: bvh_s,
-    } = render_in_memory(ctx, scene, &RenderOptions::default())?;
+    } = render_in_memory(ctx, scene, options)?;
     let mut errors: Vec<f64> = Vec::new();
     let mut hits = 0usize;
     for (p, v) in out.pixels.iter().zip(&valid) {
@@ -55,6 +62,8 @@ fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Res
         .iter()
         .filter_map(|s| Some((s.name.to_string(), s.gpu_seconds?)))
         .collect();
+    let phasors = out.stats.phasor_lines > 0;
+    let costs = model_costs(scene)?;
     Ok(BenchRow {
         setting: setting.into(),
         value,
@@ -66,7 +75,43 @@ fn measure(ctx: &GpuContext, scene: &Scene, setting: &str, value: String) -> Res
         valid_fraction: errors.len() as f64 / hits.max(1) as f64,
         pareto: false,
         first_compile_s: 0.0,
+        tracer_output: if phasors { "phasors" } else { "histograms" },
+        model_output_s: if phasors {
+            costs.phasors_s
+        } else {
+            costs.histograms_s
+        },
     })
+}
+
+/// What the cost model of `--tracer-output auto` estimates each output adds to `scene`.
+fn model_costs(scene: &Scene) -> Result<OutputCosts> {
+    let setup = beatnote_transport::TransportSetup::new(scene);
+    let sensor = scene.sensor.model()?;
+    let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
+    Ok(OutputCosts::estimate(&setup, &sensor, pixels))
+}
+
+/// `measure` twice, billed the faster run by [`BenchRow::cost_seconds`]: the first render
+/// of a pipeline variant (bounces, noise, ...) pays its shader compilation, reported
+/// apart as the row's `first_compile_s` (the cold cost).
+fn measure_warm(
+    ctx: &GpuContext,
+    scene: &Scene,
+    setting: &str,
+    value: String,
+    options: &RenderOptions,
+) -> Result<BenchRow> {
+    let first = measure(ctx, scene, setting, value.clone(), options)?;
+    let again = measure(ctx, scene, setting, value, options)?;
+    let first_compile_s = first.stage_seconds("compile");
+    let mut row = if again.cost_seconds() < first.cost_seconds() {
+        again
+    } else {
+        first
+    };
+    row.first_compile_s = first_compile_s;
+    Ok(row)
 }
 
 /// The sweep's variants of `base`: (setting, value label, scene).
@@ -169,20 +214,22 @@ fn variants(base: &Scene, quick: bool) -> Vec<(&'static str, String, Scene)> {
 /// the table.
 pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<String> {
     let mut rows = Vec::new();
-    // The first render of a pipeline variant (bounces, noise, ...) pays its shader
-    // compilation: each setting is rendered twice and billed its faster run, and the
-    // first run's compilation is reported apart (the cold cost).
     for (setting, value, s) in variants(scene, quick) {
-        let first = measure(ctx, &s, setting, value.clone())?;
-        let again = measure(ctx, &s, setting, value)?;
-        let first_compile_s = first.stage_seconds("compile");
-        let mut row = if again.cost_seconds() < first.cost_seconds() {
-            again
-        } else {
-            first
+        rows.push(measure_warm(ctx, &s, setting, value, &RenderOptions::default())?);
+    }
+    // The scene as given with each tracer output forced: the cost model's estimate
+    // beside what each measures.
+    let mut outputs = vec![TransportOutput::Histograms];
+    if scene.sensor.model()?.lines() <= beatnote_gpu::trace::MAX_PHASOR_LINES {
+        outputs.push(TransportOutput::Phasors);
+    }
+    for output in outputs {
+        let options = RenderOptions {
+            transport_output: output,
+            ..Default::default()
         };
-        row.first_compile_s = first_compile_s;
-        rows.push(row);
+        let name = if output == TransportOutput::Phasors { "phasors" } else { "histograms" };
+        rows.push(measure_warm(ctx, scene, "tracer_output", name.into(), &options)?);
     }
     mark_pareto(&mut rows);
     let stage_names = [
@@ -191,12 +238,14 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
     // GPU seconds last, so the earlier columns keep their places; empty where untimed.
     let gpu_names = ["trace", "modulate", "noise", "decode"];
     let mut csv = format!(
-        "setting,value,total_s,{},rmse_m,p95_m,valid_fraction,pareto,{},first_compile_s\n",
+        "setting,value,total_s,{},rmse_m,p95_m,valid_fraction,pareto,{},first_compile_s,tracer_output,model_output_s\n",
         stage_names.map(|n| format!("{n}_s")).join(","),
         gpu_names.map(|n| format!("{n}_gpu_s")).join(",")
     );
     let mut md = format!(
-        "Machine: {}; scene {}x{} px, {} spp.\n\n| setting | value | total s | trace s | modulate+noise+decode s | trace GPU s | modulate+noise+decode GPU s | RMSE | p95 | valid | Pareto | first run: compile s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "Machine: {}; scene {}x{} px, {} spp. *Tracer output*: what the tracer handed the \
+         modulation, and the seconds the cost model of `--tracer-output auto` estimates it \
+         adds (beyond the tracing both outputs share).\n\n| setting | value | total s | trace s | modulate+noise+decode s | trace GPU s | modulate+noise+decode GPU s | RMSE | p95 | valid | Pareto | first run: compile s | tracer output (model s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         ctx.describe(),
         scene.camera.width_px,
         scene.camera.height_px,
@@ -217,7 +266,7 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             |t: Option<f64>, digits: usize| t.map_or(String::new(), |t| format!("{t:.digits$}"));
         let _ = writeln!(
             csv,
-            "{},{},{:.6},{},{:.6e},{:.6e},{:.4},{},{},{:.6}",
+            "{},{},{:.6},{},{:.6e},{:.6e},{:.4},{},{},{:.6},{},{:.6e}",
             r.setting,
             r.value,
             r.seconds,
@@ -227,11 +276,13 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             r.valid_fraction,
             r.pareto,
             gpu_names.map(|n| cell(gpu(&[n]), 6)).join(","),
-            r.first_compile_s
+            r.first_compile_s,
+            r.tracer_output,
+            r.model_output_s
         );
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} | {:.2e} m | {:.2e} m | {:.1} % | {} | {:.3} |",
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} | {:.2e} m | {:.2e} m | {:.1} % | {} | {:.3} | {} ({:.2e}) |",
             r.setting,
             r.value,
             r.seconds,
@@ -243,9 +294,12 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             r.p95_m,
             100.0 * r.valid_fraction,
             if r.pareto { "★" } else { "" },
-            r.first_compile_s
+            r.first_compile_s,
+            r.tracer_output,
+            r.model_output_s
         );
     }
+    md.push_str(&output_paragraph(&rows));
     beatnote_output::write_atomic(dir.join("bench.csv"), |w| {
         std::io::Write::write_all(w, csv.as_bytes())
     })?;
@@ -254,6 +308,45 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
     })?;
     crate::bench_plot::write(&dir.join("bench.png"), &rows, scene, &ctx.describe())?;
     Ok(md)
+}
+
+/// The `tracer_output` rows side by side: measured trace + modulate against the model's
+/// estimates, and whether auto (the base row) chose the faster.
+fn output_paragraph(rows: &[BenchRow]) -> String {
+    let forced = |name: &str| {
+        rows.iter()
+            .find(|r| r.setting == "tracer_output" && r.value == name)
+    };
+    let part = |r: &BenchRow| {
+        let gpu: f64 = (r.gpu_stages.iter())
+            .filter(|(s, _)| s == "trace" || s == "modulate")
+            .map(|(_, t)| t)
+            .sum();
+        if r.gpu_stages.is_empty() {
+            r.stage_seconds("trace") + r.stage_seconds("modulate")
+        } else {
+            gpu
+        }
+    };
+    let (Some(h), Some(p), Some(base)) = (
+        forced("histograms"),
+        forced("phasors"),
+        rows.iter().find(|r| r.setting == "base"),
+    ) else {
+        return String::new();
+    };
+    let faster = if part(p) <= part(h) { "phasors" } else { "histograms" };
+    format!(
+        "\nTracer output, scene as given: trace + modulate {:.3} s with histograms, {:.3} s \
+         with phasors (measured: {faster} faster by {:.1} %); the model estimates histograms \
+         add {:.2e} s, phasors {:.2e} s; auto chose {}.\n",
+        part(h),
+        part(p),
+        100.0 * (part(h) - part(p)).abs() / part(h).min(part(p)).max(1e-12),
+        h.model_output_s,
+        p.model_output_s,
+        base.tracer_output
+    )
 }
 
 /// What reaching a depth accuracy costs: [`equal_accuracy`]'s answer.
@@ -302,10 +395,7 @@ pub fn equal_accuracy(
     let (row, reached) = loop {
         let mut s = scene.clone();
         s.camera.spp = spp;
-        // The first render of a variant pays its compile: bill the faster of two.
-        let a = measure(ctx, &s, "spp", spp.to_string())?;
-        let b = measure(ctx, &s, "spp", spp.to_string())?;
-        let row = if b.seconds < a.seconds { b } else { a };
+        let row = measure_warm(ctx, &s, "spp", spp.to_string(), &RenderOptions::default())?;
         tried.push((spp, row.rmse_m));
         if row.rmse_m <= target_rmse_m {
             break (row, true);

@@ -235,6 +235,8 @@ mod tests {
                     valid_fraction: 1.0,
                     pareto: false,
                     first_compile_s: 0.0,
+                    tracer_output: "histograms",
+                    model_output_s: 0.0,
                 }
             })
             .collect()

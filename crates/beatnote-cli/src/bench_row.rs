@@ -21,6 +21,11 @@ pub struct BenchRow {
     /// Seconds of driver compilation the setting's first render in the process paid (its
     /// "compile" stage): the cold cost, apart from the warm figures the row reports.
     pub first_compile_s: f64,
+    /// What the tracer handed the modulation: "histograms" or "phasors".
+    pub tracer_output: &'static str,
+    /// Seconds the cost model of `--tracer-output auto` estimates that output adds to
+    /// the render ([`beatnote_gpu::render::OutputCosts`]).
+    pub model_output_s: f64,
 }
 
 impl BenchRow {

@@ -15,6 +15,8 @@ fn row(seconds: f64, rmse_m: f64) -> BenchRow {
         valid_fraction: 1.0,
         pareto: false,
         first_compile_s: 0.0,
+        tracer_output: "histograms",
+        model_output_s: 0.0,
     }
 }
 
@@ -64,6 +66,7 @@ fn bench_sweeps_the_plane() {
         "frames",
         "resolution",
         "noise",
+        "tracer_output",
     ] {
         assert!(
             csv.lines().any(|l| l.starts_with(&format!("{setting},"))),
@@ -92,6 +95,20 @@ fn bench_sweeps_the_plane() {
     // The context is new: the sweep's first render compiled its pipelines, reported apart.
     let compile: f64 = cells[col("first_compile_s")].parse().unwrap();
     assert!(compile > 0.0, "{base}");
+    // Each tracer output forced once, with the model's estimate beside it: on the plane
+    // (one sample of direct light, two lines, 64 bins) the phasors cost less.
+    let model_s = |output: &str| {
+        let row = (csv.lines())
+            .find(|l| l.starts_with(&format!("tracer_output,{output},")))
+            .unwrap_or_else(|| panic!("no {output} row:\n{csv}"));
+        let cells: Vec<&str> = row.split(',').collect();
+        assert_eq!(cells[col("tracer_output")], output, "{row}");
+        cells[col("model_output_s")].parse::<f64>().unwrap()
+    };
+    let (h, p) = (model_s("histograms"), model_s("phasors"));
+    assert!(0.0 < p && p < h, "model: histograms {h} s, phasors {p} s");
+    assert_eq!(cells[col("tracer_output")], "phasors", "auto on the plane: {base}");
+    assert!(md.contains("Tracer output, scene as given:") && md.contains("auto chose phasors"), "{md}");
 }
 
 /// The error-against-time plot: a PNG of the documented size with the Pareto front drawn
