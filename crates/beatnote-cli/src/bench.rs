@@ -215,7 +215,13 @@ fn variants(base: &Scene, quick: bool) -> Vec<(&'static str, String, Scene)> {
 pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<String> {
     let mut rows = Vec::new();
     for (setting, value, s) in variants(scene, quick) {
-        rows.push(measure_warm(ctx, &s, setting, value, &RenderOptions::default())?);
+        rows.push(measure_warm(
+            ctx,
+            &s,
+            setting,
+            value,
+            &RenderOptions::default(),
+        )?);
     }
     // The scene as given with each tracer output forced: the cost model's estimate
     // beside what each measures.
@@ -228,8 +234,18 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             transport_output: output,
             ..Default::default()
         };
-        let name = if output == TransportOutput::Phasors { "phasors" } else { "histograms" };
-        rows.push(measure_warm(ctx, scene, "tracer_output", name.into(), &options)?);
+        let name = if output == TransportOutput::Phasors {
+            "phasors"
+        } else {
+            "histograms"
+        };
+        rows.push(measure_warm(
+            ctx,
+            scene,
+            "tracer_output",
+            name.into(),
+            &options,
+        )?);
     }
     mark_pareto(&mut rows);
     let stage_names = [
@@ -335,7 +351,11 @@ fn output_paragraph(rows: &[BenchRow]) -> String {
     ) else {
         return String::new();
     };
-    let faster = if part(p) <= part(h) { "phasors" } else { "histograms" };
+    let faster = if part(p) <= part(h) {
+        "phasors"
+    } else {
+        "histograms"
+    };
     format!(
         "\nTracer output, scene as given: trace + modulate {:.3} s with histograms, {:.3} s \
          with phasors (measured: {faster} faster by {:.1} %); the model estimates histograms \

@@ -85,7 +85,11 @@ impl Plan {
     }
 
     fn output_name(&self) -> &'static str {
-        if self.phasor_lines > 0 { "phasors" } else { "histograms" }
+        if self.phasor_lines > 0 {
+            "phasors"
+        } else {
+            "histograms"
+        }
     }
 }
 
@@ -295,7 +299,9 @@ pub fn check_memory(
         estimate
             .device
             .iter()
-            .filter(|(name, _)| matches!(*name, "histograms" | "phasors" | "trace state" | "frames"))
+            .filter(|(name, _)| {
+                matches!(*name, "histograms" | "phasors" | "trace state" | "frames")
+            })
             .map(|(_, b)| b)
             .sum()
     } else {
@@ -402,7 +408,9 @@ pub fn check_render(
     if tile_pixels.is_none() {
         // check_limits refused an image too large to plan.
         let planned = planned.expect("at most u32::MAX pixels");
-        plan.tile_pixels = planned.map_err(|e| anyhow::anyhow!("{name}: {e}"))?.tile_pixels;
+        plan.tile_pixels = planned
+            .map_err(|e| anyhow::anyhow!("{name}: {e}"))?
+            .tile_pixels;
     }
     let estimate = estimate(&plan);
     let (limit, source) = match max_memory_mb {

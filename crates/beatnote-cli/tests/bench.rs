@@ -107,8 +107,15 @@ fn bench_sweeps_the_plane() {
     };
     let (h, p) = (model_s("histograms"), model_s("phasors"));
     assert!(0.0 < p && p < h, "model: histograms {h} s, phasors {p} s");
-    assert_eq!(cells[col("tracer_output")], "phasors", "auto on the plane: {base}");
-    assert!(md.contains("Tracer output, scene as given:") && md.contains("auto chose phasors"), "{md}");
+    assert_eq!(
+        cells[col("tracer_output")],
+        "phasors",
+        "auto on the plane: {base}"
+    );
+    assert!(
+        md.contains("Tracer output, scene as given:") && md.contains("auto chose phasors"),
+        "{md}"
+    );
 }
 
 /// The error-against-time plot: a PNG of the documented size with the Pareto front drawn

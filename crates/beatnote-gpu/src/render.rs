@@ -270,8 +270,15 @@ pub fn plan_tiles(
     let range = pixel_range(options, setup)?;
     let strategy = options.strategy.resolve(ctx)?;
     let frames_per_pixel = sensor.frames_per_pixel() as u32;
-    let tile_pixels =
-        tile_pixels(ctx, options, setup, strategy, phasor_lines, &range, frames_per_pixel)?;
+    let tile_pixels = tile_pixels(
+        ctx,
+        options,
+        setup,
+        strategy,
+        phasor_lines,
+        &range,
+        frames_per_pixel,
+    )?;
     Ok(TilePlan {
         tile_pixels,
         phasor_lines,
@@ -307,7 +314,9 @@ fn tile_pixels(
     }
     let fit = fitting_tile_pixels(ctx, setup, phasor_lines, range_len, frames_per_pixel)?;
     Ok(match strategy {
-        Strategy::CpuAdapter => tiles::one_pass_tile_pixels(range_len, fit, setup.spp, PATHS_PER_DISPATCH),
+        Strategy::CpuAdapter => {
+            tiles::one_pass_tile_pixels(range_len, fit, setup.spp, PATHS_PER_DISPATCH)
+        }
         _ => fit,
     })
 }

@@ -60,8 +60,14 @@ fn even_tile_pixels(total_pixels: u32, fit: u32) -> u32 {
 /// per pixel besides its samples (measured: `steps` at 1024² × 64 spp, phasors, tiles of
 /// 524288 px in 8 passes traced 4.3–5.1 s, in one pass 2.2 s; docs/performance.md), so
 /// a smaller tile in one pass beats a larger one in several. A GPU keeps the largest tile.
-pub(super) fn one_pass_tile_pixels(total_pixels: u32, fit: u32, spp: u32, paths_per_dispatch: u64) -> u32 {
-    let one_pass = (paths_per_dispatch / spp.max(1) as u64).clamp(MIN_CPU_TILE_PIXELS as u64, u32::MAX as u64) as u32;
+pub(super) fn one_pass_tile_pixels(
+    total_pixels: u32,
+    fit: u32,
+    spp: u32,
+    paths_per_dispatch: u64,
+) -> u32 {
+    let one_pass = (paths_per_dispatch / spp.max(1) as u64)
+        .clamp(MIN_CPU_TILE_PIXELS as u64, u32::MAX as u64) as u32;
     even_tile_pixels(total_pixels, fit.min(one_pass))
 }
 
@@ -113,12 +119,23 @@ mod tests {
         // 128² × 1024 spp: 4096 px.
         assert_eq!(one_pass_tile_pixels(16384, 16384, 1024, paths), 4096);
         // Very many samples: never under 16 workgroups (several passes then).
-        assert_eq!(one_pass_tile_pixels(16384, 16384, 1 << 20, paths), MIN_CPU_TILE_PIXELS);
+        assert_eq!(
+            one_pass_tile_pixels(16384, 16384, 1 << 20, paths),
+            MIN_CPU_TILE_PIXELS
+        );
         // Fewer pixels than that: one tile.
         assert_eq!(one_pass_tile_pixels(100, 16384, 1 << 20, paths), 128);
-        for (total, fit, spp) in [(1u32 << 20, 524288u32, 64u32), (16384, 5504, 1024), (100_003, 6080, 7)] {
+        for (total, fit, spp) in [
+            (1u32 << 20, 524288u32, 64u32),
+            (16384, 5504, 1024),
+            (100_003, 6080, 7),
+        ] {
             let tile = one_pass_tile_pixels(total, fit, spp, paths);
-            assert!(tile <= fit && tile as u64 * spp as u64 <= paths.max(MIN_CPU_TILE_PIXELS as u64 * spp as u64));
+            assert!(
+                tile <= fit
+                    && tile as u64 * spp as u64
+                        <= paths.max(MIN_CPU_TILE_PIXELS as u64 * spp as u64)
+            );
         }
     }
 }
