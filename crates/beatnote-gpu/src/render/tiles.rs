@@ -56,7 +56,7 @@ fn even_tile_pixels(total_pixels: u32, fit: u32) -> u32 {
 
 /// The CPU adapter's tile: at most `fit` pixels, and few enough that one trace pass
 /// (at most `paths_per_dispatch` paths) takes every sample of the tile, but no fewer than
-/// [`MIN_CPU_TILE_PIXELS`] (the cores stay busy). On llvmpipe a pass costs about 0.3 µs
+/// [`MIN_CPU_TILE_PIXELS`]. On llvmpipe a pass costs about 0.3 µs
 /// per pixel besides its samples (measured: `steps` at 1024² × 64 spp, phasors, tiles of
 /// 524288 px in 8 passes traced 4.3–5.1 s, in one pass 2.2 s; docs/performance.md), so
 /// a smaller tile in one pass beats a larger one in several. A GPU keeps the largest tile.
@@ -71,9 +71,11 @@ pub(super) fn one_pass_tile_pixels(
     even_tile_pixels(total_pixels, fit.min(one_pass))
 }
 
-/// The smallest tile [`one_pass_tile_pixels`] chooses: 16 workgroups, 8 per core of a
-/// 2-core box, so that the last workgroups of a dispatch leave no core idle for long.
-const MIN_CPU_TILE_PIXELS: u32 = 16 * WORKGROUP;
+/// The smallest tile [`one_pass_tile_pixels`] chooses: 256 workgroups. A tile has its own
+/// dispatches and readbacks, several ms on llvmpipe: `steps` at 128² × 1024 spp traced in
+/// 0.466 s as one tile in 4 passes and in 0.485 s as 4 tiles of one pass (fastest of 5
+/// alternating), so below this more passes cost less than more tiles.
+const MIN_CPU_TILE_PIXELS: u32 = 256 * WORKGROUP;
 
 #[cfg(test)]
 mod tests {
@@ -116,14 +118,14 @@ mod tests {
         assert_eq!(one_pass_tile_pixels(1 << 20, 524288, 64, paths), 65536);
         // The fitting tile is smaller: it stays.
         assert_eq!(one_pass_tile_pixels(1 << 20, 6080, 64, paths), 6080);
-        // 128² × 1024 spp: 4096 px.
-        assert_eq!(one_pass_tile_pixels(16384, 16384, 1024, paths), 4096);
-        // Very many samples: never under 16 workgroups (several passes then).
+        // 512² × 1024 spp: one pass would take 4096 px; tiles stay at 16384 px (4 passes).
         assert_eq!(
-            one_pass_tile_pixels(16384, 16384, 1 << 20, paths),
+            one_pass_tile_pixels(1 << 18, 1 << 18, 1024, paths),
             MIN_CPU_TILE_PIXELS
         );
-        // Fewer pixels than that: one tile.
+        // 128² × 1024 spp: one tile of 16384 px.
+        assert_eq!(one_pass_tile_pixels(16384, 16384, 1024, paths), 16384);
+        // Fewer pixels than the smallest tile: one tile.
         assert_eq!(one_pass_tile_pixels(100, 16384, 1 << 20, paths), 128);
         for (total, fit, spp) in [
             (1u32 << 20, 524288u32, 64u32),
