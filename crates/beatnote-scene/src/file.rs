@@ -43,6 +43,7 @@ use camera::RawCamera;
 use film::RawFilm;
 use integrator::RawIntegrator;
 use lights::RawLight;
+pub use meshes::MaterialReport;
 use meshes::{RawMesh, append_triangles};
 use motion_keys::RawMotion;
 use output::RawOutput;
@@ -96,14 +97,34 @@ pub fn parse_scene_str(
     scene_dir: &Path,
     display_name: &str,
 ) -> Result<Scene, SceneError> {
+    parse_with_materials(text, scene_dir, display_name).map(|(scene, _)| scene)
+}
+
+/// [`load_scene`], with every material of every mesh file as it will be rendered and
+/// where its values came from, in `[[mesh]]` order.
+pub fn load_scene_with_materials(path: &Path) -> Result<(Scene, Vec<MaterialReport>), SceneError> {
+    let text = read_scene_text(path)?;
+    let scene_dir = path.parent().unwrap_or(Path::new(""));
+    let (mut scene, report) = parse_with_materials(&text, scene_dir, &path.display().to_string())?;
+    scene.source = Some(path.to_owned());
+    Ok((scene, report))
+}
+
+fn parse_with_materials(
+    text: &str,
+    scene_dir: &Path,
+    display_name: &str,
+) -> Result<(Scene, Vec<MaterialReport>), SceneError> {
     let cx = Context {
         text,
         file: display_name,
         doc: parse_syntax(text, display_name)?,
+        materials_report: Default::default(),
     };
     cx.check_version()?;
     let raw: RawScene = toml::from_str(text).map_err(|e| cx.de_error(&e))?;
-    cx.resolve(raw, scene_dir)
+    let scene = cx.resolve(raw, scene_dir)?;
+    Ok((scene, cx.materials_report.into_inner()))
 }
 
 fn parse_syntax<'i>(text: &'i str, file: &str) -> Result<DeTable<'i>, SceneError> {
@@ -151,6 +172,8 @@ struct Context<'a> {
     text: &'a str,
     file: &'a str,
     doc: DeTable<'a>,
+    /// Every mesh file material as resolved, for [`load_scene_with_materials`].
+    materials_report: std::cell::RefCell<Vec<MaterialReport>>,
 }
 
 impl Context<'_> {
@@ -195,7 +218,11 @@ impl Context<'_> {
             .enumerate()
             .map(|(i, mesh)| self.mesh_entry(mesh, i))
             .collect::<Result<Vec<_>, _>>()?;
-        if lights.is_empty() && !entries.iter().any(|e| e.emission_w_m2_sr > 0.0) {
+        let emits = |e: &meshes::MeshEntry| {
+            e.surface.emission_w_m2_sr > 0.0
+                || e.overrides.iter().any(|o| o.surface.emission_w_m2_sr > 0.0)
+        };
+        if lights.is_empty() && !entries.iter().any(emits) {
             return Err(self.invalid(
                 0..0,
                 "light",
@@ -214,6 +241,8 @@ impl Context<'_> {
             .map(|e| e.transform.w_axis.truncate())
             .collect();
         let mut materials = Vec::with_capacity(raw.mesh.len());
+        // The [[mesh]] entry each material belongs to (a scene in motion moves them so).
+        let mut material_mesh = Vec::with_capacity(raw.mesh.len());
         for (i, (entry, fields)) in raw.mesh.iter().zip(entries).enumerate() {
             let path = scene_dir.join(entry.file.get_ref());
             let mesh = load_mesh(&path).map_err(|error| SceneError::Mesh {
@@ -222,18 +251,41 @@ impl Context<'_> {
                 path: path.clone(),
                 error: Box::new(error),
             })?;
-            // One material per [[mesh]] entry: its albedo, else the file's first material's,
-            // else 0.5. Per-face materials inside a file are not distinguished.
-            let albedo = fields.albedo.or(mesh.albedo).unwrap_or(0.5);
-            materials.push(Material {
-                kind: fields.kind,
-                albedo,
-                roughness: fields.roughness,
-                emission_w_m2_sr: fields.emission_w_m2_sr,
-            });
-            append_triangles(&mut geometry, &mesh.triangles, &fields.transform, i as u32);
+            let per_file_material = self.resolve_materials(&mesh, &fields, i, &path)?;
+            // Equal materials of one entry share an index: a file whose materials the
+            // entry's keys make alike renders as one material did before.
+            let first = materials.len();
+            let none = per_file_material.len() - 1;
+            let mut used = vec![false; per_file_material.len()];
+            for m in &mesh.triangle_materials {
+                used[m.map_or(none, |m| m as usize)] = true;
+            }
+            let mut index_of = Vec::with_capacity(per_file_material.len());
+            for (m, used) in per_file_material.into_iter().zip(used) {
+                if !used {
+                    // No triangle refers to it: no entry in the device's table.
+                    index_of.push(u32::MAX);
+                    continue;
+                }
+                let at = (first..materials.len()).find(|&k| materials[k] == m);
+                index_of.push(at.unwrap_or_else(|| {
+                    materials.push(m);
+                    material_mesh.push(i);
+                    materials.len() - 1
+                }) as u32);
+            }
+            // The file's materials, then the one of triangles that name none.
+            let material_of: Vec<u32> = (mesh.triangle_materials.iter())
+                .map(|m| index_of[m.map_or(none, |m| m as usize)])
+                .collect();
+            append_triangles(
+                &mut geometry,
+                &mesh.triangles,
+                &material_of,
+                &fields.transform,
+            );
         }
-        let motion = self.motion(
+        let mut motion = self.motion(
             &raw.camera,
             &raw.mesh,
             &raw.light,
@@ -241,6 +293,10 @@ impl Context<'_> {
             &camera,
             &translations,
         )?;
+        // Per material from here: each moves with its [[mesh]] entry.
+        if let Some(m) = &mut motion {
+            m.meshes = material_mesh.iter().map(|&i| m.meshes[i].clone()).collect();
+        }
         Ok(Scene {
             source: None,
             seed: raw.seed,

@@ -19,14 +19,35 @@ use glam::{DMat4, DQuat, DVec3, DVec4};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
-/// Triangles of one mesh file.
+/// Triangles of one mesh file, and the file's materials.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MeshData {
     /// In the file's frame (glTF: world space of its scene), possibly non-finite or degenerate.
     pub triangles: Vec<[DVec3; 3]>,
-    /// Albedo suggested by the file's first material (mean of glTF `baseColorFactor` RGB
-    /// or OBJ `Kd`), clamped to [0, 1]; `None` when the file has no such material.
-    pub albedo: Option<f32>,
+    /// Per triangle: its material, an index into `materials`; None where the glTF
+    /// primitive or the OBJ group names none (or names one the `.mtl` does not have).
+    pub triangle_materials: Vec<Option<u32>>,
+    /// The file's materials, in file order (glTF `materials`, OBJ `newmtl`).
+    pub materials: Vec<FileMaterial>,
+}
+
+/// A material as the mesh file gives it, before the scene file's overrides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FileMaterial {
+    /// The file's name for it (glTF `name`, else `material N`; OBJ `newmtl`), by which
+    /// `[[mesh.materials]]` overrides it.
+    pub name: String,
+    /// Linear RGB base colour: glTF `baseColorFactor`, OBJ `Kd`; None when the file gives
+    /// none (an OBJ material without `Kd`).
+    pub base_color: Option<[f32; 3]>,
+}
+
+impl FileMaterial {
+    /// The NIR albedo its colour maps to by default: the mean of the linear RGB base
+    /// colour, clamped to [0, 1] (docs/scene-format.md says why); None without a colour.
+    pub fn albedo(&self) -> Option<f32> {
+        self.base_color.and_then(mean_rgb)
+    }
 }
 
 /// Why a mesh file could not be loaded. Messages do not repeat the path: the scene error
@@ -291,9 +312,24 @@ fn load_obj(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
     })
     .map_err(|e| locate_obj_error(&text, &e).unwrap_or(MeshError::Obj(e)))?;
 
+    // A missing or broken .mtl leaves the groups without materials (tobj's warning).
+    let materials: Vec<FileMaterial> = materials
+        .map(|m| {
+            m.into_iter()
+                .map(|m| FileMaterial {
+                    name: m.name,
+                    base_color: m.diffuse,
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     let mut triangles = Vec::new();
+    let mut triangle_materials = Vec::new();
     for model in &models {
         let mesh = &model.mesh;
+        let material = (mesh.material_id)
+            .filter(|&m| m < materials.len())
+            .map(|m| m as u32);
         let vertex = |i: u32| {
             let i = i as usize * 3;
             mesh.positions
@@ -309,13 +345,14 @@ fn load_obj(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         };
         for tri in mesh.indices.chunks_exact(3) {
             triangles.push([vertex(tri[0])?, vertex(tri[1])?, vertex(tri[2])?]);
+            triangle_materials.push(material);
         }
     }
-    let albedo = materials
-        .ok()
-        .and_then(|m| m.first().and_then(|m| m.diffuse))
-        .and_then(mean_rgb);
-    Ok(MeshData { triangles, albedo })
+    Ok(MeshData {
+        triangles,
+        triangle_materials,
+        materials,
+    })
 }
 
 /// At most 60 characters of an OBJ line, for messages.
@@ -557,6 +594,7 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         .map(|n| (n, DMat4::IDENTITY, 0))
         .collect();
     let mut triangles = Vec::new();
+    let mut triangle_materials = Vec::new();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > max_depth {
             return Err(MeshError::Unsupported(format!(
@@ -566,17 +604,37 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         }
         let world = parent * local_transform(&node)?;
         if let Some(mesh) = node.mesh() {
-            append_mesh(&mesh, &world, &buffers, &mut triangles)?;
+            append_mesh(
+                &mesh,
+                &world,
+                &buffers,
+                &mut triangles,
+                &mut triangle_materials,
+            )?;
         }
         let children: Vec<_> = node.children().collect();
         stack.extend(children.into_iter().rev().map(|c| (c, world, depth + 1)));
     }
 
-    let albedo = document.materials().next().and_then(|m| {
-        let [r, g, b, _] = m.pbr_metallic_roughness().base_color_factor();
-        mean_rgb([r, g, b])
-    });
-    Ok(MeshData { triangles, albedo })
+    let materials = document
+        .materials()
+        .map(|m| {
+            let [r, g, b, _] = m.pbr_metallic_roughness().base_color_factor();
+            FileMaterial {
+                name: match (m.name(), m.index()) {
+                    (Some(name), _) => name.to_owned(),
+                    (None, Some(i)) => format!("material {i}"),
+                    (None, None) => "default".to_owned(),
+                },
+                base_color: Some([r, g, b]),
+            }
+        })
+        .collect();
+    Ok(MeshData {
+        triangles,
+        triangle_materials,
+        materials,
+    })
 }
 
 /// `gltf::import_buffers`, one buffer at a time so an error names the buffer and its URI.
@@ -764,6 +822,7 @@ fn append_mesh(
     world: &DMat4,
     buffers: &[gltf::buffer::Data],
     triangles: &mut Vec<[DVec3; 3]>,
+    triangle_materials: &mut Vec<Option<u32>>,
 ) -> Result<(), MeshError> {
     let mesh_name = match mesh.name() {
         Some(name) => format!("mesh {} (`{name}`)", mesh.index()),
@@ -838,8 +897,10 @@ fn append_mesh(
                 ))
             })
         };
+        let material = primitive.material().index().map(|m| m as u32);
         for tri in indices.chunks_exact(3) {
             triangles.push([vertex(tri[0])?, vertex(tri[1])?, vertex(tri[2])?]);
+            triangle_materials.push(material);
         }
     }
     Ok(())

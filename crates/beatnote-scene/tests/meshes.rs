@@ -72,7 +72,8 @@ fn gltf_embedded_hierarchy_and_matrix_node_are_exact() {
             [d(5.0, 0.0, 0.0), d(5.0, 1.0, 0.0), d(4.0, 0.0, 0.0)],
         ]
     );
-    assert_eq!(mesh.albedo, None);
+    assert!(mesh.materials.is_empty());
+    assert_eq!(mesh.triangle_materials, vec![None, None]);
 
     // Through a scene: same positions, f32, default albedo 0.5.
     let scene = scene_with_mesh(dir.path(), r#"file = "h.gltf""#).unwrap();
@@ -120,7 +121,8 @@ fn glb_with_bin_chunk_and_base_color_albedo() {
         mesh.triangles,
         vec![[d(0.0, 0.0, -2.0), d(1.0, 0.0, -2.0), d(0.0, 1.0, -2.0)]]
     );
-    assert!((mesh.albedo.unwrap() - 0.4).abs() < 1e-6);
+    assert!((mesh.materials[0].albedo().unwrap() - 0.4).abs() < 1e-6);
+    assert_eq!(mesh.triangle_materials, vec![Some(0)]);
 
     // The scene-file albedo wins over the file's.
     let scene = scene_with_mesh(dir.path(), "file = \"t.glb\"\nalbedo = 0.9").unwrap();
@@ -268,7 +270,7 @@ fn obj_quad_is_triangulated() {
             [d(0.0, 0.0, 0.0), d(1.0, 1.0, 0.0), d(0.0, 1.0, 0.0)],
         ]
     );
-    assert_eq!(mesh.albedo, None);
+    assert!(mesh.materials.is_empty());
 }
 
 #[test]
@@ -287,7 +289,11 @@ fn obj_two_groups_are_both_loaded_and_mtl_kd_gives_albedo() {
         mesh.triangles[1],
         [d(0.0, 0.0, 0.0), d(1.0, 1.0, 0.0), d(0.0, 1.0, 0.0)]
     );
-    assert!((mesh.albedo.unwrap() - 0.4).abs() < 1e-6);
+    assert_eq!(mesh.materials.len(), 1);
+    assert_eq!(mesh.materials[0].name, "grey");
+    assert!((mesh.materials[0].albedo().unwrap() - 0.4).abs() < 1e-6);
+    // `usemtl` is state: the second group keeps the first's material.
+    assert_eq!(mesh.triangle_materials, vec![Some(0), Some(0)]);
 }
 
 #[test]
@@ -300,7 +306,8 @@ fn obj_with_missing_mtl_still_loads() {
     );
     let mesh = load_mesh(&dir.path().join("m.obj")).unwrap();
     assert_eq!(mesh.triangles.len(), 2);
-    assert_eq!(mesh.albedo, None);
+    assert!(mesh.materials.is_empty());
+    assert_eq!(mesh.triangle_materials, vec![None, None]);
     let scene = scene_with_mesh(dir.path(), r#"file = "m.obj""#).unwrap();
     assert_eq!(scene.materials[0].albedo, 0.5);
 }
@@ -427,4 +434,125 @@ fn gltf_missing_external_buffer_names_the_buffer() {
     write(dir.path(), "gone.bin", &bin.bytes[..10]);
     let msg = mesh_err(&dir.path().join("g.gltf")).to_string();
     assert!(msg.contains("but the file declares byteLength"), "{msg}");
+}
+
+/// The Cornell box's way: one OBJ, its `.mtl` naming a colour per `usemtl` group.
+const GROUPS_OBJ: &str = "mtllib box.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n\
+    usemtl red\nf 1 2 3\nusemtl white\nf 1 3 4\nusemtl green\nf 2 3 4\nusemtl red\nf 1 2 4\n";
+const GROUPS_MTL: &str = "newmtl red\nKd 0.63 0.065 0.05\nnewmtl green\nKd 0.14 0.45 0.091\n\
+    newmtl white\nKd 0.725 0.71 0.68\n";
+
+#[test]
+fn obj_usemtl_groups_resolve_to_their_material_per_triangle() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "box.obj", GROUPS_OBJ);
+    write(dir.path(), "box.mtl", GROUPS_MTL);
+    let mesh = load_mesh(&dir.path().join("box.obj")).unwrap();
+    let names: Vec<&str> = mesh.materials.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["red", "green", "white"]);
+    assert_eq!(
+        mesh.triangle_materials,
+        vec![Some(0), Some(2), Some(1), Some(0)]
+    );
+
+    // Through a scene: each triangle its material's mean Kd; equal materials share one.
+    let scene = scene_with_mesh(dir.path(), r#"file = "box.obj""#).unwrap();
+    let albedo = |t: usize| scene.materials[scene.geometry.material_index[t] as usize].albedo;
+    let mean = |rgb: [f32; 3]| (rgb[0] + rgb[1] + rgb[2]) / 3.0;
+    assert_eq!(albedo(0), mean([0.63, 0.065, 0.05]));
+    assert_eq!(albedo(1), mean([0.725, 0.71, 0.68]));
+    assert_eq!(albedo(2), mean([0.14, 0.45, 0.091]));
+    assert_eq!(
+        scene.geometry.material_index[0],
+        scene.geometry.material_index[3]
+    );
+
+    // One override by name: the white wall at a measured NIR albedo, and emitting.
+    let scene = scene_with_mesh(
+        dir.path(),
+        "file = \"box.obj\"\n[[mesh.materials]]\nname = \"white\"\nalbedo = 0.8\nemission_w_m2_sr = 2.0",
+    )
+    .unwrap();
+    let m = |t: usize| scene.materials[scene.geometry.material_index[t] as usize];
+    assert_eq!((m(1).albedo, m(1).emission_w_m2_sr), (0.8, 2.0));
+    assert_eq!(
+        (m(0).albedo, m(0).emission_w_m2_sr),
+        (mean([0.63, 0.065, 0.05]), 0.0)
+    );
+
+    // The entry's albedo is every material's, unless overridden: all alike, one material.
+    let scene = scene_with_mesh(dir.path(), "file = \"box.obj\"\nalbedo = 0.3").unwrap();
+    assert_eq!(scene.materials.len(), 1);
+    assert_eq!(scene.geometry.material_index, vec![0; 4]);
+}
+
+#[test]
+fn a_material_override_must_name_a_material_of_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "box.obj", GROUPS_OBJ);
+    write(dir.path(), "box.mtl", GROUPS_MTL);
+    let e = scene_with_mesh(
+        dir.path(),
+        "file = \"box.obj\"\n[[mesh.materials]]\nname = \"blue\"\nalbedo = 0.8",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("mesh[0].materials[0].name: `blue` is not a material of"),
+        "{e}"
+    );
+    assert!(e.contains("it has `red`, `green`, `white`"), "{e}");
+    let e = scene_with_mesh(
+        dir.path(),
+        "file = \"box.obj\"\n[[mesh.materials]]\nname = \"red\"\n[[mesh.materials]]\nname = \"red\"",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("mesh[0].materials[1].name: `red` is overridden twice"),
+        "{e}"
+    );
+    // The override's keys are checked as the entry's are.
+    let e = scene_with_mesh(
+        dir.path(),
+        "file = \"box.obj\"\n[[mesh.materials]]\nname = \"red\"\nalbedo = 1.5",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("mesh[0].materials[0].albedo: 1.5 must be in [0, 1]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn gltf_primitives_keep_their_own_materials() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[
+            {{"attributes":{{"POSITION":{p}}},"indices":{i},"material":1}},
+            {{"attributes":{{"POSITION":{p}}},"indices":{i},"material":0}},
+            {{"attributes":{{"POSITION":{p}}},"indices":{i}}}]}}],
+        "materials":[
+            {{"name":"dark ink","pbrMetallicRoughness":{{"baseColorFactor":[0.1,0.1,0.1,1.0]}}}},
+            {{"pbrMetallicRoughness":{{"baseColorFactor":[0.9,0.6,0.3,1.0]}}}}],
+        {ONE_NODE}"#
+    );
+    let path = write_embedded(dir.path(), "two.gltf", &bin, &rest);
+    let mesh = load_mesh(&path).unwrap();
+    let names: Vec<&str> = mesh.materials.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["dark ink", "material 1"]);
+    assert_eq!(mesh.triangle_materials, vec![Some(1), Some(0), None]);
+    let scene = scene_with_mesh(
+        dir.path(),
+        "file = \"two.gltf\"\n[[mesh.materials]]\nname = \"material 1\"\nalbedo = 0.7",
+    )
+    .unwrap();
+    let albedo = |t: usize| scene.materials[scene.geometry.material_index[t] as usize].albedo;
+    assert_eq!(albedo(0), 0.7);
+    assert!((albedo(1) - 0.1).abs() < 1e-7);
+    // No material: the entry's surface, here the default 0.5.
+    assert_eq!(albedo(2), 0.5);
 }

@@ -381,15 +381,17 @@ impl Checker {
 }
 
 /// A directory holding every mesh file `text` names (`file = "…"`, no `/`): one triangle
-/// each, so the example scenes load.
+/// each, of the material `white` (`[[mesh.materials]]` examples name it), so the example
+/// scenes load.
 fn mesh_files_named_in(text: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("doc.mtl"), "newmtl white\nKd 0.7 0.7 0.7\n").unwrap();
     for piece in text.split("file = \"").skip(1) {
         let name = piece.split('"').next().unwrap();
         if !name.is_empty() && !name.contains('/') {
             std::fs::write(
                 dir.path().join(name),
-                "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+                "mtllib doc.mtl\nusemtl white\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
             )
             .unwrap();
         }
