@@ -81,6 +81,66 @@ pub fn merge(scene: &Path, parts: &[PathBuf], out: Option<&Path>) -> Result<()> 
     Ok(())
 }
 
+/// `beatnote materials SCENE`: every mesh file material as it will be rendered
+/// ([`materials_table`]).
+pub fn materials(scene: &Path) -> Result<()> {
+    let (_, report) = beatnote_scene::load_scene_with_materials(scene)?;
+    print!("{}", materials_table(&report));
+    Ok(())
+}
+
+/// One line per material of each `[[mesh]]` entry's file: name, triangles, kind, albedo
+/// and where it came from, roughness (GGX), emission and where the surface came from.
+pub fn materials_table(report: &[beatnote_scene::MaterialReport]) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let mut entry = None;
+    for r in report {
+        if entry != Some(r.mesh) {
+            let _ = writeln!(out, "mesh[{}] {}", r.mesh, r.file.display());
+            let _ = writeln!(
+                out,
+                "  {:<24} {:>9}  {:<10} {:>6}  {:<40} {:>9} {:>16}  surface from",
+                "material",
+                "triangles",
+                "kind",
+                "albedo",
+                "albedo from",
+                "roughness",
+                "emission W/m²/sr"
+            );
+            entry = Some(r.mesh);
+        }
+        if r.triangles == 0 && r.name.is_none() {
+            continue;
+        }
+        let m = &r.material;
+        let kind = match m.kind {
+            beatnote_scene::MaterialKind::Lambertian => "lambertian",
+            beatnote_scene::MaterialKind::Mirror => "mirror",
+            beatnote_scene::MaterialKind::Ggx => "ggx",
+        };
+        let roughness = match m.kind {
+            beatnote_scene::MaterialKind::Ggx => format!("{}", m.roughness),
+            _ => "-".into(),
+        };
+        let name = r.name.clone().unwrap_or_else(|| "(none named)".into());
+        let _ = writeln!(
+            out,
+            "  {:<24} {:>9}  {:<10} {:>6.3}  {:<40} {:>9} {:>16}  {}",
+            name,
+            r.triangles,
+            kind,
+            m.albedo,
+            r.albedo_from,
+            roughness,
+            m.emission_w_m2_sr,
+            r.surface_from
+        );
+    }
+    out
+}
+
 /// `beatnote warmup PATH…`: compiles what every scene in `paths` needs
 /// ([`crate::warmup`]), a line per scene, then where the compiled code is kept.
 pub fn warmup(adapter: Option<&str>, paths: &[PathBuf]) -> Result<()> {

@@ -100,6 +100,13 @@ enum Command {
     },
     /// List the Vulkan adapters.
     Adapters,
+    /// List every material of every mesh of a scene as it will be rendered: its name in
+    /// the file, triangles, kind, albedo at the sensor's wavelength, roughness, emission,
+    /// and where each value came from.
+    Materials {
+        /// The scene file (TOML).
+        scene: PathBuf,
+    },
     /// Compile ahead of time every pipeline the scenes need: renders each scene file
     /// (PATHs: files, or directories searched for *.toml) once in memory, writing
     /// nothing, so later renders start warm from the pipeline and driver caches.
@@ -163,6 +170,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Init { dir } => commands::init(&dir),
         Command::Adapters => commands::list_adapters(),
+        Command::Materials { scene } => commands::materials(&scene),
         Command::Warmup { paths } => commands::warmup(adapter, &paths),
         Command::Compare(args) => beatnote_cli::compare::run(&args),
         Command::Merge { scene, parts, out } => commands::merge(&scene, &parts, out.as_deref()),
