@@ -13,6 +13,6 @@ pub use file::{
     MAX_BOUNCES, MaterialReport, SUPPORTED_VERSIONS, load_scene, load_scene_with_materials,
     parse_scene_str, read_scene_text,
 };
-pub use mesh::{FileMaterial, MeshData, MeshError, load_mesh};
+pub use mesh::{ColourToAlbedo, FileMaterial, MeshData, MeshError, load_mesh};
 pub use motion::{Keyframe, Motion, Path as MotionPath, RigidMap, Trajectory};
 pub use types::*;

@@ -43,11 +43,38 @@ pub struct FileMaterial {
 }
 
 impl FileMaterial {
-    /// The NIR albedo its colour maps to by default: the mean of the linear RGB base
-    /// colour, clamped to [0, 1] (docs/scene-format.md says why); None without a colour.
-    pub fn albedo(&self) -> Option<f32> {
-        self.base_color.and_then(mean_rgb)
+    /// The albedo its colour maps to by `mapping`, clamped to [0, 1]; None without a
+    /// colour (or a non-finite one).
+    pub fn albedo(&self, mapping: ColourToAlbedo) -> Option<f32> {
+        let [r, g, b] = self.base_color?;
+        let a = match mapping {
+            ColourToAlbedo::Mean => (r + g + b) / 3.0,
+            ColourToAlbedo::Luminance => 0.2126 * r + 0.7152 * g + 0.0722 * b,
+            ColourToAlbedo::Red => r,
+            ColourToAlbedo::Green => g,
+            ColourToAlbedo::Blue => b,
+            ColourToAlbedo::Max => r.max(g).max(b),
+        };
+        a.is_finite().then(|| a.clamp(0.0, 1.0))
     }
+}
+
+/// How a file's linear RGB base colour becomes the albedo at the sensor's (near-infrared)
+/// wavelength, `[[mesh]] albedo_from`. No mapping is physically right; [`Self::Mean`] is
+/// the default (docs/scene-format.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ColourToAlbedo {
+    /// (R + G + B) / 3.
+    #[default]
+    Mean,
+    /// Rec. 709 relative luminance: 0.2126 R + 0.7152 G + 0.0722 B.
+    Luminance,
+    /// The red channel, the nearest to the near infrared.
+    Red,
+    Green,
+    Blue,
+    /// The largest channel.
+    Max,
 }
 
 /// Why a mesh file could not be loaded. Messages do not repeat the path: the scene error
@@ -261,11 +288,6 @@ fn check_glb_container(bytes: &[u8]) -> Result<(), MeshError> {
         return bad("the file has no JSON chunk".into());
     }
     Ok(())
-}
-
-fn mean_rgb(rgb: [f32; 3]) -> Option<f32> {
-    let mean = (rgb[0] + rgb[1] + rgb[2]) / 3.0;
-    mean.is_finite().then(|| mean.clamp(0.0, 1.0))
 }
 
 fn load_obj(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {

@@ -121,7 +121,7 @@ fn glb_with_bin_chunk_and_base_color_albedo() {
         mesh.triangles,
         vec![[d(0.0, 0.0, -2.0), d(1.0, 0.0, -2.0), d(0.0, 1.0, -2.0)]]
     );
-    assert!((mesh.materials[0].albedo().unwrap() - 0.4).abs() < 1e-6);
+    assert!((mesh.materials[0].albedo(Default::default()).unwrap() - 0.4).abs() < 1e-6);
     assert_eq!(mesh.triangle_materials, vec![Some(0)]);
 
     // The scene-file albedo wins over the file's.
@@ -291,7 +291,7 @@ fn obj_two_groups_are_both_loaded_and_mtl_kd_gives_albedo() {
     );
     assert_eq!(mesh.materials.len(), 1);
     assert_eq!(mesh.materials[0].name, "grey");
-    assert!((mesh.materials[0].albedo().unwrap() - 0.4).abs() < 1e-6);
+    assert!((mesh.materials[0].albedo(Default::default()).unwrap() - 0.4).abs() < 1e-6);
     // `usemtl` is state: the second group keeps the first's material.
     assert_eq!(mesh.triangle_materials, vec![Some(0), Some(0)]);
 }
@@ -555,4 +555,30 @@ fn gltf_primitives_keep_their_own_materials() {
     assert!((albedo(1) - 0.1).abs() < 1e-7);
     // No material: the entry's surface, here the default 0.5.
     assert_eq!(albedo(2), 0.5);
+}
+
+#[test]
+fn albedo_from_maps_the_file_colour_as_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "box.obj", GROUPS_OBJ);
+    write(dir.path(), "box.mtl", GROUPS_MTL);
+    let red = |mapping: &str| {
+        let entry = format!("file = \"box.obj\"\nalbedo_from = \"{mapping}\"");
+        let scene = scene_with_mesh(dir.path(), &entry).unwrap();
+        scene.materials[scene.geometry.material_index[0] as usize].albedo
+    };
+    // The red wall's Kd 0.63 0.065 0.05.
+    assert_eq!(red("red"), 0.63);
+    assert_eq!(red("green"), 0.065);
+    assert_eq!(red("blue"), 0.05);
+    assert_eq!(red("max"), 0.63);
+    assert_eq!(red("mean"), (0.63 + 0.065 + 0.05) / 3.0);
+    assert_eq!(
+        red("luminance"),
+        0.2126 * 0.63 + 0.7152 * 0.065 + 0.0722 * 0.05
+    );
+    let e = scene_with_mesh(dir.path(), "file = \"box.obj\"\nalbedo_from = \"nir\"")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("mesh[0].albedo_from"), "{e}");
 }

@@ -10,7 +10,7 @@ use super::Context;
 use super::motion_keys::RawKeyframe;
 use super::rotation::entry_transform;
 use crate::error::SceneError;
-use crate::mesh::{FileMaterial, MeshData};
+use crate::mesh::{ColourToAlbedo, MeshData};
 use crate::types::{Geometry, Material, MaterialKind};
 
 #[derive(Deserialize)]
@@ -32,6 +32,18 @@ pub(super) struct RawMesh {
     /// `[[mesh.materials]]`: overrides of the file's materials, by name.
     #[serde(default)]
     materials: Vec<RawFileMaterial>,
+    albedo_from: Option<Spanned<RawColourToAlbedo>>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "snake_case")]
+enum RawColourToAlbedo {
+    Mean,
+    Luminance,
+    Red,
+    Green,
+    Blue,
+    Max,
 }
 
 /// One `[[mesh.materials]]` table.
@@ -64,6 +76,8 @@ enum RawMaterialKind {
 /// A `[[mesh]]` entry's validated fields (everything but the file).
 pub(super) struct MeshEntry {
     pub(super) transform: DMat4,
+    /// How the file's colours become albedos.
+    pub(super) albedo_from: ColourToAlbedo,
     pub(super) surface: Surface,
     pub(super) overrides: Vec<MaterialOverride>,
 }
@@ -154,8 +168,17 @@ impl Context<'_> {
             }
             None => DVec3::ONE,
         };
+        let albedo_from = match raw.albedo_from.as_ref().map(Spanned::get_ref) {
+            None | Some(RawColourToAlbedo::Mean) => ColourToAlbedo::Mean,
+            Some(RawColourToAlbedo::Luminance) => ColourToAlbedo::Luminance,
+            Some(RawColourToAlbedo::Red) => ColourToAlbedo::Red,
+            Some(RawColourToAlbedo::Green) => ColourToAlbedo::Green,
+            Some(RawColourToAlbedo::Blue) => ColourToAlbedo::Blue,
+            Some(RawColourToAlbedo::Max) => ColourToAlbedo::Max,
+        };
         Ok(MeshEntry {
             transform: entry_transform(scale, rotation, translation),
+            albedo_from,
             surface,
             overrides,
         })
@@ -345,11 +368,18 @@ impl Context<'_> {
                 Some(o) => (&o.surface, "[[mesh.materials]]"),
                 None => (&entry.surface, "[[mesh]]"),
             };
-            let file_albedo = m.and_then(FileMaterial::albedo);
+            let file_albedo = m.and_then(|m| m.albedo(entry.albedo_from));
             let albedo_from = match (over.and_then(|o| o.surface.albedo), entry.surface.albedo) {
                 (Some(_), _) if over.is_some_and(|o| o.albedo_given) => "[[mesh.materials]] albedo",
                 (_, Some(_)) => "[[mesh]] albedo",
-                _ if file_albedo.is_some() => "the file's colour (mean of linear RGB)",
+                _ if file_albedo.is_some() => match entry.albedo_from {
+                    ColourToAlbedo::Mean => "the file's colour (mean of linear RGB)",
+                    ColourToAlbedo::Luminance => "the file's colour (luminance of linear RGB)",
+                    ColourToAlbedo::Red => "the file's colour (red channel)",
+                    ColourToAlbedo::Green => "the file's colour (green channel)",
+                    ColourToAlbedo::Blue => "the file's colour (blue channel)",
+                    ColourToAlbedo::Max => "the file's colour (largest channel)",
+                },
                 _ => "default",
             };
             let material = Material {
