@@ -137,3 +137,40 @@ fn the_materials_listing_says_where_each_value_came_from() {
     // Every triangle names a material: no line for the unnamed.
     assert!(!table.contains("(none named)"), "{table}");
 }
+
+#[test]
+fn an_entry_that_gives_no_triangles_is_named_whatever_materials_the_others_have() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("halves.obj"), OBJ).unwrap();
+    std::fs::write(dir.path().join("halves.mtl"), MTL).unwrap();
+    // Two degenerate triangles only: nothing survives loading.
+    std::fs::write(
+        dir.path().join("flat.obj"),
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 3 2 1\n",
+    )
+    .unwrap();
+    let text = SCENE.replace(
+        "[film]",
+        "[[mesh]]\nfile = \"flat.obj\"\ntranslation_m = [0.0, 0.0, -3.0]\n[film]",
+    );
+    let path = dir.path().join("two.toml");
+    std::fs::write(&path, text).unwrap();
+    let request = beatnote_cli::pipeline::RenderRequest {
+        out_dir: Some(dir.path().join("out")),
+        ..Default::default()
+    };
+    let report =
+        beatnote_cli::pipeline::render_scene(&common::gpu(), &path, &request, &mut |_| {}).unwrap();
+    // mesh[0] gave two materials (indices 0 and 1): the empty entry is mesh[1].
+    assert_eq!(report.scene.mesh_materials, vec![vec![0, 1], vec![2]]);
+    let warnings = report.warnings();
+    let empty: Vec<&String> = warnings
+        .iter()
+        .filter(|w| w.contains("has no triangles"))
+        .collect();
+    assert_eq!(empty.len(), 1, "{warnings:?}");
+    assert!(
+        empty[0].starts_with("mesh[1] has no triangles"),
+        "{warnings:?}"
+    );
+}

@@ -508,13 +508,20 @@ impl RenderReport {
                     .to_owned(),
             );
         } else {
-            // A [[mesh]] entry whose file gave nothing (empty, or all dropped).
-            let mut per_entry = vec![0usize; self.scene.materials.len()];
+            // A [[mesh]] entry whose file gave nothing (empty, or all dropped); in a scene
+            // built in code, each material is a mesh.
+            let mut per_material = vec![0usize; self.scene.materials.len()];
             for &m in &g.material_index {
-                if let Some(n) = per_entry.get_mut(m as usize) {
+                if let Some(n) = per_material.get_mut(m as usize) {
                     *n += 1;
                 }
             }
+            let per_entry: Vec<usize> = match self.scene.mesh_materials.is_empty() {
+                true => per_material,
+                false => (self.scene.mesh_materials.iter())
+                    .map(|ms| ms.iter().map(|&m| per_material[m as usize]).sum())
+                    .collect(),
+            };
             for (i, _) in per_entry.iter().enumerate().filter(|(_, n)| **n == 0) {
                 w.push(format!(
                     "mesh[{i}] has no triangles (its file is empty, or every triangle was \

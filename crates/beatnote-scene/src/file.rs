@@ -243,6 +243,7 @@ impl Context<'_> {
         let mut materials = Vec::with_capacity(raw.mesh.len());
         // The [[mesh]] entry each material belongs to (a scene in motion moves them so).
         let mut material_mesh = Vec::with_capacity(raw.mesh.len());
+        let mut mesh_materials = Vec::with_capacity(raw.mesh.len());
         for (i, (entry, fields)) in raw.mesh.iter().zip(entries).enumerate() {
             let path = scene_dir.join(entry.file.get_ref());
             let mesh = load_mesh(&path).map_err(|error| SceneError::Mesh {
@@ -284,6 +285,7 @@ impl Context<'_> {
                 &material_of,
                 &fields.transform,
             );
+            mesh_materials.push((first as u32..materials.len() as u32).collect());
         }
         let mut motion = self.motion(
             &raw.camera,
@@ -305,6 +307,7 @@ impl Context<'_> {
             lights,
             geometry,
             materials,
+            mesh_materials,
             film,
             sensor,
             output,

@@ -20,6 +20,10 @@ pub struct Scene {
     pub geometry: Geometry,
     /// Indexed by `Geometry::material_index`.
     pub materials: Vec<Material>,
+    /// Per `[[mesh]]` entry of the scene file, the materials it gave its triangles
+    /// (none for an entry whose file gave none). Empty for a scene built in code, where
+    /// each material stands for one mesh.
+    pub mesh_materials: Vec<Vec<u32>>,
     pub film: Film,
     pub sensor: SensorConfig,
     pub output: OutputPaths,
