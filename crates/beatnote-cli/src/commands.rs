@@ -84,8 +84,11 @@ pub fn merge(scene: &Path, parts: &[PathBuf], out: Option<&Path>) -> Result<()> 
 /// `beatnote materials SCENE`: every mesh file material as it will be rendered
 /// ([`materials_table`]).
 pub fn materials(scene: &Path) -> Result<()> {
-    let (_, report) = beatnote_scene::load_scene_with_materials(scene)?;
+    let (scene, report) = beatnote_scene::load_scene_with_materials(scene)?;
     print!("{}", materials_table(&report));
+    for note in &scene.load_notes {
+        println!("note: {note}");
+    }
     Ok(())
 }
 

@@ -487,7 +487,7 @@ impl RenderReport {
 
     /// Things the user should know about (never silently dropped).
     pub fn warnings(&self) -> Vec<String> {
-        let mut w = Vec::new();
+        let mut w = self.scene.load_notes.clone();
         let g = &self.scene.geometry;
         if g.skipped_degenerate + g.skipped_non_finite > 0 {
             w.push(format!(

@@ -244,6 +244,7 @@ impl Context<'_> {
         // The [[mesh]] entry each material belongs to (a scene in motion moves them so).
         let mut material_mesh = Vec::with_capacity(raw.mesh.len());
         let mut mesh_materials = Vec::with_capacity(raw.mesh.len());
+        let mut load_notes = Vec::new();
         for (i, (entry, fields)) in raw.mesh.iter().zip(entries).enumerate() {
             let path = scene_dir.join(entry.file.get_ref());
             let mesh = load_mesh(&path).map_err(|error| SceneError::Mesh {
@@ -286,6 +287,14 @@ impl Context<'_> {
                 &fields.transform,
             );
             mesh_materials.push((first as u32..materials.len() as u32).collect());
+            let at = format!("mesh[{i}] ({})", entry.file.get_ref());
+            load_notes.extend(mesh.notes.iter().map(|n| format!("{at}: {n}")));
+            if mesh.cut_out_triangles > 0 {
+                load_notes.push(format!(
+                    "{at}: {} triangles cut out (alphaMode MASK, alpha under alphaCutoff)",
+                    mesh.cut_out_triangles
+                ));
+            }
         }
         let mut motion = self.motion(
             &raw.camera,
@@ -308,6 +317,7 @@ impl Context<'_> {
             geometry,
             materials,
             mesh_materials,
+            load_notes,
             film,
             sensor,
             output,

@@ -29,6 +29,12 @@ pub struct MeshData {
     pub triangle_materials: Vec<Option<u32>>,
     /// The file's materials, in file order (glTF `materials`, OBJ `newmtl`).
     pub materials: Vec<FileMaterial>,
+    /// What the file has that is not rendered yet (textures, vertex normals, ...), each
+    /// with what is rendered instead: warnings, never silently dropped.
+    pub notes: Vec<String>,
+    /// Triangles of glTF `alphaMode: MASK` primitives whose constant alpha
+    /// (`baseColorFactor`'s) is under `alphaCutoff`: cut out, so not in `triangles`.
+    pub cut_out_triangles: usize,
 }
 
 /// A material as the mesh file gives it, before the scene file's overrides.
@@ -335,16 +341,35 @@ fn load_obj(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
     .map_err(|e| locate_obj_error(&text, &e).unwrap_or(MeshError::Obj(e)))?;
 
     // A missing or broken .mtl leaves the groups without materials (tobj's warning).
+    let mut notes = Vec::new();
+    let materials = materials.unwrap_or_default();
+    let textured: Vec<String> = (materials.iter())
+        .filter(|m| m.diffuse_texture.is_some() || m.dissolve_texture.is_some())
+        .map(|m| format!("`{}`", m.name))
+        .collect();
+    if !textured.is_empty() {
+        notes.push(format!(
+            "material(s) {} have texture maps (map_Kd, map_d), which are not read yet: each \
+             renders with its Kd",
+            textured.join(", ")
+        ));
+    }
+    if text
+        .lines()
+        .any(|l| l.split_whitespace().next() == Some("vn"))
+    {
+        notes.push(
+            "the file has vertex normals (vn), which are not read yet: surfaces are flat-shaded"
+                .to_owned(),
+        );
+    }
     let materials: Vec<FileMaterial> = materials
-        .map(|m| {
-            m.into_iter()
-                .map(|m| FileMaterial {
-                    name: m.name,
-                    base_color: m.diffuse,
-                })
-                .collect()
+        .into_iter()
+        .map(|m| FileMaterial {
+            name: m.name,
+            base_color: m.diffuse,
         })
-        .unwrap_or_default();
+        .collect();
     let mut triangles = Vec::new();
     let mut triangle_materials = Vec::new();
     for model in &models {
@@ -374,6 +399,8 @@ fn load_obj(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         triangles,
         triangle_materials,
         materials,
+        notes,
+        cut_out_triangles: 0,
     })
 }
 
@@ -617,6 +644,7 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         .collect();
     let mut triangles = Vec::new();
     let mut triangle_materials = Vec::new();
+    let mut cut_out_triangles = 0;
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > max_depth {
             return Err(MeshError::Unsupported(format!(
@@ -626,6 +654,7 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         }
         let world = parent * local_transform(&node)?;
         if let Some(mesh) = node.mesh() {
+            let before = triangles.len();
             append_mesh(
                 &mesh,
                 &world,
@@ -633,6 +662,8 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
                 &mut triangles,
                 &mut triangle_materials,
             )?;
+            cut_out_triangles +=
+                cut_out(&document, &mut triangles, &mut triangle_materials, before);
         }
         let children: Vec<_> = node.children().collect();
         stack.extend(children.into_iter().rev().map(|c| (c, world, depth + 1)));
@@ -652,11 +683,103 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
             }
         })
         .collect();
+    let has_normals =
+        (document.meshes()).any(|m| m.primitives().any(|p| p.get(&Semantic::Normals).is_some()));
     Ok(MeshData {
         triangles,
         triangle_materials,
         materials,
+        notes: gltf_notes(&document, has_normals),
+        cut_out_triangles,
     })
+}
+
+/// Drops the triangles from `from` on whose material is `alphaMode: MASK` with a constant
+/// alpha (no base colour texture) under its cutoff: exactly what the glTF specification
+/// renders for them (nothing). Returns how many were dropped.
+fn cut_out(
+    document: &gltf::Document,
+    triangles: &mut Vec<[DVec3; 3]>,
+    materials: &mut Vec<Option<u32>>,
+    from: usize,
+) -> usize {
+    let cut: Vec<bool> = (document.materials())
+        .map(|m| {
+            let pbr = m.pbr_metallic_roughness();
+            m.alpha_mode() == gltf::material::AlphaMode::Mask
+                && pbr.base_color_texture().is_none()
+                && pbr.base_color_factor()[3] < m.alpha_cutoff().unwrap_or(0.5)
+        })
+        .collect();
+    let kept: Vec<bool> = (0..materials.len())
+        .map(|i| i < from || !materials[i].is_some_and(|m| cut[m as usize]))
+        .collect();
+    let before = triangles.len();
+    let mut k = kept.iter();
+    triangles.retain(|_| *k.next().unwrap());
+    let mut k = kept.iter();
+    materials.retain(|_| *k.next().unwrap());
+    before - triangles.len()
+}
+
+/// What a glTF file has that is not rendered yet, and what renders instead.
+fn gltf_notes(document: &gltf::Document, has_normals: bool) -> Vec<String> {
+    use gltf::material::AlphaMode;
+    let names = |f: &dyn Fn(&gltf::Material) -> bool| -> Vec<String> {
+        (document.materials())
+            .filter(|m| f(m))
+            .map(|m| match (m.name(), m.index()) {
+                (Some(n), _) => format!("`{n}`"),
+                (None, Some(i)) => format!("`material {i}`"),
+                (None, None) => "the default material".to_owned(),
+            })
+            .collect()
+    };
+    let mut notes = Vec::new();
+    let mut say = |what: Vec<String>, message: &str| {
+        if !what.is_empty() {
+            notes.push(format!("material(s) {} {message}", what.join(", ")));
+        }
+    };
+    say(
+        names(&|m| {
+            let pbr = m.pbr_metallic_roughness();
+            pbr.base_color_texture().is_some()
+                || pbr.metallic_roughness_texture().is_some()
+                || m.normal_texture().is_some()
+                || m.emissive_texture().is_some()
+        }),
+        "have textures, which are not read yet: each renders with its baseColorFactor \
+         (give a measured albedo in [[mesh.materials]])",
+    );
+    say(
+        names(&|m| m.pbr_metallic_roughness().metallic_factor() > 0.0),
+        "are metallic (metallicFactor > 0; glTF's default is 1): the metallic-roughness BRDF \
+         is not rendered yet, they render with the [[mesh]] entry's material kind",
+    );
+    say(
+        names(&|m| m.emissive_factor().iter().any(|&e| e > 0.0)),
+        "emit (emissiveFactor), which is not read: set emission_w_m2_sr in [[mesh.materials]]",
+    );
+    say(
+        names(&|m| m.alpha_mode() == AlphaMode::Blend),
+        "are alphaMode BLEND, rendered opaque",
+    );
+    say(
+        names(&|m| {
+            m.alpha_mode() == AlphaMode::Mask
+                && m.pbr_metallic_roughness().base_color_texture().is_some()
+        }),
+        "are alphaMode MASK with a texture, which is not read yet: rendered opaque",
+    );
+    if has_normals {
+        notes.push(
+            "the file has vertex normals (NORMAL), which are not read yet: surfaces are \
+             flat-shaded"
+                .to_owned(),
+        );
+    }
+    notes
 }
 
 /// `gltf::import_buffers`, one buffer at a time so an error names the buffer and its URI.

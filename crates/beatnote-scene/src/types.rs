@@ -24,6 +24,9 @@ pub struct Scene {
     /// (none for an entry whose file gave none). Empty for a scene built in code, where
     /// each material stands for one mesh.
     pub mesh_materials: Vec<Vec<u32>>,
+    /// What the mesh files have that is not rendered (textures, vertex normals, ...)
+    /// and what was cut out, one line each, naming the `[[mesh]]` entry and its file.
+    pub load_notes: Vec<String>,
     pub film: Film,
     pub sensor: SensorConfig,
     pub output: OutputPaths,

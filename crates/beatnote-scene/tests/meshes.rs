@@ -582,3 +582,83 @@ fn albedo_from_maps_the_file_colour_as_asked() {
         .to_string();
     assert!(e.contains("mesh[0].albedo_from"), "{e}");
 }
+
+#[test]
+fn gltf_mask_primitives_with_constant_alpha_under_the_cutoff_are_cut_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    let prim =
+        |m: u32| format!(r#"{{"attributes":{{"POSITION":{p}}},"indices":{i},"material":{m}}}"#);
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{},{},{},{}]}}],
+        "materials":[
+            {{"name":"leaf gap","alphaMode":"MASK","pbrMetallicRoughness":{{"baseColorFactor":[0.5,0.5,0.5,0.2],"metallicFactor":0}}}},
+            {{"name":"leaf","alphaMode":"MASK","pbrMetallicRoughness":{{"baseColorFactor":[0.5,0.5,0.5,0.8],"metallicFactor":0}}}},
+            {{"name":"strict","alphaMode":"MASK","alphaCutoff":0.9,"pbrMetallicRoughness":{{"baseColorFactor":[0.5,0.5,0.5,0.8],"metallicFactor":0}}}},
+            {{"name":"opaque","pbrMetallicRoughness":{{"baseColorFactor":[0.5,0.5,0.5,0.0],"metallicFactor":0}}}}],
+        {ONE_NODE}"#,
+        prim(0),
+        prim(1),
+        prim(2),
+        prim(3)
+    );
+    let path = write_embedded(dir.path(), "mask.gltf", &bin, &rest);
+    let mesh = load_mesh(&path).unwrap();
+    // Alpha 0.2 < 0.5 and 0.8 < 0.9 are cut; 0.8 ≥ 0.5 stays; OPAQUE ignores alpha.
+    assert_eq!(mesh.triangle_materials, vec![Some(1), Some(3)]);
+    assert_eq!(mesh.cut_out_triangles, 2);
+    assert!(mesh.notes.is_empty(), "{:?}", mesh.notes);
+    let scene = scene_with_mesh(dir.path(), r#"file = "mask.gltf""#).unwrap();
+    assert_eq!(scene.geometry.triangles.len(), 2);
+    assert_eq!(
+        scene.load_notes,
+        ["mesh[0] (mask.gltf): 2 triangles cut out (alphaMode MASK, alpha under alphaCutoff)"]
+    );
+}
+
+#[test]
+fn what_a_file_has_but_is_not_rendered_is_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bin = Bin::default();
+    let (p, i) = unit_triangle(&mut bin);
+    // A textured, metallic (glTF's default), emitting material on a primitive with normals.
+    let rest = format!(
+        r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p},"NORMAL":{p}}},"indices":{i},"material":0}}]}}],
+        "materials":[{{"name":"painted","emissiveFactor":[1,0,0],"pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}}}}],
+        "textures":[{{"source":0}}],"images":[{{"uri":"paint.png"}}],
+        {ONE_NODE}"#
+    );
+    let path = write_embedded(dir.path(), "painted.gltf", &bin, &rest);
+    let notes = load_mesh(&path).unwrap().notes.join("\n");
+    for said in [
+        "material(s) `painted` have textures, which are not read yet",
+        "material(s) `painted` are metallic (metallicFactor > 0; glTF's default is 1)",
+        "material(s) `painted` emit (emissiveFactor)",
+        "the file has vertex normals (NORMAL), which are not read yet: surfaces are flat-shaded",
+    ] {
+        assert!(notes.contains(said), "{said}:\n{notes}");
+    }
+    write(
+        dir.path(),
+        "n.obj",
+        "mtllib n.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nusemtl wood\nf 1//1 2//1 3//1\n",
+    );
+    write(
+        dir.path(),
+        "n.mtl",
+        "newmtl wood\nKd 0.5 0.4 0.3\nmap_Kd wood.jpg\n",
+    );
+    let notes = load_mesh(&dir.path().join("n.obj"))
+        .unwrap()
+        .notes
+        .join("\n");
+    assert!(
+        notes.contains("material(s) `wood` have texture maps (map_Kd, map_d)"),
+        "{notes}"
+    );
+    assert!(
+        notes.contains("vertex normals (vn), which are not read yet"),
+        "{notes}"
+    );
+}

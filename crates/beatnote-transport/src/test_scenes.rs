@@ -160,6 +160,7 @@ pub fn base_scene(width: u32, height: u32, spp: u32) -> Scene {
         geometry: Geometry::default(),
         materials: Vec::new(),
         mesh_materials: Vec::new(),
+        load_notes: Vec::new(),
         film: Film {
             bin_width_opl_m: 1e-3,
             temporal_bins: 64,
