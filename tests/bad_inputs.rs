@@ -171,10 +171,22 @@ fn generate(recipe: &str) -> Vec<u8> {
             glb_chunks(json, None)
         }
         "bin_too_short" => glb("", Some(&[0; 8])),
-        "draco" => glb(
-            r#","extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"]"#,
-            None,
-        ),
+        // The primitive's Draco stream is bufferView 0: plain floats, not Draco.
+        "draco" => {
+            let ok = glb(
+                r#","extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"]"#,
+                None,
+            );
+            let json_len = u32::from_le_bytes(ok[12..16].try_into().unwrap()) as usize;
+            let json = String::from_utf8(ok[20..20 + json_len].to_vec()).unwrap();
+            let json = json.replacen(
+                r#""indices":1}"#,
+                r#""indices":1,"extensions":{"KHR_draco_mesh_compression":{"bufferView":0,"attributes":{"POSITION":0}}}}"#,
+                1,
+            );
+            let bin_at = 20 + json_len + 8;
+            glb_chunks(json.trim_end().as_bytes(), Some(&ok[bin_at..]))
+        }
         other => panic!("cases.toml: unknown GLB recipe `{other}`"),
     }
 }

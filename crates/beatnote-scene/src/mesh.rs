@@ -4,8 +4,9 @@
 //! Positions are returned in f64 in the file's own frame, glTF node transforms applied,
 //! and unfiltered: the scene loader applies the scene file's transform and drops
 //! non-finite or degenerate triangles, so all of that happens once, in one place.
-//! Compressed glTF (Draco, meshopt) and remote URIs are refused before anything is read
-//! beyond the file itself: we never decode lossy geometry or touch the network.
+//! Draco-compressed glTF primitives are decoded (draco-core, pure Rust); meshopt and
+//! remote URIs are refused before anything is read beyond the file itself: we never
+//! touch the network.
 //!
 //! Malformed files are errors, never panics: every accessor range, stride and index type
 //! is checked before the glTF reader sees it, OBJ errors are located to their line, only
@@ -516,11 +517,10 @@ fn locate_obj_error(text: &str, error: &tobj::LoadError) -> Option<MeshError> {
 }
 
 /// Extensions whose geometry we cannot decode.
-const COMPRESSION_EXTENSIONS: [&str; 3] = [
-    "KHR_draco_mesh_compression",
-    "EXT_meshopt_compression",
-    "KHR_meshopt_compression",
-];
+const COMPRESSION_EXTENSIONS: [&str; 2] = ["EXT_meshopt_compression", "KHR_meshopt_compression"];
+
+/// Draco-compressed primitives: decoded ([`draco_triangles`]).
+const DRACO: &str = "KHR_draco_mesh_compression";
 
 /// Refusals checked on the raw JSON, before validation and before any buffer is read.
 fn check_supported(root: &gltf::json::Root) -> Result<(), MeshError> {
@@ -540,13 +540,15 @@ fn check_supported(root: &gltf::json::Root) -> Result<(), MeshError> {
         if COMPRESSION_EXTENSIONS.contains(&extension.as_str()) {
             return Err(MeshError::UnsupportedExtension {
                 extension: extension.clone(),
-                hint: "compressed geometry is not decoded; re-export the file without mesh \
-                       compression",
+                hint: "meshopt-compressed geometry is not decoded (Draco is); re-export the \
+                       file without meshopt compression",
             });
         }
     }
     for extension in &root.extensions_required {
-        if !gltf::json::extensions::ENABLED_EXTENSIONS.contains(&extension.as_str()) {
+        if extension != DRACO
+            && !gltf::json::extensions::ENABLED_EXTENSIONS.contains(&extension.as_str())
+        {
             return Err(MeshError::UnsupportedExtension {
                 extension: extension.clone(),
                 hint: "it is listed in extensionsRequired; re-export the file without it",
@@ -628,7 +630,9 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
     let gltf::Gltf { document, blob } =
         gltf::Gltf::from_slice_without_validation(bytes).map_err(MeshError::Gltf)?;
     check_supported(document.as_json())?;
-    let document = gltf::Document::from_json(document.into_json()).map_err(MeshError::Gltf)?;
+    let mut json = document.into_json();
+    prepare_draco(&mut json);
+    let document = gltf::Document::from_json(json).map_err(MeshError::Gltf)?;
     let buffers = read_buffers(&document, Some(dir), blob)?;
 
     let roots: Vec<gltf::Node> = match document.default_scene() {
@@ -656,6 +660,7 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         if let Some(mesh) = node.mesh() {
             let before = triangles.len();
             append_mesh(
+                &document,
                 &mesh,
                 &world,
                 &buffers,
@@ -692,6 +697,99 @@ fn load_gltf(bytes: &[u8], dir: &Path) -> Result<MeshData, MeshError> {
         notes: gltf_notes(&document, has_normals),
         cut_out_triangles,
     })
+}
+
+/// Lets gltf's validation accept Draco primitives, which we decode ourselves: their
+/// accessors carry no `bufferView` (the data is in the Draco stream), so each is pointed
+/// at the primitive's Draco buffer view (never read through it), and the extension is
+/// taken off `extensionsRequired` (gltf does not know it; [`draco_triangles`] does).
+fn prepare_draco(root: &mut gltf::json::Root) {
+    root.extensions_required.retain(|e| e != DRACO);
+    let mut pointed = Vec::new();
+    for primitive in root.meshes.iter().flat_map(|m| &m.primitives) {
+        let view = (primitive.extensions.as_ref())
+            .and_then(|e| e.others.get(DRACO))
+            .and_then(|d| d.get("bufferView"))
+            .and_then(gltf::json::Value::as_u64);
+        let Some(view) = view else { continue };
+        let accessors = (primitive.attributes.values())
+            .chain(&primitive.indices)
+            .map(|a| a.value());
+        pointed.extend(accessors.map(|a| (a, view as u32)));
+    }
+    for (a, view) in pointed {
+        if let Some(accessor) = root.accessors.get_mut(a) {
+            if accessor.buffer_view.is_none() && (view as usize) < root.buffer_views.len() {
+                accessor.buffer_view = Some(gltf::json::Index::new(view));
+            }
+        }
+    }
+}
+
+/// The triangles of a `KHR_draco_mesh_compression` primitive (its `extension` object):
+/// the Draco bitstream in its buffer view decoded (draco-core, pure Rust), the POSITION
+/// attribute's values as stored (the file's own quantisation, if any, is its geometry),
+/// placed by `world`.
+fn draco_triangles(
+    extension: &gltf::json::Value,
+    document: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+    world: &DMat4,
+) -> Result<Vec<[DVec3; 3]>, String> {
+    let index = |v: Option<&gltf::json::Value>, what: &str| {
+        v.and_then(gltf::json::Value::as_u64)
+            .ok_or_else(|| format!("{DRACO}: {what} is missing or not an index"))
+    };
+    let view = index(extension.get("bufferView"), "bufferView")? as usize;
+    let position = index(
+        extension.get("attributes").and_then(|a| a.get("POSITION")),
+        "attributes.POSITION",
+    )?;
+    let view = (document.views().nth(view))
+        .ok_or_else(|| format!("{DRACO}: bufferView {view} does not exist"))?;
+    let bytes = (buffers.get(view.buffer().index()))
+        .and_then(|b| {
+            b.0.get(view.offset()..view.offset().checked_add(view.length())?)
+        })
+        .ok_or_else(|| {
+            format!(
+                "{DRACO}: bufferView {} lies outside its buffer",
+                view.index()
+            )
+        })?;
+    let mut mesh = draco_core::Mesh::new();
+    (draco_core::MeshDecoder::new())
+        .decode(&mut draco_core::DecoderBuffer::new(bytes), &mut mesh)
+        .map_err(|e| {
+            format!("{DRACO}: the Draco data does not decode ({e}): the file is corrupt")
+        })?;
+    let attribute = (mesh.attribute_by_unique_id(position as u32)).ok_or_else(|| {
+        format!("{DRACO}: the Draco data has no attribute {position} (attributes.POSITION)")
+    })?;
+    if attribute.num_components() != 3 {
+        return Err(format!(
+            "{DRACO}: POSITION has {} components; it must have 3",
+            attribute.num_components()
+        ));
+    }
+    let points = mesh.num_points();
+    let xyz = attribute.read_f32s(points, 3);
+    let vertex = |p: draco_core::PointIndex| {
+        let i = p.0 as usize;
+        (i < points)
+            .then(|| {
+                let v = DVec3::new(
+                    xyz[3 * i].into(),
+                    xyz[3 * i + 1].into(),
+                    xyz[3 * i + 2].into(),
+                );
+                world.transform_point3(v)
+            })
+            .ok_or_else(|| format!("{DRACO}: a face names point {i} of {points}"))
+    };
+    (mesh.faces().iter())
+        .map(|f| Ok([vertex(f[0])?, vertex(f[1])?, vertex(f[2])?]))
+        .collect()
 }
 
 /// Drops the triangles from `from` on whose material is `alphaMode: MASK` with a constant
@@ -963,6 +1061,7 @@ fn check_accessor(
 }
 
 fn append_mesh(
+    document: &gltf::Document,
     mesh: &gltf::Mesh,
     world: &DMat4,
     buffers: &[gltf::buffer::Data],
@@ -982,6 +1081,13 @@ fn append_mesh(
                 "primitive mode {mode:?} ({}) is not supported; only Triangles (4) is",
                 mode.as_gl_enum()
             )));
+        }
+        if let Some(draco) = primitive.extension_value(DRACO) {
+            let decoded = draco_triangles(draco, document, buffers, world).map_err(&unsupported)?;
+            let material = primitive.material().index().map(|m| m as u32);
+            triangle_materials.extend(std::iter::repeat_n(material, decoded.len()));
+            triangles.extend(decoded);
+            continue;
         }
         let Some(accessor) = primitive.get(&Semantic::Positions) else {
             return Err(unsupported("has no POSITION attribute".into()));

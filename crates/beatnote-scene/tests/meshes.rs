@@ -202,13 +202,7 @@ fn refused(extensions: &str, uri: Option<&str>) -> String {
 }
 
 #[test]
-fn draco_and_meshopt_are_refused_by_name() {
-    let msg = refused(
-        r#","extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"]"#,
-        None,
-    );
-    assert!(msg.contains("`KHR_draco_mesh_compression`"), "{msg}");
-    assert!(msg.contains("not supported"), "{msg}");
+fn meshopt_is_refused_by_name() {
     // Only "used" (with a fallback) is refused too: we would silently read the fallback.
     let msg = refused(r#","extensionsUsed":["EXT_meshopt_compression"]"#, None);
     assert!(msg.contains("`EXT_meshopt_compression`"), "{msg}");
@@ -661,4 +655,119 @@ fn what_a_file_has_but_is_not_rendered_is_said() {
         notes.contains("vertex normals (vn), which are not read yet"),
         "{notes}"
     );
+}
+
+/// `positions` (a quad fan) encoded as a Draco mesh, lossless: 30-bit quantization of a
+/// unit cube keeps these values exact.
+fn draco_quad(positions: &[[f32; 3]; 4], level: i32) -> Vec<u8> {
+    use draco_core::{
+        DataType, EncoderBuffer, EncoderOptions, FaceIndex, GeometryAttributeType, Mesh,
+        MeshEncoder, PointAttribute, PointIndex,
+    };
+    let mut mesh = Mesh::new();
+    let mut position = PointAttribute::new();
+    position.init(
+        GeometryAttributeType::Position,
+        3,
+        DataType::Float32,
+        false,
+        4,
+    );
+    for (i, p) in positions.iter().enumerate() {
+        let bytes: Vec<u8> = p.iter().flat_map(|v| v.to_le_bytes()).collect();
+        position.buffer_mut().write(i * 12, &bytes);
+    }
+    mesh.add_attribute(position);
+    mesh.set_num_faces(2);
+    mesh.set_face(FaceIndex(0), [PointIndex(0), PointIndex(1), PointIndex(2)]);
+    mesh.set_face(FaceIndex(1), [PointIndex(0), PointIndex(2), PointIndex(3)]);
+    let mut encoder = MeshEncoder::new();
+    encoder.set_mesh(mesh);
+    let mut options = EncoderOptions::new();
+    options.set_compression_level(level);
+    let mut out = EncoderBuffer::new();
+    encoder.encode(&options, &mut out).unwrap();
+    out.data().to_vec()
+}
+
+/// A glTF whose one primitive is the Draco bitstream `draco` (bufferView 0), with
+/// `material`.
+fn draco_gltf(draco: &[u8]) -> String {
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        common::base64(draco)
+    );
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},
+        "extensionsUsed":["KHR_draco_mesh_compression"],
+        "extensionsRequired":["KHR_draco_mesh_compression"],
+        "buffers":[{{"byteLength":{len},"uri":"{uri}"}}],
+        "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{len}}}],
+        "accessors":[
+            {{"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+            {{"componentType":5125,"count":6,"type":"SCALAR"}}],
+        "materials":[{{"name":"ink","pbrMetallicRoughness":{{"baseColorFactor":[0.1,0.1,0.1,1],"metallicFactor":0}}}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":0,
+            "extensions":{{"KHR_draco_mesh_compression":{{"bufferView":0,"attributes":{{"POSITION":0}}}}}}}}]}}],
+        {ONE_NODE}}}"#,
+        len = draco.len()
+    )
+}
+
+#[test]
+fn draco_compressed_primitives_are_decoded() {
+    let quad = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    // Sequential (level 0) and EdgeBreaker (7) bitstreams alike.
+    for level in [0, 7] {
+        write(
+            dir.path(),
+            "quad.gltf",
+            draco_gltf(&draco_quad(&quad, level)),
+        );
+        let mesh = load_mesh(&dir.path().join("quad.gltf")).unwrap();
+        assert_eq!(mesh.triangles.len(), 2, "level {level}");
+        assert_eq!(mesh.triangle_materials, vec![Some(0), Some(0)]);
+        // Every decoded vertex is one of the quad's (within the default quantization's
+        // step), and together they cover all four.
+        let step = 1.0 / ((1 << 11) as f64);
+        let mut seen = [false; 4];
+        for v in mesh.triangles.iter().flatten() {
+            let k = (quad.iter())
+                .position(|q| (0..3).all(|c| (v[c] - q[c] as f64).abs() <= step))
+                .unwrap_or_else(|| panic!("level {level}: {v:?} is none of the quad's corners"));
+            seen[k] = true;
+        }
+        assert_eq!(seen, [true; 4], "level {level}");
+        // Both faces keep the quad's orientation (+z normal).
+        for t in &mesh.triangles {
+            assert!(
+                (t[1] - t[0]).cross(t[2] - t[0]).z > 0.0,
+                "level {level}: {t:?}"
+            );
+        }
+    }
+    // Data that is not Draco is an error naming the extension, never a panic.
+    let mut bad = draco_quad(&quad, 7);
+    bad[..5].copy_from_slice(b"OCARD");
+    write(dir.path(), "bad.gltf", draco_gltf(&bad));
+    let e = load_mesh(&dir.path().join("bad.gltf"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("KHR_draco_mesh_compression: the Draco data does not decode"),
+        "{e}"
+    );
+    // A damaged stream that still decodes yields what it yields; the scene loader drops
+    // non-finite triangles and counts them (never a panic).
+    let mut damaged = draco_quad(&quad, 7);
+    let n = damaged.len();
+    damaged[n / 2..].iter_mut().for_each(|b| *b = 0xff);
+    write(dir.path(), "damaged.gltf", draco_gltf(&damaged));
+    let _ = load_mesh(&dir.path().join("damaged.gltf"));
 }
