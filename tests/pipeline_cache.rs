@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use beatnote_bvh::SceneBvh;
 use beatnote_gpu::GpuContext;
-use beatnote_gpu::pipeline_cache::{cache_dir_from, file_name};
+use beatnote_gpu::pipeline_cache::{cache_dir_from, file_name, user_cache_subdir};
 use beatnote_scene::PixelSampling;
 use beatnote_transport::TransportSetup;
 
@@ -159,6 +159,12 @@ fn the_cache_directory_follows_beatnote_cache_dir_then_xdg_then_home() {
         Some("/h/.cache/beatnote".into())
     );
     assert_eq!(cache_dir_from(env(&[])), None);
+    // Mesa's shader cache (what `beatnote warmup` reports) by the same XDG rule.
+    let mesa = |vars: &'static [(&'static str, &'static str)]| {
+        user_cache_subdir(env(vars), "mesa_shader_cache")
+    };
+    assert_eq!(mesa(&ALL[1..]), Some("/x/mesa_shader_cache".into()));
+    assert_eq!(mesa(&ALL[2..]), Some("/h/.cache/mesa_shader_cache".into()));
 }
 
 /// A device's first render of a pipeline dispatches it once over no pixels before any

@@ -96,8 +96,5 @@ pub fn mesa_shader_cache_dir() -> Option<PathBuf> {
     if let Some(dir) = var("MESA_SHADER_CACHE_DIR") {
         return Some(PathBuf::from(dir));
     }
-    if let Some(xdg) = var("XDG_CACHE_HOME") {
-        return Some(PathBuf::from(xdg).join("mesa_shader_cache"));
-    }
-    var("HOME").map(|home| PathBuf::from(home).join(".cache").join("mesa_shader_cache"))
+    beatnote_gpu::pipeline_cache::user_cache_subdir(|k| std::env::var_os(k), "mesa_shader_cache")
 }

@@ -38,10 +38,18 @@ pub fn cache_dir_from(var: impl Fn(&str) -> Option<OsString>) -> Option<PathBuf>
     if let Some(dir) = var("BEATNOTE_CACHE_DIR") {
         return (dir != "off").then(|| PathBuf::from(dir));
     }
+    user_cache_subdir(var, "beatnote")
+}
+
+/// `name` in the user's cache directory: `$XDG_CACHE_HOME/name`, else
+/// `$HOME/.cache/name` (empty variables count as unset), with the environment read
+/// through `var`. Mesa's shader cache follows the same rule (`beatnote warmup` reports it).
+pub fn user_cache_subdir(var: impl Fn(&str) -> Option<OsString>, name: &str) -> Option<PathBuf> {
+    let var = |k: &str| var(k).filter(|v| !v.is_empty());
     if let Some(xdg) = var("XDG_CACHE_HOME") {
-        return Some(PathBuf::from(xdg).join("beatnote"));
+        return Some(PathBuf::from(xdg).join(name));
     }
-    var("HOME").map(|home| PathBuf::from(home).join(".cache").join("beatnote"))
+    var("HOME").map(|home| PathBuf::from(home).join(".cache").join(name))
 }
 
 /// The cache file's name for this adapter and driver, `None` where wgpu has no
