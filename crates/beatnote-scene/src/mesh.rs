@@ -69,7 +69,8 @@ impl FileMaterial {
 /// How a file's linear RGB base colour becomes the albedo at the sensor's (near-infrared)
 /// wavelength, `[[mesh]] albedo_from`. No mapping is physically right; [`Self::Mean`] is
 /// the default (docs/scene-format.md).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ColourToAlbedo {
     /// (R + G + B) / 3.
     #[default]
@@ -82,6 +83,20 @@ pub enum ColourToAlbedo {
     Blue,
     /// The largest channel.
     Max,
+}
+
+impl ColourToAlbedo {
+    /// Where an albedo mapped this way came from, for `beatnote materials`.
+    pub fn source(self) -> &'static str {
+        match self {
+            Self::Mean => "the file's colour (mean of linear RGB)",
+            Self::Luminance => "the file's colour (luminance of linear RGB)",
+            Self::Red => "the file's colour (red channel)",
+            Self::Green => "the file's colour (green channel)",
+            Self::Blue => "the file's colour (blue channel)",
+            Self::Max => "the file's colour (largest channel)",
+        }
+    }
 }
 
 /// Why a mesh file could not be loaded. Messages do not repeat the path: the scene error
@@ -809,14 +824,13 @@ fn cut_out(
                 && pbr.base_color_factor()[3] < m.alpha_cutoff().unwrap_or(0.5)
         })
         .collect();
-    let kept: Vec<bool> = (0..materials.len())
-        .map(|i| i < from || !materials[i].is_some_and(|m| cut[m as usize]))
-        .collect();
     let before = triangles.len();
-    let mut k = kept.iter();
-    triangles.retain(|_| *k.next().unwrap());
-    let mut k = kept.iter();
-    materials.retain(|_| *k.next().unwrap());
+    let (kept, kept_materials): (Vec<_>, Vec<_>) = (triangles.drain(from..))
+        .zip(materials.drain(from..))
+        .filter(|(_, m)| !m.is_some_and(|m| cut[m as usize]))
+        .unzip();
+    triangles.extend(kept);
+    materials.extend(kept_materials);
     before - triangles.len()
 }
 

@@ -32,18 +32,7 @@ pub(super) struct RawMesh {
     /// `[[mesh.materials]]`: overrides of the file's materials, by name.
     #[serde(default)]
     materials: Vec<RawFileMaterial>,
-    albedo_from: Option<Spanned<RawColourToAlbedo>>,
-}
-
-#[derive(Deserialize, Clone, Copy, PartialEq)]
-#[serde(rename_all = "snake_case")]
-enum RawColourToAlbedo {
-    Mean,
-    Luminance,
-    Red,
-    Green,
-    Blue,
-    Max,
+    albedo_from: Option<Spanned<ColourToAlbedo>>,
 }
 
 /// One `[[mesh.materials]]` table.
@@ -168,14 +157,8 @@ impl Context<'_> {
             }
             None => DVec3::ONE,
         };
-        let albedo_from = match raw.albedo_from.as_ref().map(Spanned::get_ref) {
-            None | Some(RawColourToAlbedo::Mean) => ColourToAlbedo::Mean,
-            Some(RawColourToAlbedo::Luminance) => ColourToAlbedo::Luminance,
-            Some(RawColourToAlbedo::Red) => ColourToAlbedo::Red,
-            Some(RawColourToAlbedo::Green) => ColourToAlbedo::Green,
-            Some(RawColourToAlbedo::Blue) => ColourToAlbedo::Blue,
-            Some(RawColourToAlbedo::Max) => ColourToAlbedo::Max,
-        };
+        let albedo_from =
+            (raw.albedo_from.as_ref()).map_or_else(Default::default, |a| *a.get_ref());
         Ok(MeshEntry {
             transform: entry_transform(scale, rotation, translation),
             albedo_from,
@@ -369,18 +352,15 @@ impl Context<'_> {
                 None => (&entry.surface, "[[mesh]]"),
             };
             let file_albedo = m.and_then(|m| m.albedo(entry.albedo_from));
-            let albedo_from = match (over.and_then(|o| o.surface.albedo), entry.surface.albedo) {
-                (Some(_), _) if over.is_some_and(|o| o.albedo_given) => "[[mesh.materials]] albedo",
-                (_, Some(_)) => "[[mesh]] albedo",
-                _ if file_albedo.is_some() => match entry.albedo_from {
-                    ColourToAlbedo::Mean => "the file's colour (mean of linear RGB)",
-                    ColourToAlbedo::Luminance => "the file's colour (luminance of linear RGB)",
-                    ColourToAlbedo::Red => "the file's colour (red channel)",
-                    ColourToAlbedo::Green => "the file's colour (green channel)",
-                    ColourToAlbedo::Blue => "the file's colour (blue channel)",
-                    ColourToAlbedo::Max => "the file's colour (largest channel)",
-                },
-                _ => "default",
+            // In the order `surface.albedo.or(file_albedo)` below takes them.
+            let albedo_from = if over.is_some_and(|o| o.albedo_given) {
+                "[[mesh.materials]] albedo"
+            } else if entry.surface.albedo.is_some() {
+                "[[mesh]] albedo"
+            } else if file_albedo.is_some() {
+                entry.albedo_from.source()
+            } else {
+                "default"
             };
             let material = Material {
                 kind: surface.kind,
