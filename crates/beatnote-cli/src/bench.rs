@@ -11,7 +11,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
-use beatnote_gpu::render::{OutputCosts, TransportOutput};
+use beatnote_gpu::render::TransportOutput;
 use beatnote_gpu::{GpuContext, RenderOptions};
 use beatnote_scene::{PixelSampling, Scene};
 use beatnote_sensor::SensorKind;
@@ -63,7 +63,8 @@ fn measure(
         .filter_map(|s| Some((s.name.to_string(), s.gpu_seconds?)))
         .collect();
     let phasors = out.stats.phasor_lines > 0;
-    let costs = model_costs(scene)?;
+    let costs = (out.stats.output_costs)
+        .ok_or_else(|| anyhow::anyhow!("the render reported no cost-model estimate"))?;
     Ok(BenchRow {
         setting: setting.into(),
         value,
@@ -75,21 +76,13 @@ fn measure(
         valid_fraction: errors.len() as f64 / hits.max(1) as f64,
         pareto: false,
         first_compile_s: 0.0,
-        tracer_output: if phasors { "phasors" } else { "histograms" },
+        tracer_output: TransportOutput::of_lines(out.stats.phasor_lines).name(),
         model_output_s: if phasors {
             costs.phasors_s
         } else {
             costs.histograms_s
         },
     })
-}
-
-/// What the cost model of `--tracer-output auto` estimates each output adds to `scene`.
-fn model_costs(scene: &Scene) -> Result<OutputCosts> {
-    let setup = beatnote_transport::TransportSetup::new(scene);
-    let sensor = scene.sensor.model()?;
-    let pixels = scene.camera.width_px as u64 * scene.camera.height_px as u64;
-    Ok(OutputCosts::estimate(&setup, &sensor, pixels))
 }
 
 /// `measure` twice, billed the faster run by [`BenchRow::cost_seconds`]: the first render
@@ -234,16 +227,11 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
             transport_output: output,
             ..Default::default()
         };
-        let name = if output == TransportOutput::Phasors {
-            "phasors"
-        } else {
-            "histograms"
-        };
         rows.push(measure_warm(
             ctx,
             scene,
             "tracer_output",
-            name.into(),
+            output.name().into(),
             &options,
         )?);
     }
@@ -269,15 +257,7 @@ pub fn run(ctx: &GpuContext, scene: &Scene, dir: &Path, quick: bool) -> Result<S
     );
     for r in &rows {
         let stage = |n: &str| r.stage_seconds(n);
-        let gpu = |names: &[&str]| {
-            let t: Vec<f64> = r
-                .gpu_stages
-                .iter()
-                .filter(|(s, _)| names.contains(&s.as_str()))
-                .map(|(_, t)| *t)
-                .collect();
-            (!t.is_empty()).then(|| t.iter().sum::<f64>())
-        };
+        let gpu = |names: &[&str]| r.gpu_seconds(names);
         let cell =
             |t: Option<f64>, digits: usize| t.map_or(String::new(), |t| format!("{t:.digits$}"));
         let _ = writeln!(
@@ -334,15 +314,8 @@ fn output_paragraph(rows: &[BenchRow]) -> String {
             .find(|r| r.setting == "tracer_output" && r.value == name)
     };
     let part = |r: &BenchRow| {
-        let gpu: f64 = (r.gpu_stages.iter())
-            .filter(|(s, _)| s == "trace" || s == "modulate")
-            .map(|(_, t)| t)
-            .sum();
-        if r.gpu_stages.is_empty() {
-            r.stage_seconds("trace") + r.stage_seconds("modulate")
-        } else {
-            gpu
-        }
+        (r.gpu_seconds(&["trace", "modulate"]))
+            .unwrap_or_else(|| r.stage_seconds("trace") + r.stage_seconds("modulate"))
     };
     let (Some(h), Some(p), Some(base)) = (
         forced("histograms"),

@@ -38,6 +38,16 @@ impl BenchRow {
             .map_or(0.0, |(_, t)| *t)
     }
 
+    /// GPU seconds of the stages `names` (timestamp queries); None when none of them was
+    /// timed on the device.
+    pub fn gpu_seconds(&self, names: &[&str]) -> Option<f64> {
+        let t: Vec<f64> = (self.gpu_stages.iter())
+            .filter(|(s, _)| names.contains(&s.as_str()))
+            .map(|(_, t)| *t)
+            .collect();
+        (!t.is_empty()).then(|| t.iter().sum())
+    }
+
     /// What the setting costs: the GPU seconds of the stages when the adapter times them
     /// (the rest of a render — setup, submission, readback — hardly depends on the
     /// setting and, on a CPU adapter, would drown the differences), else wall seconds.

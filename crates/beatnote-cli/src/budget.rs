@@ -78,18 +78,11 @@ pub struct Plan {
 impl Plan {
     /// Device bytes per pixel of the tracer's output: its phasors, or its histogram.
     pub fn output_bytes_per_pixel(&self) -> u64 {
-        match self.phasor_lines {
-            0 => (self.bins as u64 + 1) * 8,
-            lines => lines as u64 * beatnote_gpu::trace::PHASOR_BYTES,
-        }
+        beatnote_gpu::render::tracer_output_bytes(self.bins, self.phasor_lines)
     }
 
     fn output_name(&self) -> &'static str {
-        if self.phasor_lines > 0 {
-            "phasors"
-        } else {
-            "histograms"
-        }
+        beatnote_gpu::TransportOutput::of_lines(self.phasor_lines).name()
     }
 }
 

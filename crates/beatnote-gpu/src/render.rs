@@ -34,7 +34,7 @@ use stages::{
 pub use tiles::choose_tile_pixels;
 use tiles::tile_pixels_for;
 use tracer_output::phasor_lines;
-pub use tracer_output::{OutputCosts, TransportOutput, phasors_pay};
+pub use tracer_output::{OutputCosts, TransportOutput, phasors_pay, tracer_output_bytes};
 
 /// Paths per trace dispatch: keeps each submission short (watchdogs, progress).
 const PATHS_PER_DISPATCH: u64 = 1 << 22;
@@ -149,10 +149,15 @@ pub fn run_stages(
         histogram_bytes: if phasor_lines > 0 {
             0
         } else {
-            tile as u64 * tracer_output_bytes(setup, 0)
+            tile as u64 * tracer_output_bytes(setup.bins, 0)
         },
         phasor_lines,
         strategy,
+        output_costs: Some(OutputCosts::estimate(
+            setup,
+            sensor,
+            (range.end - range.start) as u64,
+        )),
         ..Default::default()
     };
     let upload = Instant::now();
@@ -282,18 +287,9 @@ pub fn plan_tiles(
     Ok(TilePlan {
         tile_pixels,
         phasor_lines,
-        output_bytes_per_pixel: tracer_output_bytes(setup, phasor_lines),
+        output_bytes_per_pixel: tracer_output_bytes(setup.bins, phasor_lines),
         strategy,
     })
-}
-
-/// Device bytes per pixel of what the tracer writes: `phasor_lines` phasors, or (0) the
-/// histogram with its overflow bin.
-fn tracer_output_bytes(setup: &TransportSetup, phasor_lines: u32) -> u64 {
-    match phasor_lines {
-        0 => device_bytes::<HistogramBin>(setup.bins as u64 + 1),
-        lines => lines as u64 * crate::trace::PHASOR_BYTES,
-    }
 }
 
 /// Pixels per tile: the caller's, or the most whose tracer output (histograms or
@@ -331,7 +327,7 @@ fn fitting_tile_pixels(
 ) -> Result<u32, GpuError> {
     match phasor_lines {
         1.. => {
-            let bytes = tracer_output_bytes(setup, phasor_lines);
+            let bytes = tracer_output_bytes(setup.bins, phasor_lines);
             tile_pixels_for(ctx, range_len, bytes, frames_per_pixel).ok_or_else(|| {
                 GpuError::TooLarge(format!(
                     "{phasor_lines} phasors need {bytes} bytes per pixel; not even \

@@ -48,6 +48,9 @@ pub struct RenderStats {
     pub light0_at_pinhole: bool,
     /// Lines whose phasors the tracer summed itself (0: it wrote histograms).
     pub phasor_lines: u32,
+    /// What the cost model of `--tracer-output auto` estimated each output adds to the
+    /// render (summed over the traces of a scene in motion).
+    pub output_costs: Option<crate::render::OutputCosts>,
     /// The strategy the trace stage ran ([`Strategy::Auto`] resolved).
     pub strategy: Strategy,
     /// The GPU strategy's wide BVH was the device's kept one (an earlier render of the
@@ -111,6 +114,13 @@ impl RenderStats {
         self.shadow_free_triangles = (self.shadow_free_triangles).max(other.shadow_free_triangles);
         self.camera_lists = self.camera_lists.or(other.camera_lists);
         self.phasor_lines = self.phasor_lines.max(other.phasor_lines);
+        self.output_costs = match (self.output_costs, other.output_costs) {
+            (Some(a), Some(b)) => Some(crate::render::OutputCosts {
+                histograms_s: a.histograms_s + b.histograms_s,
+                phasors_s: a.phasors_s + b.phasors_s,
+            }),
+            (a, b) => a.or(b),
+        };
         self.light0_at_pinhole = other.light0_at_pinhole;
         self.strategy = other.strategy;
         self.wide_bvh_reused = other.wide_bvh_reused;

@@ -22,6 +22,35 @@ pub enum TransportOutput {
     Phasors,
 }
 
+impl TransportOutput {
+    /// As `--tracer-output` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Histograms => "histograms",
+            Self::Phasors => "phasors",
+        }
+    }
+
+    /// What a render that summed `phasor_lines` phasors (0: none) handed the modulation.
+    pub fn of_lines(phasor_lines: u32) -> Self {
+        if phasor_lines > 0 {
+            Self::Phasors
+        } else {
+            Self::Histograms
+        }
+    }
+}
+
+/// Device bytes per pixel of what the tracer writes: `phasor_lines` phasors, or (0) the
+/// histogram of `bins` bins and its overflow bin.
+pub fn tracer_output_bytes(bins: u32, phasor_lines: u32) -> u64 {
+    match phasor_lines {
+        0 => crate::layout::device_bytes::<crate::layout::HistogramBin>(bins as u64 + 1),
+        lines => lines as u64 * crate::trace::PHASOR_BYTES,
+    }
+}
+
 /// What each tracer output adds to a render beyond the tracing both share, in seconds,
 /// as the cost model of [`TransportOutput::Auto`] estimates it for `pixels` pixels.
 ///
